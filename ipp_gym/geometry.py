@@ -1,0 +1,238 @@
+"""Geometric primitives of the world, as frozen types with exact signed distances.
+
+Obstacles are approximated by the closest simple volume (thesis 3.3.1): buildings are
+axis-aligned boxes, trees are spheres, danger zones are vertical cylinders standing on the
+ground. Every primitive gives the exact Euclidean signed distance of a batch of points:
+positive outside, zero on the surface, negative inside (the ESDF of 3.3.2, computed in
+closed form instead of on a voxel grid).
+
+``opaque`` says whether the primitive blocks the camera's view. A danger zone is solid for
+flight but transparent for sight, so cylinders default to ``opaque=False``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Bounds", "Box", "Sphere", "Cylinder", "Obstacle", "as_points"]
+
+
+def as_points(points: np.ndarray) -> np.ndarray:
+    """Return ``points`` as a float array of shape (N, 3)."""
+    p = np.asarray(points, dtype=float)
+    if p.ndim == 1:
+        p = p[None, :]
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ValueError(f"points must have shape (N, 3), got {np.shape(points)}")
+    return p
+
+
+def _vec(values, n: int, name: str) -> np.ndarray:
+    arr = np.asarray(values, dtype=float).reshape(-1)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} must have {n} components, got {np.shape(values)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The flyable field: x and y limits of the ground plane and the world's height.
+
+    Attributes:
+        x_min, x_max, y_min, y_max: field limits [m].
+        z_max: top of the world [m]; the ground is at z = 0.
+    """
+
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+    z_max: float
+
+    def __post_init__(self) -> None:
+        if not (self.x_min < self.x_max and self.y_min < self.y_max):
+            raise ValueError(f"Bounds need x_min < x_max and y_min < y_max, got {self}")
+        if not self.z_max > 0:
+            raise ValueError(f"Bounds.z_max must be > 0, got {self.z_max}")
+
+    @property
+    def center_xy(self) -> np.ndarray:
+        return np.array([(self.x_min + self.x_max) / 2, (self.y_min + self.y_max) / 2])
+
+    @property
+    def half_xy(self) -> np.ndarray:
+        return np.array([(self.x_max - self.x_min) / 2, (self.y_max - self.y_min) / 2])
+
+    def wall_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance to the four boundary walls: positive inside the field."""
+        p = as_points(points)
+        q = np.abs(p[:, :2] - self.center_xy) - self.half_xy
+        outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+        inside = np.minimum(q.max(axis=1), 0.0)
+        return -(outside + inside)
+
+    def contains_xy(self, xy: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        return (
+            (xy[:, 0] >= self.x_min - tol)
+            & (xy[:, 0] <= self.x_max + tol)
+            & (xy[:, 1] >= self.y_min - tol)
+            & (xy[:, 1] <= self.y_max + tol)
+        )
+
+
+@dataclass(frozen=True)
+class Box:
+    """An axis-aligned box (a building).
+
+    Attributes:
+        center: (x, y, z) of the box centre [m].
+        size: full edge lengths (sx, sy, sz) [m], all > 0.
+        opaque: whether it blocks the view.
+    """
+
+    center: np.ndarray
+    size: np.ndarray
+    opaque: bool = True
+    kind: str = field(default="box", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vec(self.center, 3, "Box.center"))
+        object.__setattr__(self, "size", _vec(self.size, 3, "Box.size"))
+        if np.any(self.size <= 0):
+            raise ValueError(f"Box.size must be > 0, got {self.size.tolist()}")
+
+    @property
+    def lower(self) -> np.ndarray:
+        return self.center - self.size / 2
+
+    @property
+    def upper(self) -> np.ndarray:
+        return self.center + self.size / 2
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        p = as_points(points)
+        q = np.abs(p - self.center) - self.size / 2
+        return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
+
+    def xy_extent(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.lower[:2], self.upper[:2]
+
+    def z_extent(self) -> tuple[float, float]:
+        return float(self.lower[2]), float(self.upper[2])
+
+    def __eq__(self, other: object) -> bool:
+        return _eq(self, other)
+
+    def __hash__(self) -> int:
+        return _hash(self)
+
+
+@dataclass(frozen=True)
+class Sphere:
+    """A sphere (a tree's crown).
+
+    Attributes:
+        center: (x, y, z) [m].
+        radius: [m], > 0.
+        opaque: whether it blocks the view.
+    """
+
+    center: np.ndarray
+    radius: float
+    opaque: bool = True
+    kind: str = field(default="sphere", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center", _vec(self.center, 3, "Sphere.center"))
+        if not float(self.radius) > 0:
+            raise ValueError(f"Sphere.radius must be > 0, got {self.radius}")
+        object.__setattr__(self, "radius", float(self.radius))
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        p = as_points(points)
+        return np.linalg.norm(p - self.center, axis=1) - self.radius
+
+    def xy_extent(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.center[:2] - self.radius, self.center[:2] + self.radius
+
+    def z_extent(self) -> tuple[float, float]:
+        return float(self.center[2] - self.radius), float(self.center[2] + self.radius)
+
+    def __eq__(self, other: object) -> bool:
+        return _eq(self, other)
+
+    def __hash__(self) -> int:
+        return _hash(self)
+
+
+@dataclass(frozen=True)
+class Cylinder:
+    """A vertical capped cylinder (a danger zone, or a round tower if opaque).
+
+    Attributes:
+        center_xy: (x, y) of the axis [m].
+        radius: [m], > 0.
+        z_min, z_max: bottom and top [m], z_min < z_max.
+        opaque: whether it blocks the view; a danger zone does not (default False).
+    """
+
+    center_xy: np.ndarray
+    radius: float
+    z_min: float
+    z_max: float
+    opaque: bool = False
+    kind: str = field(default="cylinder", init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "center_xy", _vec(self.center_xy, 2, "Cylinder.center_xy"))
+        if not float(self.radius) > 0:
+            raise ValueError(f"Cylinder.radius must be > 0, got {self.radius}")
+        if not float(self.z_min) < float(self.z_max):
+            raise ValueError(f"Cylinder needs z_min < z_max, got {self.z_min}, {self.z_max}")
+        object.__setattr__(self, "radius", float(self.radius))
+        object.__setattr__(self, "z_min", float(self.z_min))
+        object.__setattr__(self, "z_max", float(self.z_max))
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        p = as_points(points)
+        radial = np.linalg.norm(p[:, :2] - self.center_xy, axis=1) - self.radius
+        zc = (self.z_min + self.z_max) / 2
+        vertical = np.abs(p[:, 2] - zc) - (self.z_max - self.z_min) / 2
+        d = np.stack([radial, vertical], axis=1)
+        return np.linalg.norm(np.maximum(d, 0.0), axis=1) + np.minimum(d.max(axis=1), 0.0)
+
+    def xy_extent(self) -> tuple[np.ndarray, np.ndarray]:
+        return self.center_xy - self.radius, self.center_xy + self.radius
+
+    def z_extent(self) -> tuple[float, float]:
+        return self.z_min, self.z_max
+
+    def __eq__(self, other: object) -> bool:
+        return _eq(self, other)
+
+    def __hash__(self) -> int:
+        return _hash(self)
+
+
+Obstacle = Box | Sphere | Cylinder
+
+
+def _key(obj) -> tuple:
+    out = []
+    for name in obj.__dataclass_fields__:
+        v = getattr(obj, name)
+        out.append(tuple(np.asarray(v).ravel().tolist()) if isinstance(v, np.ndarray) else v)
+    return tuple(out)
+
+
+def _eq(a, b) -> bool:
+    return type(a) is type(b) and _key(a) == _key(b)
+
+
+def _hash(obj) -> int:
+    return hash((type(obj).__name__, _key(obj)))

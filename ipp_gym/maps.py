@@ -1,0 +1,388 @@
+"""Belief maps over the ground field: a Gaussian process and an occupancy grid.
+
+Thesis 3.2, 4.2 and 4.3. Both maps share one small protocol (:class:`BeliefMap`): fuse a
+:class:`~ipp_gym.sensors.Measurement`, predict the effect of :class:`~ipp_gym.sensors.Shot`
+s without readings (for planning), report the mean, the per-cell uncertainty and its total,
+and copy themselves. Neither knows about worlds, trajectories or Gymnasium.
+
+Gaussian process (:class:`GaussianProcessMap`)
+    Prior: constant mean over the cell centres with a Matérn 3/2 covariance (3.1), distances
+    in cell units (the thesis's code: log-hyperparameters [1.3, 0.3], i.e. length e^1.3 ≈ 3.7
+    cells and signal variance (e^0.3)² ≈ 1.82). Cells under opaque obstacles hold no
+    targets: the prior is conditioned on a reading of ``obstacle_prior`` there with a tiny
+    noise variance (GP regression 3.2), which lowers both the mean and the variance inside
+    buildings and, through the correlations, the mean next to them (Fig. 3.2).
+
+    Update: the Kalman filter 4.2–4.3 through the observed indices U only — never the dense
+    H or K. With S = P_UU + R = L Lᵀ (Cholesky) and X = P_{:,U} L⁻ᵀ:
+
+        μ⁺ = μ + X L⁻¹ (z − μ_U),        P⁺ = P − X Xᵀ.
+
+    The rank-m downdate is a BLAS ``dsyrk`` on the upper triangle, which is the copy of P
+    kept valid (the lower triangle is stale after an update; :attr:`covariance` mirrors it
+    on request). Every call in this hot path goes to SciPy's BLAS/LAPACK (one library, see
+    docs/architecture.md).
+
+    Information gain of predicted shots without the posterior (5.2):
+    tr(P) − tr(P⁺) = tr(S⁻¹ (P²)_UU) over the unique observed cells U, repeated looks of a
+    cell merged into one with noise 1/Σ(1/r_i) (exact for the covariance: their
+    information adds). P² is computed once per map state and cached.
+
+Occupancy grid (:class:`OccupancyGridMap`)
+    Independent Bernoulli cells in log-odds (3.4, 3.5), updated by l ← l + logit(P(t | z, h))
+    (4.4) with the classifier's inverse model. As in the thesis's released code the prior
+    term of 4.4 is not subtracted: the inverse model is relative to an uninformed 0.5 while
+    the map starts at ``prior`` (0.1; 0.02 under buildings) — subtracting logit(0.1) would
+    make a "no target" reading raise the belief. Log-odds are clamped to ±``clamp``.
+    Entropy (3.6, with the sign that makes it positive) is in nats. The predicted update
+    takes each cell's most probable reading (z = 1 where p > 0.5) as 5.4 describes.
+"""
+
+from __future__ import annotations
+
+from typing import Iterable, Protocol, Sequence, runtime_checkable
+
+import numpy as np
+from scipy.linalg import blas, lapack
+
+from ipp_gym.grid import Grid
+from ipp_gym.sensors import GaussianNoise, InverseSensorModel, Measurement, Shot
+
+__all__ = [
+    "BeliefMap",
+    "GaussianProcessMap",
+    "OccupancyGridMap",
+    "matern32",
+    "merge_shots",
+    "entropy",
+]
+
+
+@runtime_checkable
+class BeliefMap(Protocol):
+    """What the rest of the code may call on a map."""
+
+    grid: Grid
+
+    @property
+    def mean(self) -> np.ndarray: ...  # (n,) estimate of target occupancy
+
+    @property
+    def uncertainty(self) -> np.ndarray: ...  # (n,) variance (GP) or entropy (OG)
+
+    def total_uncertainty(self) -> float: ...
+
+    def update(self, measurement: Measurement) -> None: ...
+
+    def predicted(self, shots: Sequence[Shot]) -> "BeliefMap": ...
+
+    def gain(self, shots: Sequence[Shot]) -> float: ...
+
+    def copy(self) -> "BeliefMap": ...
+
+
+def matern32(d: np.ndarray, length: float, signal_var: float) -> np.ndarray:
+    """Matérn 3/2 kernel (3.1): σ²(1 + √3 d/l) exp(−√3 d/l)."""
+    s = np.sqrt(3.0) * np.asarray(d, dtype=float) / length
+    return signal_var * (1.0 + s) * np.exp(-s)
+
+
+def entropy(p: np.ndarray) -> np.ndarray:
+    """Bernoulli entropy in nats, 0 at p ∈ {0, 1}."""
+    p = np.clip(np.asarray(p, dtype=float), 1e-300, 1.0)
+    q = np.clip(1.0 - p, 1e-300, 1.0)
+    return -(p * np.log(p) + q * np.log(q))
+
+
+def merge_shots(shots: Iterable[Shot], noise: GaussianNoise) -> tuple[np.ndarray, np.ndarray]:
+    """Unique cells of ``shots`` and the merged noise variance of each: 1/Σ(1/σ²(h_i))."""
+    cells = []
+    info = []
+    for s in shots:
+        if len(s.cells):
+            cells.append(np.asarray(s.cells, dtype=np.intp))
+            info.append(np.full(len(s.cells), 1.0 / noise.variance(s.height)))
+    if not cells:
+        return np.empty(0, dtype=np.intp), np.empty(0)
+    c = np.concatenate(cells)
+    w = np.concatenate(info)
+    uniq, inv = np.unique(c, return_inverse=True)
+    tot = np.zeros(len(uniq))
+    np.add.at(tot, inv, w)
+    return uniq, 1.0 / tot
+
+
+def _cholesky_lower(s: np.ndarray, what: str) -> np.ndarray:
+    c, info = lapack.dpotrf(s, lower=1, clean=1, overwrite_a=0)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"{what} is not positive definite (LAPACK dpotrf info={info})")
+    return c
+
+
+_PRIOR_CACHE: dict = {}
+
+
+def _matern_prior(grid: Grid, length: float, signal_var: float) -> np.ndarray:
+    key = (grid, length, signal_var)
+    hit = _PRIOR_CACHE.get(key)
+    if hit is None:
+        d = grid.distance_matrix_cells()
+        hit = np.asfortranarray(matern32(d, length, signal_var))
+        hit.setflags(write=False)
+        if len(_PRIOR_CACHE) > 8:
+            _PRIOR_CACHE.clear()
+        _PRIOR_CACHE[key] = hit
+    return hit
+
+
+class GaussianProcessMap:
+    """A GP belief over the field with Kalman updates (see the module docstring).
+
+    Args:
+        grid: the field.
+        noise: the measurement variance model σ²(h).
+        prior_mean: constant prior mean (0.1 in the thesis).
+        log_length_cells: log of the Matérn length scale in cell units.
+        log_sigma: log of the signal standard deviation.
+        obstacle_mask: optional bool (n,): cells under buildings.
+        obstacle_prior: the belief there.
+        obstacle_noise_var: variance of the pseudo-reading that pins it.
+    """
+
+    def __init__(
+        self,
+        grid: Grid,
+        noise: GaussianNoise,
+        prior_mean: float = 0.1,
+        log_length_cells: float = 1.3,
+        log_sigma: float = 0.3,
+        obstacle_mask: np.ndarray | None = None,
+        obstacle_prior: float = 0.02,
+        obstacle_noise_var: float = 1e-4,
+    ) -> None:
+        self.grid = grid
+        self.noise = noise
+        self.length_cells = float(np.exp(log_length_cells))
+        self.signal_var = float(np.exp(2 * log_sigma))
+        self._mean = np.full(grid.n, float(prior_mean))
+        self._cov = np.array(_matern_prior(grid, self.length_cells, self.signal_var), order="F", copy=True)
+        self._p2: np.ndarray | None = None
+        self._rows = np.arange(grid.n)[:, None]
+        if obstacle_mask is not None and np.any(obstacle_mask):
+            idx = np.flatnonzero(obstacle_mask)
+            self._kalman(idx, np.full(idx.size, float(obstacle_prior)), np.full(idx.size, float(obstacle_noise_var)))
+
+    # ------------------------------------------------------------------ state
+    @property
+    def mean(self) -> np.ndarray:
+        return self._mean
+
+    @property
+    def variance(self) -> np.ndarray:
+        return np.diag(self._cov).copy()
+
+    @property
+    def uncertainty(self) -> np.ndarray:
+        return self.variance
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """The full symmetric covariance (a new array)."""
+        up = np.triu(self._cov)
+        return up + np.triu(self._cov, 1).T
+
+    def trace(self) -> float:
+        return float(np.trace(self._cov))
+
+    def total_uncertainty(self) -> float:
+        return self.trace()
+
+    def mean_image(self) -> np.ndarray:
+        return self.grid.to_image(self._mean)
+
+    def uncertainty_image(self) -> np.ndarray:
+        return self.grid.to_image(self.variance)
+
+    def copy(self) -> "GaussianProcessMap":
+        out = object.__new__(GaussianProcessMap)
+        out.__dict__.update(self.__dict__)
+        out._mean = self._mean.copy()
+        out._cov = self._cov.copy(order="F")
+        out._p2 = self._p2  # read-only, shared until either map changes
+        return out
+
+    # ------------------------------------------------------------------ updates
+    def _cols(self, idx: np.ndarray) -> np.ndarray:
+        """Full symmetric columns P[:, idx] from the valid upper triangle (F-ordered)."""
+        a = self._cov[:, idx]
+        low = self._rows > idx[None, :]
+        if low.any():
+            b = self._cov[idx, :].T
+            a[low] = b[low]
+        return np.asfortranarray(a)
+
+    def _kalman(self, idx: np.ndarray, z: np.ndarray | None, r: np.ndarray) -> None:
+        idx = np.asarray(idx, dtype=np.intp)
+        if idx.size == 0:
+            return
+        pu = self._cols(idx)
+        s = pu[idx, :] + np.diag(r)
+        chol = _cholesky_lower(s, "innovation covariance S")
+        x = blas.dtrsm(1.0, chol, pu, side=1, lower=1, trans_a=1, overwrite_b=1)  # X = P_U L^-T
+        if z is not None:
+            v = np.asarray(z, dtype=float) - self._mean[idx]
+            y, info = lapack.dtrtrs(chol, v, lower=1)
+            self._mean = self._mean + blas.dgemv(1.0, x, y)
+        self._cov = blas.dsyrk(-1.0, x, beta=1.0, c=self._cov, trans=0, lower=0, overwrite_c=1)
+        self._p2 = None
+
+    def update(self, measurement: Measurement) -> None:
+        """Fuse one look (4.2, 4.3) with the noise σ²(h) of its height."""
+        idx = np.asarray(measurement.cells, dtype=np.intp)
+        r = np.full(idx.size, self.noise.variance(measurement.height))
+        self._kalman(idx, measurement.values, r)
+
+    def update_many(self, measurements: Sequence[Measurement]) -> None:
+        for m in measurements:
+            self.update(m)
+
+    def predicted(self, shots: Sequence[Shot]) -> "GaussianProcessMap":
+        """A copy after the shots' covariance update, mean unchanged (5.4)."""
+        out = self.copy()
+        idx, r = merge_shots(shots, self.noise)
+        out._kalman(idx, None, r)
+        return out
+
+    def p_squared(self) -> np.ndarray:
+        """P², computed once per map state (the planning call's one O(n³) product)."""
+        if self._p2 is None:
+            full = np.asfortranarray(self.covariance)
+            p2 = blas.dsymm(1.0, full, full, side=0, lower=0)
+            p2.setflags(write=False)
+            self._p2 = p2
+        return self._p2
+
+    def gain(self, shots: Sequence[Shot]) -> float:
+        """tr(P) − tr(P⁺) for predicted shots, without forming P⁺."""
+        idx, r = merge_shots(shots, self.noise)
+        return self.gain_merged(idx, r)
+
+    def gain_merged(self, idx: np.ndarray, r: np.ndarray) -> float:
+        """The gain of unique cells ``idx`` observed with merged noise ``r``."""
+        if idx.size == 0:
+            return 0.0
+        p2 = self.p_squared()
+        a = p2[np.ix_(idx, idx)]
+        pu = self._cols(idx)
+        s = pu[idx, :] + np.diag(r)
+        chol = _cholesky_lower(s, "innovation covariance S")
+        sol, info = lapack.dpotrs(chol, a, lower=1)
+        return float(np.trace(sol))
+
+
+class OccupancyGridMap:
+    """An occupancy grid in log-odds with the classifier's inverse model (see module doc).
+
+    Args:
+        grid: the field.
+        model: the inverse sensor model.
+        prior: prior occupancy probability (0.1 in the thesis).
+        obstacle_mask: optional bool (n,): cells under buildings.
+        obstacle_prior: their probability (0.02, as the released code).
+        clamp: log-odds are kept within ±clamp.
+    """
+
+    def __init__(
+        self,
+        grid: Grid,
+        model: InverseSensorModel,
+        prior: float = 0.1,
+        obstacle_mask: np.ndarray | None = None,
+        obstacle_prior: float = 0.02,
+        clamp: float = 6.0,
+    ) -> None:
+        if not 0 < prior < 1:
+            raise ValueError(f"OccupancyGridMap.prior must be in (0, 1), got {prior}")
+        if not clamp > 0:
+            raise ValueError(f"OccupancyGridMap.clamp must be > 0, got {clamp}")
+        self.grid = grid
+        self.model = model
+        self.clamp = float(clamp)
+        self._logodds = np.full(grid.n, _logit(prior))
+        if obstacle_mask is not None:
+            self._logodds[np.asarray(obstacle_mask, dtype=bool)] = _logit(np.clip(obstacle_prior, 1e-6, 1 - 1e-6))
+        np.clip(self._logodds, -self.clamp, self.clamp, out=self._logodds)
+
+    @property
+    def logodds(self) -> np.ndarray:
+        return self._logodds
+
+    @property
+    def mean(self) -> np.ndarray:
+        return _sigmoid(self._logodds)
+
+    @property
+    def uncertainty(self) -> np.ndarray:
+        return entropy(self.mean)
+
+    def total_uncertainty(self) -> float:
+        return float(self.uncertainty.sum())
+
+    def mean_image(self) -> np.ndarray:
+        return self.grid.to_image(self.mean)
+
+    def uncertainty_image(self) -> np.ndarray:
+        return self.grid.to_image(self.uncertainty)
+
+    def copy(self) -> "OccupancyGridMap":
+        out = object.__new__(OccupancyGridMap)
+        out.__dict__.update(self.__dict__)
+        out._logodds = self._logodds.copy()
+        return out
+
+    def _delta(self, detections: np.ndarray, height: float) -> np.ndarray:
+        p1 = float(self.model.p_target_given_detection(height))
+        p0 = float(self.model.p_target_given_miss(height))
+        return np.where(detections, _logit(p1), _logit(p0))
+
+    def _apply(self, logodds: np.ndarray, cells: np.ndarray, detections: np.ndarray, height: float) -> None:
+        np.add.at(logodds, cells, self._delta(detections, height))
+        logodds[cells] = np.clip(logodds[cells], -self.clamp, self.clamp)
+
+    def update(self, measurement: Measurement) -> None:
+        """Fuse one look: l ← clamp(l + logit P(t | z, h)) (4.4, prior term as the code)."""
+        cells = np.asarray(measurement.cells, dtype=np.intp)
+        self._apply(self._logodds, cells, np.asarray(measurement.values) > 0.5, measurement.height)
+
+    def _predict_into(self, logodds: np.ndarray, shots: Sequence[Shot]) -> None:
+        for s in shots:
+            cells = np.asarray(s.cells, dtype=np.intp)
+            if cells.size:
+                self._apply(logodds, cells, logodds[cells] > 0.0, s.height)
+
+    def predicted(self, shots: Sequence[Shot]) -> "OccupancyGridMap":
+        """A copy after each shot's most probable readings, in order (5.4)."""
+        out = self.copy()
+        self._predict_into(out._logodds, shots)
+        return out
+
+    def gain(self, shots: Sequence[Shot]) -> float:
+        """H(before) − H(after) of the predicted update (5.3), on the touched cells only."""
+        touched = [np.asarray(s.cells, dtype=np.intp) for s in shots if len(s.cells)]
+        if not touched:
+            return 0.0
+        cells = np.unique(np.concatenate(touched))
+        before = entropy(_sigmoid(self._logodds[cells])).sum()
+        work = self._logodds.copy()
+        self._predict_into(work, shots)
+        after = entropy(_sigmoid(work[cells])).sum()
+        return float(before - after)
+
+
+def _logit(p):
+    p = np.asarray(p, dtype=float)
+    return np.log(p) - np.log1p(-p)
+
+
+def _sigmoid(x):
+    return 0.5 * (1.0 + np.tanh(0.5 * np.asarray(x, dtype=float)))

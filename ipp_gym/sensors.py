@@ -1,0 +1,246 @@
+"""The downward camera, its height-dependent models and simulated measurements.
+
+Thesis 3.4 and 4.1.
+
+* :class:`Camera` — the footprint of a nadir camera with FoV angles (θx, θy): at height h
+  it covers a rectangle of 2h·tan(θx/2) × 2h·tan(θy/2) centred under the UAV (the first
+  angle spans the world x axis, the second y; the UAV holds its yaw constant, ch. 7).
+* :class:`GaussianNoise` — σ²(h) = A(1 − e^(−Bh)) (3.9): the measurement variance the GP
+  map fuses readings with.
+* :class:`InverseSensorModel` — the classifier's P(target | z, h) (3.13, 3.14; 7.1–7.2 is
+  the same form): what the occupancy map fuses.
+* Forward model for simulation. The map uses the inverse model, derived (in the thesis's
+  code) against an uninformed prior of 0.5. A simulator needs the forward rates
+  a(h) = P(z=1 | target, h) and b(h) = P(z=1 | no target, h). Bayes' rule under the 0.5
+  prior gives p1 = a / (a + b) and p0 = (1 − a) / (2 − a − b) with p1 = P(t | z=1, h),
+  p0 = P(t | z=0, h). Solving the pair:
+
+      a = p1 (1 − 2 p0) / (p1 − p0),     b = (1 − p1)(1 − 2 p0) / (p1 − p0).
+
+  Both lie in [0, 1] exactly when p1 ≥ 1/2 ≥ p0 (and p1 > p0); the scenario validator
+  rejects a classifier that leaves this range inside the flight band. At the thesis's
+  ch. 6 optimum (p1 = 0.95, p0 = 0.2) this gives a = 0.76, b = 0.04. Above h_sat the inverse
+  model is 0.5 either way: the classifier is blind there and we take a = b = 0 (it never
+  fires), which the inverse model cannot tell from any other a = b.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ipp_gym.grid import Grid
+from ipp_gym.world import World
+
+__all__ = [
+    "Camera",
+    "GaussianNoise",
+    "InverseSensorModel",
+    "Shot",
+    "Measurement",
+    "Sensor",
+]
+
+
+@dataclass(frozen=True)
+class Shot:
+    """A predicted look: which cells a picture would cover and from what height [m]."""
+
+    cells: np.ndarray
+    height: float
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """A look with its readings: ``values[i]`` is the reading of cell ``cells[i]``."""
+
+    cells: np.ndarray
+    values: np.ndarray
+    height: float
+
+    @property
+    def shot(self) -> Shot:
+        return Shot(self.cells, self.height)
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A nadir camera.
+
+    Attributes:
+        fov_deg: (θx, θy) full field-of-view angles [deg], each in (0, 180).
+    """
+
+    fov_deg: tuple[float, float] = (45.0, 60.0)
+
+    def __post_init__(self) -> None:
+        fx, fy = self.fov_deg
+        if not (0 < fx < 180 and 0 < fy < 180):
+            raise ValueError(f"Camera.fov_deg must be in (0, 180), got {self.fov_deg}")
+
+    def half_extent(self, height: float) -> tuple[float, float]:
+        """Half widths (along x, along y) of the footprint at ``height`` [m]."""
+        tx, ty = np.tan(np.deg2rad(np.asarray(self.fov_deg, dtype=float)) / 2)
+        h = max(float(height), 0.0)
+        return h * tx, h * ty
+
+    def footprint(self, pose: np.ndarray, grid: Grid, world: World | None = None,
+                  exclude: np.ndarray | None = None) -> np.ndarray:
+        """Cells seen from ``pose``: centres inside the footprint, visible, not under an obstacle.
+
+        Args:
+            pose: (x, y, z) camera position [m]; z is the height above the ground.
+            grid: the field.
+            world: obstacles that hide cells (line of sight, Alg. 1); None sees everything.
+            exclude: optional bool mask (n,) of cells never measured (under buildings).
+
+        Returns:
+            Sorted flat cell indices.
+        """
+        p = np.asarray(pose, dtype=float).reshape(3)
+        hx, hy = self.half_extent(p[2])
+        cells = grid.cells_in_rect((p[0] - hx, p[1] - hy), (p[0] + hx, p[1] + hy))
+        if exclude is not None and cells.size:
+            cells = cells[~exclude[cells]]
+        if world is not None and cells.size:
+            vis = world.line_of_sight(p, grid.centers3d[cells])
+            cells = cells[vis]
+        return cells
+
+
+@dataclass(frozen=True)
+class GaussianNoise:
+    """Height-dependent measurement variance σ²(h) = A(1 − e^(−Bh)) (thesis 3.9)."""
+
+    a: float = 1.0
+    b: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not (self.a > 0 and self.b > 0):
+            raise ValueError(f"GaussianNoise needs a > 0 and b > 0, got a={self.a}, b={self.b}")
+
+    def variance(self, height) -> np.ndarray | float:
+        h = np.maximum(np.asarray(height, dtype=float), 0.0)
+        v = self.a * (1.0 - np.exp(-self.b * h))
+        # A reading taken at h = 0 would be noise-free; keep S positive definite.
+        return np.maximum(v, 1e-9) if np.ndim(v) else float(max(v, 1e-9))
+
+
+@dataclass(frozen=True)
+class InverseSensorModel:
+    """The classifier's height-dependent inverse model (3.13, 3.14).
+
+    P(t | z=1, h) = p_max · g(h) and P(t | z=0, h) = 1 − (1 − p_min) · g(h) for h < h_sat,
+    both 0.5 above, with g(h) = exp(−½((h − h_opt)/σ)²).
+
+    Chapter 6 prints "P_min = 0.8" for its runs: that is the factor (1 − P_min) of 3.14
+    (the released code uses 1 − 0.8·g), so the ch. 6 model is ``p_min = 0.2`` here.
+    """
+
+    p_max: float = 0.95
+    p_min: float = 0.2
+    h_opt: float = 15.0
+    sigma: float = 20.0
+    h_sat: float = 25.5
+
+    def __post_init__(self) -> None:
+        for name in ("p_max", "p_min"):
+            v = getattr(self, name)
+            if not 0 <= v <= 1:
+                raise ValueError(f"InverseSensorModel.{name} must be in [0, 1], got {v}")
+        if not self.sigma > 0:
+            raise ValueError(f"InverseSensorModel.sigma must be > 0, got {self.sigma}")
+
+    def _g(self, h):
+        h = np.asarray(h, dtype=float)
+        return np.exp(-0.5 * ((h - self.h_opt) / self.sigma) ** 2)
+
+    def p_target_given_detection(self, h):
+        h = np.asarray(h, dtype=float)
+        return np.where(h < self.h_sat, self.p_max * self._g(h), 0.5)
+
+    def p_target_given_miss(self, h):
+        h = np.asarray(h, dtype=float)
+        return np.where(h < self.h_sat, 1.0 - (1.0 - self.p_min) * self._g(h), 0.5)
+
+    def forward_rates(self, h) -> tuple[np.ndarray, np.ndarray]:
+        """(a, b) = (P(z=1 | target, h), P(z=1 | no target, h)); see the module docstring.
+
+        Raises:
+            ValueError: where the inverse model admits no forward model (p1 < ½ or p0 > ½).
+        """
+        h = np.asarray(h, dtype=float)
+        p1 = self.p_target_given_detection(h)
+        p0 = self.p_target_given_miss(h)
+        blind = (h >= self.h_sat) | np.isclose(p1, p0)
+        bad = ~blind & ((p1 < 0.5) | (p0 > 0.5) | (p1 <= p0))
+        if np.any(bad):
+            hb = np.atleast_1d(h)[np.atleast_1d(bad)][0]
+            raise ValueError(
+                f"classifier model admits no forward model at h={hb:.3g} m: "
+                f"P(t|z=1)={float(np.atleast_1d(p1)[np.atleast_1d(bad)][0]):.3g} must be >= 0.5 and "
+                f"P(t|z=0)={float(np.atleast_1d(p0)[np.atleast_1d(bad)][0]):.3g} <= 0.5"
+            )
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = (1.0 - 2.0 * p0) / (p1 - p0)
+            a = np.where(blind, 0.0, p1 * scale)
+            b = np.where(blind, 0.0, (1.0 - p1) * scale)
+        return np.clip(a, 0.0, 1.0), np.clip(b, 0.0, 1.0)
+
+    def admits_forward_model(self, heights) -> tuple[bool, float | None]:
+        """Whether a forward model exists at every height; the first bad height if not."""
+        h = np.atleast_1d(np.asarray(heights, dtype=float))
+        p1 = self.p_target_given_detection(h)
+        p0 = self.p_target_given_miss(h)
+        blind = (h >= self.h_sat) | np.isclose(p1, p0)
+        bad = ~blind & ((p1 < 0.5) | (p0 > 0.5) | (p1 <= p0))
+        return (not bool(bad.any()), float(h[bad][0]) if bad.any() else None)
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """A camera with its models and the way readings are simulated.
+
+    Attributes:
+        camera: the footprint.
+        noise: σ²(h) the GP fuses readings with.
+        classifier: the inverse model the OG fuses and the detections are drawn from.
+        measurement: ``"detections"`` — binary readings z ~ Bernoulli(t·a(h) + (1−t)·b(h))
+            for a cell of truth t (what the thesis did with YOLO); ``"gaussian"`` — the
+            truth plus N(0, σ²(h)) (a continuous sensor such as the colour detector).
+        frequency_hz: shots per second.
+    """
+
+    camera: Camera = Camera()
+    noise: GaussianNoise = GaussianNoise()
+    classifier: InverseSensorModel = InverseSensorModel()
+    measurement: str = "detections"
+    frequency_hz: float = 0.15
+
+    def __post_init__(self) -> None:
+        if self.measurement not in ("detections", "gaussian"):
+            raise ValueError(f"Sensor.measurement must be 'detections' or 'gaussian', got {self.measurement!r}")
+        if not self.frequency_hz > 0:
+            raise ValueError(f"Sensor.frequency_hz must be > 0, got {self.frequency_hz}")
+
+    @property
+    def period_s(self) -> float:
+        return 1.0 / self.frequency_hz
+
+    def shot(self, pose: np.ndarray, grid: Grid, world: World | None = None,
+             exclude: np.ndarray | None = None) -> Shot:
+        p = np.asarray(pose, dtype=float).reshape(3)
+        return Shot(self.camera.footprint(p, grid, world, exclude), float(p[2]))
+
+    def measure(self, shot: Shot, truth: np.ndarray, rng: np.random.Generator) -> Measurement:
+        """Simulate the readings of ``shot`` against the ground truth (n,) in [0, 1]."""
+        t = np.asarray(truth, dtype=float)[shot.cells]
+        if self.measurement == "detections":
+            a, b = self.classifier.forward_rates(shot.height)
+            p = t * a + (1.0 - t) * b
+            values = (rng.random(t.shape) < p).astype(float)
+        else:
+            sd = np.sqrt(self.noise.variance(shot.height))
+            values = t + sd * rng.standard_normal(t.shape)
+        return Measurement(shot.cells, values, shot.height)

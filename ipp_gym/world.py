@@ -1,0 +1,334 @@
+"""The 3D world the UAV flies in: bounds, obstacles, signed distance and line of sight.
+
+Thesis 3.3 and Alg. 1. The world never knows about maps, sensors or Gymnasium.
+
+Two distance fields matter:
+
+* :meth:`World.signed_distance` — the collision field (the ESDF role): every solid
+  obstacle (danger zones included), the ground plane z = 0 and the four boundary walls.
+  A pose is clear when its value is at least the UAV radius.
+* :meth:`World.sight_distance` — only the *opaque* obstacles; the field the camera's rays
+  are sphere-traced through (danger zones are transparent, the ground is the target).
+
+Both are exact for the primitives (no voxelisation), negative inside.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from ipp_gym.geometry import Bounds, Box, Cylinder, Obstacle, Sphere, as_points
+
+__all__ = ["World", "random_boxes"]
+
+_TRACE_EPS = 1e-4  # [m] a ray closer than this to an opaque surface has hit it
+_GROUND_TOL = 1e-2  # [m] a hit this close to the ground is the ground point itself
+_MAX_TRACE_STEPS = 96
+
+
+@dataclass(frozen=True)
+class World:
+    """Bounds, obstacles and the flight band.
+
+    Attributes:
+        bounds: the field and the world's height.
+        obstacles: boxes, spheres and cylinders.
+        min_height, max_height: the flight band [m] (a limit, not an obstacle).
+        uav_radius: radius of the smallest sphere enclosing the UAV [m].
+    """
+
+    bounds: Bounds
+    obstacles: tuple[Obstacle, ...] = ()
+    min_height: float = 2.0
+    max_height: float = 26.0
+    uav_radius: float = 0.5
+    _boxes: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        if not 0 <= self.min_height < self.max_height:
+            raise ValueError(
+                f"World needs 0 <= min_height < max_height, got {self.min_height}, {self.max_height}"
+            )
+        if not self.uav_radius > 0:
+            raise ValueError(f"World.uav_radius must be > 0, got {self.uav_radius}")
+        object.__setattr__(self, "_boxes", (_pack_boxes(self.obstacles, False), _pack_boxes(self.obstacles, True)))
+
+    # ------------------------------------------------------------------ distances
+    def obstacle_distance(self, points: np.ndarray, opaque_only: bool = False) -> np.ndarray:
+        """Signed distance to the nearest obstacle (no ground, no walls); +inf if none."""
+        p = as_points(points)
+        best = np.full(len(p), np.inf)
+        boxes = self._boxes[1 if opaque_only else 0]
+        if boxes is not None:
+            c, h = boxes
+            q = np.abs(p[:, None, :] - c[None, :, :]) - h[None, :, :]
+            d = np.linalg.norm(np.maximum(q, 0.0), axis=2) + np.minimum(q.max(axis=2), 0.0)
+            best = np.minimum(best, d.min(axis=1))
+        for ob in self.obstacles:
+            if isinstance(ob, Box) or (opaque_only and not ob.opaque):
+                continue
+            best = np.minimum(best, ob.signed_distance(p))
+        return best
+
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Collision field: min over obstacles, the ground plane and the boundary walls."""
+        p = as_points(points)
+        d = np.minimum(self.obstacle_distance(p), p[:, 2])
+        return np.minimum(d, self.bounds.wall_distance(p))
+
+    def sight_distance(self, points: np.ndarray) -> np.ndarray:
+        """Distance to the nearest opaque obstacle (what blocks the camera)."""
+        return self.obstacle_distance(points, opaque_only=True)
+
+    def is_clear(self, points: np.ndarray, radius: float | None = None) -> np.ndarray:
+        """True where a UAV of ``radius`` (default: the UAV's) centred at the point is clear."""
+        r = self.uav_radius if radius is None else radius
+        return self.signed_distance(points) >= r
+
+    def in_flight_band(self, points: np.ndarray) -> np.ndarray:
+        p = as_points(points)
+        return (p[:, 2] >= self.min_height - 1e-9) & (p[:, 2] <= self.max_height + 1e-9)
+
+    # ------------------------------------------------------------------ visibility
+    def line_of_sight(self, origin: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Whether each target point is visible from ``origin`` through opaque obstacles.
+
+        Alg. 1 of the thesis, vectorised over all targets: each ray is sphere-traced on the
+        sight distance field, jumping ahead by the distance to the nearest opaque obstacle.
+        A ray that comes within ``_TRACE_EPS`` of a surface is blocked unless it is already
+        at the ground (the target itself). Rays that have not resolved after
+        ``_MAX_TRACE_STEPS`` jumps (grazing an edge) are settled by the exact segment test.
+
+        Args:
+            origin: (3,) camera position [m].
+            targets: (M, 3) points, usually ground-cell centres at z = 0.
+
+        Returns:
+            bool (M,).
+        """
+        o = np.asarray(origin, dtype=float).reshape(3)
+        g = as_points(targets)
+        m = len(g)
+        visible = np.zeros(m, dtype=bool)
+        if m == 0:
+            return visible
+        if not any(ob.opaque for ob in self.obstacles):
+            return np.ones(m, dtype=bool)
+        seg = g - o
+        length = np.linalg.norm(seg, axis=1)
+        length_safe = np.maximum(length, 1e-12)
+        direction = seg / length_safe[:, None]
+        t = np.zeros(m)
+        d0 = self.sight_distance(o[None, :])[0]
+        if d0 < _TRACE_EPS:
+            # Alg. 1, line 3: start just outside the obstacle the camera touches.
+            t[:] = self.uav_radius
+        active = np.ones(m, dtype=bool)
+        zero = length < _GROUND_TOL
+        visible[zero] = True
+        active[zero] = False
+        for _ in range(_MAX_TRACE_STEPS):
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
+                break
+            p = o + t[idx, None] * direction[idx]
+            d = self.sight_distance(p)
+            at_end = t[idx] >= length[idx] - _GROUND_TOL
+            near_ground = p[:, 2] <= _GROUND_TOL
+            hit = d < _TRACE_EPS
+            done_visible = at_end | (hit & near_ground)
+            done_blocked = hit & ~done_visible
+            visible[idx[done_visible]] = True
+            active[idx[done_visible | done_blocked]] = False
+            go = ~(done_visible | done_blocked)
+            t[idx[go]] = np.minimum(t[idx[go]] + d[go], length[idx[go]])
+        rest = np.flatnonzero(active)
+        if rest.size:
+            start = o + t[rest, None] * direction[rest]
+            end = g[rest] - direction[rest] * _GROUND_TOL
+            visible[rest] = ~self.segments_blocked(start, end)
+        return visible
+
+    def segments_blocked(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """Exact test: does each segment start→end cross an opaque obstacle?"""
+        a = as_points(starts)
+        b = as_points(ends)
+        if len(a) == 1 and len(b) > 1:
+            a = np.repeat(a, len(b), axis=0)
+        blocked = np.zeros(len(a), dtype=bool)
+        for ob in self.obstacles:
+            if ob.opaque:
+                blocked |= _segment_hits(ob, a, b)
+        return blocked
+
+    def points_visible_from(self, origin: np.ndarray, points: np.ndarray) -> np.ndarray:
+        """Whether a UAV at ``origin`` can fly straight to each point without contact.
+
+        The straight segment is swept by the UAV's sphere: sphere tracing on the collision
+        field minus the radius (the "visible from the current pose" test of Alg. 6/7).
+        """
+        o = np.asarray(origin, dtype=float).reshape(3)
+        g = as_points(points)
+        m = len(g)
+        ok = np.zeros(m, dtype=bool)
+        if m == 0:
+            return ok
+        seg = g - o
+        length = np.linalg.norm(seg, axis=1)
+        direction = seg / np.maximum(length, 1e-12)[:, None]
+        r = self.uav_radius
+        t = np.zeros(m)
+        active = self.signed_distance(g) >= r
+        active &= self.signed_distance(o[None, :])[0] >= r
+        for _ in range(4 * _MAX_TRACE_STEPS):
+            idx = np.flatnonzero(active)
+            if idx.size == 0:
+                break
+            p = o + t[idx, None] * direction[idx]
+            d = self.signed_distance(p) - r
+            reached = t[idx] >= length[idx] - 1e-9
+            hit = d < -1e-9
+            ok[idx[reached & ~hit]] = True
+            active[idx[reached | hit]] = False
+            go = ~(reached | hit)
+            step = np.maximum(d[go], 1e-3)
+            t[idx[go]] = np.minimum(t[idx[go]] + step, length[idx[go]])
+        return ok
+
+    # ------------------------------------------------------------------ the field
+    def obstacle_mask(self, cell_centers_xy: np.ndarray, height: float = 0.01) -> np.ndarray:
+        """Ground cells covered by an opaque obstacle standing on them (no targets there)."""
+        c = np.asarray(cell_centers_xy, dtype=float)
+        pts = np.concatenate([c, np.full((len(c), 1), height)], axis=1)
+        return self.sight_distance(pts) < 0
+
+    def with_obstacles(self, extra: Sequence[Obstacle]) -> "World":
+        return World(self.bounds, self.obstacles + tuple(extra), self.min_height, self.max_height, self.uav_radius)
+
+
+def _pack_boxes(obstacles, opaque_only: bool):
+    boxes = [ob for ob in obstacles if isinstance(ob, Box) and (ob.opaque or not opaque_only)]
+    if not boxes:
+        return None
+    return np.stack([b.center for b in boxes]), np.stack([b.size / 2 for b in boxes])
+
+
+def _segment_hits(ob: Obstacle, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Exact segment–primitive intersection, vectorised over segments a→b."""
+    d = b - a
+    if isinstance(ob, Box):
+        return _slab_hits(a, d, ob.lower, ob.upper)
+    if isinstance(ob, Sphere):
+        f = a - ob.center
+        qa = np.einsum("ij,ij->i", d, d)
+        qb = 2 * np.einsum("ij,ij->i", f, d)
+        qc = np.einsum("ij,ij->i", f, f) - ob.radius**2
+        return _quadratic_hits(qa, qb, qc)
+    if isinstance(ob, Cylinder):
+        # Clip to the slab z_min..z_max, then test the 2D disc on the clipped part.
+        lo = np.array([-np.inf, -np.inf, ob.z_min])
+        hi = np.array([np.inf, np.inf, ob.z_max])
+        t0, t1 = _slab_interval(a, d, lo, hi)
+        ok = t0 <= t1
+        fa = a[:, :2] - ob.center_xy
+        dd = d[:, :2]
+        qa = np.einsum("ij,ij->i", dd, dd)
+        qb = 2 * np.einsum("ij,ij->i", fa, dd)
+        qc = np.einsum("ij,ij->i", fa, fa) - ob.radius**2
+        disc = qb**2 - 4 * qa * qc
+        with np.errstate(invalid="ignore", divide="ignore"):
+            sq = np.sqrt(np.maximum(disc, 0))
+            r0 = np.where(qa > 0, (-qb - sq) / (2 * qa), np.where(qc <= 0, -np.inf, np.inf))
+            r1 = np.where(qa > 0, (-qb + sq) / (2 * qa), np.where(qc <= 0, np.inf, -np.inf))
+        r_ok = (disc >= 0) | (qa == 0)
+        lo_t = np.maximum(t0, r0)
+        hi_t = np.minimum(t1, r1)
+        return ok & r_ok & (lo_t <= hi_t)
+    raise TypeError(f"unknown obstacle type {type(ob).__name__}")
+
+
+def _slab_interval(a, d, lo, hi):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        ta = (lo - a) * inv
+        tb = (hi - a) * inv
+    tmin = np.minimum(ta, tb)
+    tmax = np.maximum(ta, tb)
+    # Axis with zero direction: inside the slab -> (-inf, inf), outside -> empty.
+    par = d == 0
+    inside = (a >= lo) & (a <= hi)
+    tmin = np.where(par, np.where(inside, -np.inf, np.inf), tmin)
+    tmax = np.where(par, np.where(inside, np.inf, -np.inf), tmax)
+    t0 = np.maximum(np.nanmax(tmin, axis=1), 0.0)
+    t1 = np.minimum(np.nanmin(tmax, axis=1), 1.0)
+    return t0, t1
+
+
+def _slab_hits(a, d, lo, hi):
+    t0, t1 = _slab_interval(a, d, lo, hi)
+    return t0 <= t1
+
+
+def _quadratic_hits(qa, qb, qc):
+    disc = qb**2 - 4 * qa * qc
+    sq = np.sqrt(np.maximum(disc, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r0 = (-qb - sq) / (2 * qa)
+        r1 = (-qb + sq) / (2 * qa)
+    return (disc >= 0) & (r1 >= 0) & (r0 <= 1)
+
+
+def random_boxes(
+    bounds: Bounds,
+    count: int,
+    footprint: tuple[float, float],
+    height: float,
+    rng: np.random.Generator,
+    keep_clear: Sequence[tuple[np.ndarray, float]] = (),
+    keep_uncovered_xy: Sequence[tuple[np.ndarray, np.ndarray]] = (),
+    max_tries: int = 10_000,
+) -> tuple[Box, ...]:
+    """Draw ``count`` boxes on the ground at random positions inside the field (thesis 6.3).
+
+    Args:
+        bounds: the field; boxes lie fully inside it.
+        count: number of boxes.
+        footprint: (sx, sy) base size [m].
+        height: box height [m].
+        rng: the generator every draw comes from.
+        keep_clear: (point, clearance) pairs: each point keeps at least that distance
+            from every box (the start pose with the UAV radius).
+        keep_uncovered_xy: (lo_xy, hi_xy) rectangles no box may overlap (the targets).
+        max_tries: rejection-sampling limit.
+
+    Raises:
+        ValueError: if the boxes cannot be placed within ``max_tries`` draws.
+    """
+    sx, sy = footprint
+    if count < 0 or sx <= 0 or sy <= 0 or height <= 0:
+        raise ValueError(f"random_boxes needs count >= 0 and positive sizes, got {count}, {footprint}, {height}")
+    if sx > bounds.x_max - bounds.x_min or sy > bounds.y_max - bounds.y_min:
+        raise ValueError(f"footprint {footprint} does not fit in the field")
+    boxes: list[Box] = []
+    tries = 0
+    while len(boxes) < count:
+        tries += 1
+        if tries > max_tries:
+            raise ValueError(
+                f"could not place {count} boxes of footprint {footprint} in {max_tries} tries; "
+                "the field is too crowded"
+            )
+        cx = rng.uniform(bounds.x_min + sx / 2, bounds.x_max - sx / 2)
+        cy = rng.uniform(bounds.y_min + sy / 2, bounds.y_max - sy / 2)
+        box = Box(center=[cx, cy, height / 2], size=[sx, sy, height])
+        if any(box.signed_distance(np.asarray(p)[None, :])[0] < r for p, r in keep_clear):
+            continue
+        lo_b, hi_b = box.xy_extent()
+        if any(np.all(lo_b < hi) and np.all(np.asarray(lo) < hi_b) for lo, hi in keep_uncovered_xy):
+            continue
+        boxes.append(box)
+    return tuple(boxes)
