@@ -1,0 +1,148 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from ipp_gym.grid import Grid
+from ipp_gym.maps import GaussianProcessMap, OccupancyGridMap, entropy, matern32, merge_shots
+from ipp_gym.sensors import GaussianNoise, InverseSensorModel, Measurement, Shot
+
+SMALL = Grid.from_extent((-3, 3), (-3, 3), 0.75)  # 8 x 8 = 64 cells
+NOISE = GaussianNoise(1.0, 0.05)
+
+
+def dense_prior(grid, obstacle_mask=None, prior_mean=0.1, obstacle_prior=0.02, obstacle_noise=1e-4):
+    k = matern32(grid.distance_matrix_cells(), np.exp(1.3), np.exp(0.6))
+    mu = np.full(grid.n, prior_mean)
+    if obstacle_mask is not None and obstacle_mask.any():
+        mu, k = dense_kalman(mu, k, np.flatnonzero(obstacle_mask), np.full(obstacle_mask.sum(), obstacle_prior),
+                             np.full(obstacle_mask.sum(), obstacle_noise))
+    return mu, k
+
+
+def dense_kalman(mu, p, idx, z, r):
+    """The textbook update 4.2-4.3 with the dense selection matrix H."""
+    h = np.zeros((len(idx), len(mu)))
+    h[np.arange(len(idx)), idx] = 1.0
+    s = h @ p @ h.T + np.diag(r)
+    k = p @ h.T @ np.linalg.inv(s)
+    return mu + k @ (z - h @ mu), p - k @ h @ p
+
+
+def test_prior_matches_matern_and_building_cells_are_low():
+    mask = np.zeros(SMALL.n, bool)
+    mask[[27, 28, 35, 36]] = True
+    m = GaussianProcessMap(SMALL, NOISE, obstacle_mask=mask)
+    mu, p = dense_prior(SMALL, mask)
+    np.testing.assert_allclose(m.covariance, p, atol=1e-10)
+    np.testing.assert_allclose(m.mean, mu, atol=1e-10)
+    assert np.all(m.mean[mask] < 0.03) and np.all(m.variance[mask] < 1e-3)
+    # next to the building the mean and variance are lowered through the correlations (Fig. 3.2)
+    assert m.mean[26] < m.mean[0] < 0.1
+    assert m.variance[26] < m.variance[0] < np.exp(0.6)
+    assert matern32(np.array([0.0]), 3.7, 1.82)[0] == pytest.approx(1.82)
+
+
+def test_kalman_update_matches_dense_textbook_formula():
+    rng = np.random.default_rng(0)
+    m = GaussianProcessMap(SMALL, NOISE)
+    mu, p = dense_prior(SMALL)
+    for _ in range(6):
+        idx = np.sort(rng.choice(SMALL.n, rng.integers(1, 20), replace=False))
+        z = (rng.random(idx.size) < 0.3).astype(float)
+        h = rng.uniform(2, 26)
+        m.update(Measurement(idx, z, h))
+        mu, p = dense_kalman(mu, p, idx, z, np.full(idx.size, NOISE.variance(h)))
+        np.testing.assert_allclose(m.covariance, p, atol=1e-10, rtol=0)
+        np.testing.assert_allclose(m.mean, mu, atol=1e-10, rtol=0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.lists(st.integers(0, SMALL.n - 1), min_size=1, max_size=30, unique=True),
+                          st.floats(0.5, 26.0)), min_size=1, max_size=12))
+def test_covariance_stays_symmetric_positive_definite(looks):
+    m = GaussianProcessMap(SMALL, NOISE, obstacle_mask=np.arange(SMALL.n) % 17 == 0)
+    for cells, h in looks:
+        m.update(Measurement(np.array(cells), np.ones(len(cells)), h))
+        p = m.covariance
+        assert np.array_equal(p, p.T)
+        assert np.linalg.eigvalsh(p).min() > 0
+        assert np.all(m.variance > 0)
+
+
+def test_trace_gain_equals_sequential_updates():
+    rng = np.random.default_rng(1)
+    grid = Grid.from_extent((-7.5, 7.5), (-7.5, 7.5), 0.75)
+    m = GaussianProcessMap(grid, NOISE)
+    m.update(Measurement(np.arange(0, 60), np.zeros(60), 8.0))
+    # overlapping shots: repeated looks of the same cells must be merged exactly
+    shots = [Shot(np.sort(rng.choice(grid.n, 40, replace=False)), float(rng.uniform(2, 26))) for _ in range(5)]
+    shots.append(Shot(shots[0].cells[:15], 3.0))
+    seq = m.copy()
+    before = seq.trace()
+    for s in shots:
+        seq.update(Measurement(s.cells, np.zeros(len(s.cells)), s.height))
+    expect = before - seq.trace()
+    assert m.gain(shots) == pytest.approx(expect, rel=1e-9)
+    assert before - m.predicted(shots).trace() == pytest.approx(expect, rel=1e-9)
+    np.testing.assert_allclose(m.predicted(shots).covariance, seq.covariance, atol=1e-10)
+    # predicted updates leave the mean alone and never touch the original
+    assert np.array_equal(m.predicted(shots).mean, m.mean)
+    assert m.trace() == pytest.approx(before)
+
+
+def test_merge_shots_adds_information():
+    idx, r = merge_shots([Shot(np.array([1, 2]), 10.0), Shot(np.array([2, 3]), 20.0)], NOISE)
+    assert idx.tolist() == [1, 2, 3]
+    r10, r20 = NOISE.variance(10.0), NOISE.variance(20.0)
+    np.testing.assert_allclose(r, [r10, 1 / (1 / r10 + 1 / r20), r20])
+
+
+def test_copy_is_independent():
+    m = GaussianProcessMap(SMALL, NOISE)
+    c = m.copy()
+    c.update(Measurement(np.array([0, 1]), np.array([1.0, 1.0]), 5.0))
+    assert m.mean[0] == pytest.approx(0.1) and c.mean[0] > 0.1
+    assert m.variance[0] > c.variance[0]
+
+
+def test_occupancy_update_and_probabilities_in_unit_interval():
+    model = InverseSensorModel()
+    og = OccupancyGridMap(SMALL, model, prior=0.1, clamp=6.0)
+    assert np.allclose(og.mean, 0.1)
+    og.update(Measurement(np.array([0, 1]), np.array([1.0, 0.0]), 15.0))
+    l0 = np.log(0.1 / 0.9)
+    assert og.logodds[0] == pytest.approx(l0 + np.log(0.95 / 0.05))
+    assert og.logodds[1] == pytest.approx(l0 + np.log(0.2 / 0.8))  # "no target" lowers the belief
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        cells = rng.choice(SMALL.n, 10, replace=False)
+        og.update(Measurement(cells, (rng.random(10) < 0.5).astype(float), rng.uniform(0, 30)))
+        p = og.mean
+        assert np.all((p >= 0) & (p <= 1))
+        assert np.all(np.abs(og.logodds) <= 6.0 + 1e-12)
+    # beyond h_sat a reading changes nothing
+    before = og.logodds.copy()
+    og.update(Measurement(np.arange(5), np.ones(5), 26.0))
+    assert np.array_equal(before, og.logodds)
+
+
+def test_occupancy_predicted_uses_most_probable_reading_and_gain_is_entropy_drop():
+    model = InverseSensorModel()
+    og = OccupancyGridMap(SMALL, model, prior=0.1)
+    og.update(Measurement(np.array([5]), np.array([1.0]), 15.0))
+    og.update(Measurement(np.array([5]), np.array([1.0]), 15.0))  # p(5) > 0.5 now
+    assert og.mean[5] > 0.5
+    shots = [Shot(np.array([4, 5, 6]), 12.0), Shot(np.array([5, 6]), 18.0)]
+    pred = og.predicted(shots)
+    assert pred.mean[5] > og.mean[5]           # predicted detection
+    assert pred.mean[4] < og.mean[4]           # predicted miss
+    gain = og.gain(shots)
+    assert gain == pytest.approx(og.total_uncertainty() - pred.total_uncertainty(), rel=1e-12)
+    assert entropy(np.array([0.5]))[0] == pytest.approx(np.log(2))
+
+
+def test_obstacle_prior_in_og():
+    mask = np.zeros(SMALL.n, bool)
+    mask[3] = True
+    og = OccupancyGridMap(SMALL, InverseSensorModel(), prior=0.1, obstacle_mask=mask, obstacle_prior=0.02)
+    assert og.mean[3] == pytest.approx(0.02) and og.mean[2] == pytest.approx(0.1)

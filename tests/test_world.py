@@ -1,0 +1,124 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from ipp_gym.geometry import Bounds, Box, Cylinder, Sphere
+from ipp_gym.grid import Grid
+from ipp_gym.world import World, random_boxes
+
+B = Bounds(-15, 15, -15, 15, 26)
+
+
+def test_box_distance_hand_values():
+    box = Box(center=[0, 0, 13], size=[10, 4, 26])  # the building of Fig. 3.1
+    pts = np.array([
+        [0, 0, 13],      # centre: 2 m from the nearest face (y = ±2)
+        [8, 0, 13],      # 3 m outside the x face
+        [8, 6, 13],      # outside a vertical edge: hypot(3, 4) = 5
+        [8, 6, 30],      # outside a corner: sqrt(9 + 16 + 16)
+        [0, 1.5, 25],    # inside, 0.5 from the y face
+        [5, 2, 26],      # on the corner
+    ], dtype=float)
+    expect = [-2.0, 3.0, 5.0, np.sqrt(41), -0.5, 0.0]
+    np.testing.assert_allclose(box.signed_distance(pts), expect, atol=1e-12)
+
+
+def test_sphere_and_cylinder_distance_hand_values():
+    s = Sphere(center=[1, 2, 5], radius=2)
+    np.testing.assert_allclose(s.signed_distance([[1, 2, 5], [1, 2, 10], [4, 6, 5]]), [-2, 3, 3], atol=1e-12)
+    c = Cylinder(center_xy=[0, 0], radius=3, z_min=0, z_max=10)
+    pts = [[0, 0, 5], [5, 0, 5], [0, 0, 12], [6, 8, 14], [2, 0, 9.5]]
+    np.testing.assert_allclose(c.signed_distance(pts), [-3, 2, 2, np.hypot(7, 4), -0.5], atol=1e-12)
+
+
+def test_world_field_includes_ground_and_walls():
+    w = World(B, (Box([0, 0, 13], [10, 4, 26]),))
+    d = w.signed_distance([[-10, 0, 13], [-10, 0, 0.4], [-14.7, 0, 13], [-16, 0, 13], [0, 0, 13]])
+    np.testing.assert_allclose(d, [min(5, 13, 5), 0.4, 0.3, -1.0, -2.0], atol=1e-12)
+    assert w.is_clear([[-10, 0, 13]]).all()
+    assert not w.is_clear([[-10, 0, 0.3]]).any()
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.floats(-20, 20), min_size=3, max_size=3), st.floats(0.5, 6), st.floats(0.5, 6), st.floats(0.5, 6))
+def test_box_distance_is_lipschitz_and_zero_on_surface(p, sx, sy, sz):
+    box = Box([0, 0, 0], [sx, sy, sz])
+    p = np.array(p)
+    rng = np.random.default_rng(0)
+    q = p + rng.normal(size=(20, 3))
+    dp = box.signed_distance(p[None])[0]
+    dq = box.signed_distance(q)
+    assert np.all(np.abs(dq - dp) <= np.linalg.norm(q - p, axis=1) + 1e-9)
+    # Projecting a point to the surface along x gives distance 0.
+    assert abs(box.signed_distance([[sx / 2, 0, 0]])[0]) < 1e-12
+
+
+def test_line_of_sight_tall_building_blocks_low_one_does_not():
+    tall = World(B, (Box([0, 0, 13], [4, 4, 26]),))
+    low = World(B, (Box([0, 0, 2], [4, 4, 4]),))
+    pose = np.array([-8.0, 0.0, 10.0])
+    behind = np.array([[12.0, 0.0, 0.0], [12.0, 1.0, 0.0]])
+    shadow = np.array([[3.0, 0.0, 0.0]])  # right behind the low building: in its shadow
+    beside = np.array([[-8.0, 5.0, 0.0]])
+    assert not tall.line_of_sight(pose, behind).any()
+    assert tall.line_of_sight(pose, beside).all()
+    # Over a 4 m building from 10 m up: the ray to (12, 0, 0) is 5 m high above its far edge x = 2,
+    # the ray to (3, 0, 0) only 0.9 m.
+    assert low.line_of_sight(pose, behind).all()
+    assert not low.line_of_sight(pose, shadow).any()
+    assert low.segments_blocked(np.repeat(pose[None], 2, 0), behind).sum() == 0
+
+
+def test_line_of_sight_agrees_with_exact_segment_test_on_random_worlds():
+    rng = np.random.default_rng(3)
+    grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)
+    agree = total = 0
+    for trial in range(6):
+        boxes = random_boxes(B, 10, (4, 4), rng.choice([13.0, 26.0]), rng, keep_clear=[(np.array([-10, 0, 13]), 1.0)])
+        trees = tuple(Sphere([rng.uniform(-12, 12), rng.uniform(-12, 12), rng.uniform(3, 8)], rng.uniform(1, 2.5)) for _ in range(3))
+        w = World(B, boxes + trees)
+        pose = np.array([rng.uniform(-14, 14), rng.uniform(-14, 14), rng.uniform(14, 26)])
+        if w.sight_distance(pose[None])[0] <= 0:
+            continue
+        pts = grid.centers3d
+        los = w.line_of_sight(pose, pts)
+        exact = ~w.segments_blocked(np.repeat(pose[None], len(pts), 0), pts + np.array([0, 0, 1e-6]))
+        under = w.obstacle_mask(grid.centers)
+        keep = ~under
+        agree += int(np.sum(los[keep] == exact[keep]))
+        total += int(keep.sum())
+    assert total > 0
+    assert agree / total > 0.998
+
+
+def test_danger_zone_is_solid_but_transparent():
+    zone = Cylinder([0, 0], 4, 0, 26, opaque=False)
+    w = World(B, (zone,))
+    assert w.signed_distance([[0, 0, 10]])[0] < 0
+    assert w.line_of_sight([-8, 0, 10], [[5, 0, 0], [0, 0, 0]]).all()
+    assert not w.obstacle_mask(np.array([[0.0, 0.0]])).any()
+
+
+def test_points_visible_from_respects_radius():
+    w = World(B, (Box([0, 0, 13], [4, 4, 26]),), uav_radius=0.5)
+    ok = w.points_visible_from([-8, 0, 10], [[8, 0, 10], [-8, 8, 10], [-8, 0, 20]])
+    assert ok.tolist() == [False, True, True]
+    # Parallel to the y = 2 face: 0.4 m of clearance is too little for a 0.5 m radius, 0.6 m is enough.
+    assert not w.points_visible_from([-8, 2.4, 10], [[8, 2.4, 10]])[0]
+    assert w.points_visible_from([-8, 2.6, 10], [[8, 2.6, 10]])[0]
+    # Endpoints inside the flight volume but too close to the wall are refused.
+    assert not w.points_visible_from([-8, 8, 10], [[-14.8, 8, 10]])[0]
+
+
+def test_random_boxes_seeded_and_keep_start_clear():
+    start = np.array([-10.0, 0.0, 13.0])
+    a = random_boxes(B, 15, (4, 4), 26, np.random.default_rng(5), keep_clear=[(start, 0.5)])
+    b = random_boxes(B, 15, (4, 4), 26, np.random.default_rng(5), keep_clear=[(start, 0.5)])
+    assert a == b and len(a) == 15
+    w = World(B, a)
+    assert w.signed_distance(start[None])[0] >= 0.5
+    for box in a:
+        lo, hi = box.xy_extent()
+        assert lo[0] >= -15 and lo[1] >= -15 and hi[0] <= 15 and hi[1] <= 15
+    with pytest.raises(ValueError, match="too crowded"):
+        random_boxes(B, 500, (10, 10), 26, np.random.default_rng(0), keep_clear=[(start, 0.5)], max_tries=200)
