@@ -263,21 +263,32 @@ class GaussianProcessMap:
         return self._p2
 
     def gain(self, shots: Sequence[Shot]) -> float:
-        """tr(P) − tr(P⁺) for predicted shots, without forming P⁺."""
+        """tr(P) − tr(P⁺) for predicted shots, without forming P⁺ (see :meth:`gain_merged`)."""
         idx, r = merge_shots(shots, self.noise)
         return self.gain_merged(idx, r)
 
     def gain_merged(self, idx: np.ndarray, r: np.ndarray) -> float:
-        """The gain of unique cells ``idx`` observed with merged noise ``r``."""
+        """The gain of sorted unique cells ``idx`` observed with merged noise ``r``.
+
+        tr(S⁻¹ A) with S = P_UU + diag(r) and A = (P²)_UU, both symmetric, is the sum of
+        their elementwise product: one Cholesky factorisation and inverse of S (LAPACK
+        potrf/potri, about m³ flops) and no n-sized work at all.
+        """
+        idx = np.asarray(idx, dtype=np.intp)
         if idx.size == 0:
             return 0.0
         p2 = self.p_squared()
-        a = p2[np.ix_(idx, idx)]
-        pu = self._cols(idx)
-        s = pu[idx, :] + np.diag(r)
+        sub = self._cov[np.ix_(idx, idx)]  # idx sorted: its upper triangle is valid
+        s = np.triu(sub)
+        s += np.triu(sub, 1).T
+        s[np.diag_indices_from(s)] += r
         chol = _cholesky_lower(s, "innovation covariance S")
-        sol, info = lapack.dpotrs(chol, a, lower=1)
-        return float(np.trace(sol))
+        inv, info = lapack.dpotri(chol, lower=1)  # lower triangle of S⁻¹
+        if info != 0:
+            raise np.linalg.LinAlgError(f"S could not be inverted (LAPACK dpotri info={info})")
+        a = p2[np.ix_(idx, idx)]
+        low = np.tril(inv)
+        return float(2.0 * np.einsum("ij,ij->", low, a) - np.dot(np.diag(low), np.diag(a)))
 
 
 class OccupancyGridMap:

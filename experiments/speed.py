@@ -1,0 +1,194 @@
+"""The project's speed benchmark: ``python -m experiments.speed [--json PATH] [--only NAME ...]``.
+
+Every figure is a ratio or a rate measured side by side in one run, so a noisy machine
+shifts both sides alike. Nothing here is asserted by the tests; the issues' targets are
+checked by reading this table. BLAS is pinned to one thread (the harness runs one BLAS
+thread per worker process), so the figures are "on one core".
+
+Keys written with ``--json`` (a flat object) are part of the interface:
+
+* ``gp_update_ms_m{50,150,400}``, ``gp_dense_update_ms_m{...}``, ``gp_update_speedup_m{...}``
+  — one GP Kalman update through the observed indices against the dense textbook form
+  P⁺ = P − K H P with K = P Hᵀ S⁻¹ and a dense H, on the 40 × 40 thesis grid.
+* ``candidate_gain_ms_9shot_m150``, ``candidate_sequential_ms_9shot_m150``,
+  ``candidate_gain_speedup_9shot_m150``, ``candidate_unique_cells_9shot_m150``,
+  ``p_squared_ms`` — the trace-only gain of a 9-shot candidate (150 cells a shot,
+  footprints 4 cells apart along a random path, as a candidate's shots are) against
+  copying the map and updating it shot by shot; P² is computed once per planning call and
+  reported on its own. The ``_disjoint`` keys repeat it with the 9 footprints scattered at
+  random (little overlap: the merged problem is largest there).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import sys
+import time
+from typing import Callable
+
+import numpy as np
+
+BENCHMARKS: dict[str, Callable[[], dict]] = {}
+
+
+def benchmark(name: str):
+    def deco(fn):
+        BENCHMARKS[name] = fn
+        return fn
+
+    return deco
+
+
+def _best_ms(fn: Callable[[], object], repeats: int = 5, setup: Callable[[], object] | None = None) -> float:
+    """Median wall time [ms] of ``fn(setup())`` over ``repeats`` runs (setup untimed)."""
+    times = []
+    for _ in range(repeats):
+        arg = setup() if setup else None
+        t0 = time.perf_counter()
+        fn(arg) if setup else fn()
+        times.append(time.perf_counter() - t0)
+    return 1e3 * float(np.median(times))
+
+
+def _thesis_gp():
+    from ipp_gym.grid import Grid
+    from ipp_gym.maps import GaussianProcessMap
+    from ipp_gym.sensors import GaussianNoise
+
+    grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)
+    return grid, GaussianProcessMap(grid, GaussianNoise(1.0, 0.05), prior_mean=0.1)
+
+
+def _block(grid, rng, m: int) -> np.ndarray:
+    """m cells forming a compact rectangle at a random place (a camera footprint's shape)."""
+    w = int(np.ceil(np.sqrt(m * 1.5)))
+    h = int(np.ceil(m / w))
+    x0 = rng.integers(0, grid.nx - w + 1)
+    y0 = rng.integers(0, grid.ny - h + 1)
+    iy, ix = np.mgrid[y0 : y0 + h, x0 : x0 + w]
+    return np.sort((iy * grid.nx + ix).ravel()[:m])
+
+
+def _dense_update(mu, p, idx, z, r):
+    n = len(mu)
+    h = np.zeros((len(idx), n))
+    h[np.arange(len(idx)), idx] = 1.0
+    s = h @ p @ h.T + np.diag(r)
+    k = p @ h.T @ np.linalg.inv(s)
+    return mu + k @ (z - h @ mu), p - k @ h @ p
+
+
+@benchmark("gp")
+def bench_gp() -> dict:
+    from ipp_gym.sensors import Measurement, Shot
+
+    rng = np.random.default_rng(0)
+    grid, base = _thesis_gp()
+    # a realistic state: a few looks already fused
+    for _ in range(5):
+        c = _block(grid, rng, 200)
+        base.update(Measurement(c, (rng.random(len(c)) < 0.1).astype(float), 10.0))
+    out: dict = {}
+    full = base.covariance
+    for m in (50, 150, 400):
+        idx = _block(grid, rng, m)
+        z = (rng.random(m) < 0.2).astype(float)
+        meas = Measurement(idx, z, 12.0)
+        r = np.full(m, base.noise.variance(12.0))
+        fast = _best_ms(lambda mp: mp.update(meas), repeats=7, setup=base.copy)
+        dense = _best_ms(lambda: _dense_update(base.mean, full, idx, z, r), repeats=3)
+        out[f"gp_update_ms_m{m}"] = fast
+        out[f"gp_dense_update_ms_m{m}"] = dense
+        out[f"gp_update_speedup_m{m}"] = dense / fast
+
+    t0 = time.perf_counter()
+    base.p_squared()
+    out["p_squared_ms"] = 1e3 * (time.perf_counter() - t0)
+
+    def sequential(shots):
+        mp = base.copy()
+        for s in shots:
+            mp.update(Measurement(s.cells, np.zeros(len(s.cells)), s.height))
+        return base.trace() - mp.trace()
+
+    # A candidate's shots lie along its path, so consecutive footprints overlap; the
+    # "disjoint" variant scatters them at random, the worst case for the merged form.
+    for label, shots in (("", _path_shots(grid, rng)), ("_disjoint", [Shot(_block(grid, rng, 150), float(h)) for h in np.linspace(6, 22, 9)])):
+        fast = _best_ms(lambda: base.gain(shots), repeats=9)
+        seq = _best_ms(lambda: sequential(shots), repeats=3)
+        out[f"candidate_gain_ms_9shot_m150{label}"] = fast
+        out[f"candidate_sequential_ms_9shot_m150{label}"] = seq
+        out[f"candidate_gain_speedup_9shot_m150{label}"] = seq / fast
+        out[f"candidate_unique_cells_9shot_m150{label}"] = int(len(np.unique(np.concatenate([s.cells for s in shots]))))
+    return out
+
+
+def _path_shots(grid, rng, n_shots: int = 9, m: int = 150, step_cells: int = 4):
+    """9 footprints of m cells whose centres walk a random path, ``step_cells`` apart."""
+    from ipp_gym.sensors import Shot
+
+    w = int(np.ceil(np.sqrt(m * 1.5)))
+    h = int(np.ceil(m / w))
+    x, y = grid.nx // 2 - w // 2, grid.ny // 2 - h // 2
+    heading = rng.uniform(0, 2 * np.pi)
+    shots = []
+    for k in range(n_shots):
+        iy, ix = np.mgrid[y : y + h, x : x + w]
+        shots.append(Shot(np.sort((iy * grid.nx + ix).ravel()[:m]), float(8 + k)))
+        heading += rng.normal(0, 0.6)
+        nx_, ny_ = x + step_cells * np.cos(heading), y + step_cells * np.sin(heading)
+        if not (0 <= nx_ <= grid.nx - w and 0 <= ny_ <= grid.ny - h):
+            heading += np.pi
+            nx_, ny_ = x + step_cells * np.cos(heading), y + step_cells * np.sin(heading)
+        x = int(np.clip(round(nx_), 0, grid.nx - w))
+        y = int(np.clip(round(ny_), 0, grid.ny - h))
+    return shots
+
+
+TARGETS = {
+    "gp_update_speedup_m150": (">=", 10.0),
+    "candidate_gain_speedup_9shot_m150": (">=", 5.0),
+}
+
+
+def _format(figures: dict) -> str:
+    lines = [f"{'figure':44s} {'value':>12s}  target"]
+    lines.append("-" * 70)
+    for k, v in figures.items():
+        tgt = ""
+        if k in TARGETS:
+            op, t = TARGETS[k]
+            ok = v >= t if op == ">=" else v <= t
+            tgt = f"{op} {t:g}  {'ok' if ok else 'MISSED'}"
+        val = f"{v:12.3f}" if isinstance(v, float) else f"{v!s:>12s}"
+        lines.append(f"{k:44s} {val}  {tgt}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m experiments.speed", description=__doc__.splitlines()[0])
+    parser.add_argument("--json", metavar="PATH", help="write the figures as a flat JSON object")
+    parser.add_argument("--only", nargs="*", choices=sorted(BENCHMARKS), help="run only these groups")
+    parser.add_argument("--threads", type=int, default=1, help="BLAS threads (default 1: one core)")
+    args = parser.parse_args(argv)
+
+    from threadpoolctl import threadpool_limits
+
+    figures: dict = {}
+    with threadpool_limits(limits=args.threads):
+        for name in args.only or list(BENCHMARKS):
+            figures.update(BENCHMARKS[name]())
+    print(f"ipp-gym speed benchmark — python {platform.python_version()}, numpy {np.__version__}, "
+          f"BLAS threads {args.threads}")
+    print(_format(figures))
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(figures, fh, indent=2, sort_keys=True)
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
