@@ -1,0 +1,400 @@
+"""Tests of ipp_gym.config: the scenario files, round trips, and bad configs via the CLI."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from pydantic import ValidationError
+
+from ipp_gym import geometry
+from ipp_gym.config import (
+    CONFIG_KINDS,
+    ConfigError,
+    ScenarioConfig,
+    configs_root,
+    dump_yaml,
+    list_scenarios,
+    load_scenario,
+    validate_file,
+    with_overrides,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO_DIR = REPO / "configs" / "scenarios"
+SCENARIO_FILES = sorted(SCENARIO_DIR.glob("*.yaml"))
+EXPECTED = {
+    "one_building", "two_buildings", "scattered_people", "people_one_side",
+    "people_one_side_og", "random_small_5", "random_small_15", "random_tall_5",
+    "random_tall_15", "reactor", "lab", "green_blobs",
+}
+
+# ---------------------------------------------------------------- the shipped scenarios
+
+
+def test_all_expected_scenarios_exist():
+    assert EXPECTED <= set(list_scenarios())
+    assert configs_root() == REPO / "configs"
+
+
+@pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.stem)
+def test_scenario_file_loads_and_validates(path):
+    assert validate_file(path) == []
+    cfg = load_scenario(path.stem)
+    assert cfg.name == path.stem
+    assert cfg == load_scenario(path)
+    assert cfg.nx * cfg.field.resolution_m == pytest.approx(cfg.field.x_m[1] - cfg.field.x_m[0])
+
+
+@pytest.mark.parametrize("path", SCENARIO_FILES, ids=lambda p: p.stem)
+def test_round_trip_dump_load_equal(path, tmp_path):
+    cfg = load_scenario(path)
+    text = dump_yaml(cfg)
+    out = tmp_path / f"{cfg.name}.yaml"  # tmp folder name tells no kind: dump must carry it
+    out.write_text(text)
+    assert validate_file(out) == []
+    again = load_scenario(out)
+    assert again == cfg
+    assert dump_yaml(again) == text
+    assert ScenarioConfig.model_validate(yaml.safe_load(text)) == cfg
+
+
+def test_defaults_are_the_thesis_values():
+    cfg = ScenarioConfig(name="x")
+    assert (cfg.nx, cfg.ny) == (40, 40)
+    assert cfg.field.x_m == (-15, 15) and cfg.field.resolution_m == 0.75
+    fl = cfg.flight
+    assert (fl.min_height_m, fl.max_height_m, fl.world_height_m) == (2, 26, 26)
+    assert fl.start_m == (-10, 0, 13)
+    assert (fl.speed_mps, fl.accel_mps2, fl.control_points) == (5, 3, 3)
+    assert cfg.sensor.fov_deg == (45, 60) and cfg.sensor.frequency_hz == 0.15
+    assert (cfg.sensor.noise.a, cfg.sensor.noise.b) == (1.0, 0.05)
+    c = cfg.sensor.classifier
+    assert (c.p_max, c.p_min, c.h_opt_m, c.sigma_m, c.h_sat_m) == (0.95, 0.2, 15, 20, 25.5)
+    assert cfg.map.prior_mean == 0.1 and cfg.map.obstacle_prior == 0.02
+    assert cfg.objective.xi_value == 0.0
+    assert with_overrides(cfg, {"objective": {"acquisition": "pi"}}).objective.xi_value == -0.1
+
+
+def test_classifier_inverse_and_forward_rates():
+    c = ScenarioConfig(name="x").sensor.classifier
+    p1, p0 = c.inverse(15.0)
+    assert (float(p1), float(p0)) == pytest.approx((0.95, 0.2))  # ch. 6: 1 - 0.8 at h_opt
+    a, b = c.forward_rates(15.0)
+    assert (float(a), float(b)) == pytest.approx((0.76, 0.04))  # design.md
+    h = np.linspace(2, 25, 50)
+    p1, p0 = c.inverse(h)
+    a, b = c.forward_rates(h)
+    np.testing.assert_allclose(a / (a + b), p1)
+    np.testing.assert_allclose((1 - a) / (2 - a - b), p0)
+    assert c.inverse(30.0) == (0.5, 0.5)
+
+
+def test_scenario_specifics():
+    main = load_scenario("people_one_side")
+    assert (main.objective.type, main.objective.acquisition) == ("acquisition", "ucb")
+    assert len(main.targets) == 7 and all(t.xy_extent_m()[0][0] > 0 for t in main.targets)
+    assert main.flight.budget_s == 150
+    og = load_scenario("people_one_side_og")
+    assert (og.map.type, og.objective.type) == ("og", "entropy")
+    assert og.targets == main.targets and og.obstacles == main.obstacles
+    for name, count, height in [("random_small_5", 5, 13), ("random_small_15", 15, 13),
+                                ("random_tall_5", 5, 26), ("random_tall_15", 15, 26)]:
+        s = load_scenario(name)
+        assert (s.random_obstacles.count, s.random_obstacles.height_m) == (count, height)
+        assert s.random_obstacles.footprint_m == (4, 4) and s.flight.budget_s == 300
+        assert s.random_targets.count == 7 and s.objective.type == "variance"
+    lab = load_scenario("lab")
+    assert (lab.nx, lab.ny) == (17, 17)
+    assert lab.sensor.classifier.p_min == pytest.approx(0.3)
+    assert (lab.map.type, lab.objective.type) == ("og", "entropy")
+    d = lab.obstacles[0].to_geometry().signed_distance(np.array([lab.flight.start_m]))
+    assert d[0] >= lab.flight.uav_radius_m
+    # Raising h_sat above 1.21 m exposes heights where 1 - 0.7 g(h) >= 0.5.
+    with pytest.raises(ConfigError, match=r"sensor\.classifier: admits no forward model"):
+        with_overrides(lab, {"sensor": {"classifier": {"h_sat_m": 1.5}}})
+    reactor = load_scenario("reactor")
+    cyl = [o for o in reactor.obstacles if o.type == "cylinder"]
+    assert any(o.opaque for o in cyl) and any(not o.opaque for o in cyl)
+    blobs = load_scenario("green_blobs")
+    assert blobs.sensor.measurement == "gaussian" and not blobs.obstacles
+    assert (blobs.sensor.noise.a, blobs.sensor.noise.b) == (0.05, 0.2)
+    assert load_scenario("two_buildings").flight.budget_s == 130
+    assert load_scenario("scattered_people").flight.budget_s == 130
+
+
+def test_to_geometry():
+    cfg = ScenarioConfig.model_validate({"name": "g", "obstacles": [
+        {"type": "box", "center_m": [5, 5, 13], "size_m": [4, 4, 26]},
+        {"type": "sphere", "center_m": [-5, 5, 6], "radius_m": 2},
+        {"type": "cylinder", "center_m": [8, -8], "radius_m": 4, "height_m": 20},
+    ]})
+    box, sphere, cyl = cfg.obstacle_geometries()
+    assert isinstance(box, geometry.Box) and box.opaque
+    assert isinstance(sphere, geometry.Sphere) and sphere.radius == 2
+    assert isinstance(cyl, geometry.Cylinder) and not cyl.opaque
+    assert (cyl.z_min, cyl.z_max) == (0.0, 20.0)
+    assert box.signed_distance(np.array([[5.0, 5.0, 13.0]]))[0] == pytest.approx(-2.0)
+    assert cfg.bounds().z_max == 26
+
+
+def test_frozen_and_hashable():
+    cfg = load_scenario("people_one_side")
+    with pytest.raises(ValidationError):
+        cfg.flight.budget_s = 10  # type: ignore[misc]
+    assert hash(cfg) == hash(load_scenario("people_one_side"))
+
+
+def test_with_overrides_merges_and_validates():
+    cfg = load_scenario("people_one_side")
+    new = with_overrides(cfg, {"flight": {"budget_s": 250}, "objective.penalty": "logistic"})
+    assert new.flight.budget_s == 250 and new.objective.penalty == "logistic"
+    assert new.flight.start_m == cfg.flight.start_m  # nested dicts merge
+    assert new.objective.type == "acquisition"
+    assert cfg.flight.budget_s == 150  # the original is untouched
+    one = with_overrides(cfg, {"targets": [{"center_m": [3, 3]}]})
+    assert len(one.targets) == 1  # lists replace
+    with pytest.raises(ConfigError) as info:
+        with_overrides(cfg, {"flight": {"budget_s": -1, "budgt_s": 3}})
+    text = "\n".join(info.value.errors)
+    assert "flight.budget_s: must be > 0 (got -1)" in text
+    assert "flight.budgt_s: unknown key" in text
+
+
+def test_unknown_scenario_name_lists_available():
+    with pytest.raises(ConfigError) as info:
+        load_scenario("no_such_world")
+    assert isinstance(info.value, ValueError)
+    assert "no_such_world" in str(info.value) and "people_one_side" in str(info.value)
+
+
+def test_configs_root_from_env(tmp_path, monkeypatch):
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "tiny.yaml").write_text("name: tiny\n")
+    monkeypatch.setenv("IPP_GYM_CONFIGS", str(tmp_path))
+    assert list_scenarios() == ["tiny"]
+    assert load_scenario("tiny").name == "tiny"
+
+
+def test_load_scenario_error_names_file(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("kind: scenario\nname: b\nflight: {budget_s: 0}\n")
+    with pytest.raises(ConfigError) as info:
+        load_scenario(bad)
+    assert str(bad) in str(info.value)
+    assert info.value.errors == ["flight.budget_s: must be > 0 (got 0)"]
+
+
+def test_truth_file_resolves_next_to_the_yaml(tmp_path, monkeypatch):
+    folder = tmp_path / "scenarios"
+    folder.mkdir()
+    np.save(folder / "truth.npy", np.zeros((40, 40)))
+    path = folder / "t.yaml"
+    path.write_text("name: t\ntruth_file: truth.npy\n")
+    monkeypatch.chdir(tmp_path)  # not the YAML's folder
+    cfg = load_scenario(path)
+    assert cfg.truth_file == (folder / "truth.npy").resolve()
+    assert cfg.load_truth().shape == (cfg.ny, cfg.nx)
+    assert load_scenario(_write(tmp_path / "out.yaml", dump_yaml(cfg))) == cfg
+
+
+def test_registry():
+    assert CONFIG_KINDS["scenario"] is ScenarioConfig
+
+
+# ---------------------------------------------------------------- bad files, via the CLI
+
+# The required cases, each run as its own ``python -m ipp_gym.cli validate`` process.
+# name -> (file body after a "kind: scenario / name: ..." header, substrings the output must hold)
+CLI = {
+    "typo_key": ("flight: {budget: 100}",
+                 ["flight.budget: unknown key", "budget_s"]),
+    "inverted_heights": ("flight: {min_height_m: 20, max_height_m: 10, start_m: [-10, 0, 15]}",
+                         ["flight.min_height_m: must be < max_height_m"]),
+    "negative_height": ("flight: {min_height_m: -1}",
+                        ["flight.min_height_m: must be >= 0 (got -1)"]),
+    "start_inside_obstacle": (
+        "obstacles: [{type: box, center_m: [-10, 0, 13], size_m: [4, 4, 26]}]",
+        ["flight.start_m:", "inside obstacles.0"]),
+    "start_outside_bounds": ("flight: {start_m: [-20, 0, 13]}",
+                             ["flight.start_m:", "outside the field"]),
+    "obstacle_outside_bounds": (
+        "obstacles: [{type: box, center_m: [0, 0, 13], size_m: [4, 4, 26]},\n"
+        "            {type: cylinder, center_m: [14, 0], radius_m: 3, height_m: 26}]",
+        ["obstacles.1: cylinder extends outside the field"]),
+    "zero_resolution": ("field: {resolution_m: 0}",
+                        ["field.resolution_m: must be > 0 (got 0)"]),
+    "negative_resolution": ("field: {resolution_m: -0.75}",
+                            ["field.resolution_m: must be > 0 (got -0.75)"]),
+    "probability_above_one": ("sensor: {classifier: {p_max: 1.2}}",
+                              ["sensor.classifier.p_max: must be <= 1 (got 1.2)"]),
+    "budget_zero": ("flight: {budget_s: 0}", ["flight.budget_s: must be > 0 (got 0)"]),
+    "missing_truth_file": ("truth_file: nowhere/truth.npy",
+                           ["truth_file: file not found", "nowhere"]),
+    "malformed_yaml": ("flight: {budget_s: 150\nsensor: [", ["YAML parse error", "line"]),
+    "no_forward_model": (  # p_max g(2 m) = 0.6 * 0.81 < 0.5
+        "sensor: {classifier: {p_max: 0.6}}",
+        ["sensor.classifier: admits no forward model at h = 2 m", "P(t|z=1,h)"]),
+}
+# More cases, through the same CLI entry point called in-process (fast).
+MORE = {
+    "typo_top_level_key": ("obstacle: []", ["obstacle: unknown key", "obstacles"]),
+    "start_too_close_to_obstacle": (  # sphere surface 0.3 m from the start, uav_radius_m 0.5
+        "obstacles: [{type: sphere, center_m: [-10, 2.3, 13], radius_m: 2}]",
+        ["flight.start_m:", "within uav_radius_m of obstacles.0"]),
+    "start_above_band": ("flight: {start_m: [-10, 0, 30]}",
+                         ["flight.start_m:", "outside the flight band"]),
+    "ceiling_below_max_height": ("flight: {ceiling_m: 20}",
+                                 ["flight.ceiling_m: must be >= max_height_m"]),
+    "obstacle_above_ceiling": (
+        "obstacles: [{type: box, center_m: [5, 5, 15], size_m: [4, 4, 30]}]",
+        ["obstacles.0:", "above the ceiling"]),
+    "obstacle_below_ground": (
+        "obstacles: [{type: box, center_m: [5, 5, 0], size_m: [4, 4, 20]}]",
+        ["obstacles.0:", "below the ground"]),
+    "obstacle_negative_size": (
+        "obstacles: [{type: box, center_m: [0, 0, 13], size_m: [4, 4, 26]},\n"
+        "            {type: box, center_m: [5, 5, 13], size_m: [4, -4, 26]}]",
+        ["obstacles.1.size_m.1: must be > 0 (got -4)"]),
+    "obstacle_unknown_type": ("obstacles: [{type: cone, center_m: [0, 0, 1]}]",
+                              ["obstacles.0:", "cone"]),
+    "resolution_not_dividing": ("field: {resolution_m: 0.7}",
+                                ["field.x_m:", "not a whole multiple of resolution_m"]),
+    "inverted_field": ("field: {x_m: [15, -15]}", ["field.x_m:", "min < max"]),
+    "probability_below_zero": ("map: {prior_mean: -0.1}",
+                               ["map.prior_mean: must be >= 0 (got -0.1)"]),
+    "og_prior_zero": ("map: {type: og, obstacle_prior: 0}", ["map.obstacle_prior:"]),
+    "budget_negative": ("flight: {budget_s: -5}", ["flight.budget_s: must be > 0 (got -5)"]),
+    "truth_file_wrong_extension": ("truth_file: truth.txt", ["truth_file:", ".npy or .csv"]),
+    "duplicate_key": ("flight: {budget_s: 150}\nflight: {budget_s: 100}",
+                      ["YAML parse error", "duplicate key 'flight'"]),
+    "no_forward_model_p_min": (  # 1 - 0.5 g(h) > 0.5 everywhere
+        "sensor: {classifier: {p_min: 0.5}}",
+        ["sensor.classifier: admits no forward model", "P(t|z=0,h)"]),
+    "classifier_saturated_in_band": ("sensor: {classifier: {h_sat_m: 1.5}}",
+                                     ["sensor.classifier: h_sat_m 1.5 m"]),
+    "target_outside": ("targets: [{center_m: [14.5, 0]}]",
+                       ["targets.0: target extends outside the field"]),
+    "random_obstacles_too_tall": ("random_obstacles: {count: 5, height_m: 30}",
+                                  ["random_obstacles.height_m: must be <= the ceiling"]),
+    "random_targets_region": ("random_targets: {count: 3, region_x_m: [0, 20]}",
+                              ["random_targets.region_x_m:"]),
+    "fov_out_of_range": ("sensor: {fov_deg: [45, 180]}",
+                         ["sensor.fov_deg.1: must be < 180 (got 180)"]),
+    "bad_literal": ("map: {type: octree}", ["map.type: must be one of"]),
+    "truth_and_targets": ("truth_file: truth.npy\ntargets: [{center_m: [0, 5]}]",
+                          ["truth_file: give either truth_file or targets"]),
+}
+# Files whose whole text is given (no header added).
+RAW = {
+    "top_level_list": ("- 1\n- 2\n", ["top level must be a mapping"]),
+    "empty_file": ("", ["empty"]),
+    "missing_name": ("kind: scenario\ndescription: no name\n",
+                     ["name: required field is missing"]),
+    "unknown_kind": ("kind: planner\nname: x\n", ["kind: unknown config kind 'planner'"]),
+    "kind_not_told": ("name: x\n", ["cannot tell the config kind"]),
+}
+VALID = "kind: scenario\nname: fine\nflight: {budget_s: 99}\n"
+
+
+def _write(path: Path, text: str) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(text)
+    return path
+
+
+def _case_file(folder: Path, name: str, body: str) -> Path:
+    return _write(folder / f"{name}.yaml", f"kind: scenario\nname: {name}\n{body}\n")
+
+
+@pytest.fixture(scope="module")
+def cli_results(tmp_path_factory):
+    """Run ``python -m ipp_gym.cli validate`` on each required case, all at once."""
+    root = tmp_path_factory.mktemp("cli")
+    files = {name: _case_file(root, name, body) for name, (body, _) in CLI.items()}
+    files["valid"] = _write(root / "valid.yaml", VALID)
+    procs = {
+        name: subprocess.Popen([sys.executable, "-m", "ipp_gym.cli", "validate", str(p)],
+                               cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True)
+        for name, p in files.items()
+    }
+    results = {}
+    for name, proc in procs.items():
+        out, err = proc.communicate(timeout=60)
+        results[name] = (proc.returncode, out, err)
+    return results
+
+
+def _run_main(path: Path, capsys) -> tuple[int, str, str]:
+    from ipp_gym.cli import main
+
+    code = main(["validate", str(path)])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _check_bad(result, needles):
+    code, out, err = result
+    assert code == 2, (out, err)
+    assert "Traceback" not in out + err
+    assert "invalid" in out
+    for needle in needles:
+        assert needle in out, f"{needle!r} not in:\n{out}"
+
+
+@pytest.mark.parametrize("name", list(CLI))
+def test_cli_process_rejects_bad_config(cli_results, name):
+    _check_bad(cli_results[name], CLI[name][1])
+
+
+def test_cli_process_accepts_valid_config(cli_results):
+    code, out, err = cli_results["valid"]
+    assert code == 0, (out, err)
+    assert out.strip().endswith("valid.yaml: ok")
+
+
+@pytest.mark.parametrize("name", list(MORE))
+def test_cli_rejects_more_bad_configs(name, tmp_path, capsys):
+    np.save(tmp_path / "truth.npy", np.full((40, 40), 0.1))
+    _check_bad(_run_main(_case_file(tmp_path, name, MORE[name][0]), capsys), MORE[name][1])
+
+
+@pytest.mark.parametrize("name", list(RAW))
+def test_cli_rejects_bad_files(name, tmp_path, capsys):
+    _check_bad(_run_main(_write(tmp_path / f"{name}.yaml", RAW[name][0]), capsys), RAW[name][1])
+
+
+def test_cli_rejects_missing_file(tmp_path, capsys):
+    _check_bad(_run_main(tmp_path / "does_not_exist.yaml", capsys), ["file not found"])
+
+
+def test_cli_rejects_wrong_truth_shape(tmp_path, capsys):
+    np.savetxt(tmp_path / "bad.csv", np.zeros((3, 4)), delimiter=",")
+    path = _write(tmp_path / "s.yaml", "kind: scenario\nname: s\ntruth_file: bad.csv\n")
+    _check_bad(_run_main(path, capsys), ["truth_file: grid shape (3, 4)", "(40, 40)"])
+
+
+def test_cli_accepts_kind_from_folder_and_truth_file(tmp_path, capsys):
+    plain = _write(tmp_path / "scenarios" / "plain.yaml", "name: plain\n")
+    assert _run_main(plain, capsys)[0] == 0
+    np.save(tmp_path / "truth.npy", np.full((40, 40), 0.1))
+    with_truth = _write(tmp_path / "t.yaml", "kind: scenario\nname: t\ntruth_file: truth.npy\n")
+    assert _run_main(with_truth, capsys)[0] == 0
+
+
+def test_every_error_is_printed(tmp_path):
+    path = _write(tmp_path / "many.yaml", textwrap.dedent("""\
+        kind: scenario
+        name: many
+        flight: {budget_s: -1, speed_mps: 0, control_points: 1}
+        sensor: {frequency_hz: -2}
+        """))
+    errors = validate_file(path)
+    assert sorted(e.split(":")[0] for e in errors) == [
+        "flight.budget_s", "flight.control_points", "flight.speed_mps", "sensor.frequency_hz"]
