@@ -39,7 +39,7 @@ from pydantic import (
 )
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
-from ipp_gym import geometry
+from ipp_gym import geometry, sensors
 
 __all__ = [
     "CONFIG_KINDS",
@@ -392,8 +392,8 @@ class NoiseModel(_Model):
     a: PositiveFloat = 1.0
     b: PositiveFloat = 0.05
 
-    def variance(self, height_m: float | np.ndarray) -> float | np.ndarray:
-        return self.a * (1.0 - np.exp(-self.b * np.asarray(height_m, dtype=float)))
+    def to_model(self) -> sensors.GaussianNoise:
+        return sensors.GaussianNoise(self.a, self.b)
 
 
 class ClassifierModel(_Model):
@@ -418,33 +418,9 @@ class ClassifierModel(_Model):
     sigma_m: PositiveFloat = Field(20.0, description="width of the performance curve")
     h_sat_m: PositiveFloat = Field(25.5, description="saturation height: no information above")
 
-    def gain(self, height_m: float | np.ndarray) -> np.ndarray:
-        h = np.asarray(height_m, dtype=float)
-        return np.exp(-0.5 * ((h - self.h_opt_m) / self.sigma_m) ** 2)
-
-    def inverse(self, height_m: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(P(target | z=1, h), P(target | z=0, h)) at the given heights."""
-        h = np.asarray(height_m, dtype=float)
-        g = self.gain(h)
-        sat = h >= self.h_sat_m
-        p1 = np.where(sat, 0.5, self.p_max * g)
-        p0 = np.where(sat, 0.5, 1.0 - (1.0 - self.p_min) * g)
-        return p1, p0
-
-    def forward_rates(self, height_m: float | np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Forward rates (P(z=1 | target, h), P(z=1 | no target, h)) that agree with the
-        inverse model under an uninformed 0.5 prior: with p1, p0 the inverse values,
-        a / (a + b) = p1 and (1 - a) / (2 - a - b) = p0, which solve to
-        a = p1 (1 - 2 p0) / (p1 - p0), b = (1 - p1) (1 - 2 p0) / (p1 - p0).
-        They lie in [0, 1] exactly where p1 > 0.5 > p0; where both are 0.5 the sensor is
-        uninformative and a = b = 0.5 is returned.
-        """
-        p1, p0 = self.inverse(height_m)
-        informative = (p1 > 0.5) & (p0 < 0.5)
-        denom = np.where(informative, p1 - p0, 1.0)
-        a = np.where(informative, p1 * (1 - 2 * p0) / denom, 0.5)
-        b = np.where(informative, (1 - p1) * (1 - 2 * p0) / denom, 0.5)
-        return a, b
+    def to_model(self) -> sensors.InverseSensorModel:
+        """The inverse model (and its forward rates) as the sensors module computes it."""
+        return sensors.InverseSensorModel(self.p_max, self.p_min, self.h_opt_m, self.sigma_m, self.h_sat_m)
 
 
 class SensorConfig(_Model):
@@ -731,7 +707,9 @@ def _forward_model_problem(c: ClassifierModel, h_lo: float, h_hi: float) -> str 
     heights = np.linspace(h_lo, top, _N_CHECK_HEIGHTS)
     if top == c.h_sat_m:
         heights[-1] = np.nextafter(c.h_sat_m, -np.inf)
-    p1, p0 = c.inverse(heights)
+    model = c.to_model()
+    p1 = model.p_target_given_detection(heights)
+    p0 = model.p_target_given_miss(heights)
     bad = ~((p1 > 0.5) & (p0 < 0.5))
     if not bad.any():
         return None

@@ -81,18 +81,12 @@ def test_defaults_are_the_thesis_values():
     assert with_overrides(cfg, {"objective": {"acquisition": "pi"}}).objective.xi_value == -0.1
 
 
-def test_classifier_inverse_and_forward_rates():
-    c = ScenarioConfig(name="x").sensor.classifier
-    p1, p0 = c.inverse(15.0)
-    assert (float(p1), float(p0)) == pytest.approx((0.95, 0.2))  # ch. 6: 1 - 0.8 at h_opt
+def test_classifier_config_maps_onto_the_sensor_model():
+    c = ScenarioConfig(name="x").sensor.classifier.to_model()
+    assert float(c.p_target_given_detection(15.0)) == pytest.approx(0.95)
+    assert float(c.p_target_given_miss(15.0)) == pytest.approx(0.2)  # ch. 6: 1 - 0.8 at h_opt
     a, b = c.forward_rates(15.0)
     assert (float(a), float(b)) == pytest.approx((0.76, 0.04))  # design.md
-    h = np.linspace(2, 25, 50)
-    p1, p0 = c.inverse(h)
-    a, b = c.forward_rates(h)
-    np.testing.assert_allclose(a / (a + b), p1)
-    np.testing.assert_allclose((1 - a) / (2 - a - b), p0)
-    assert c.inverse(30.0) == (0.5, 0.5)
 
 
 def test_scenario_specifics():

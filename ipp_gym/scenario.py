@@ -1,0 +1,196 @@
+"""Scenario → problem instance: the one place a config becomes world, field, sensor and map.
+
+A :class:`~ipp_gym.config.ScenarioConfig` is data; :func:`build` turns it, with a seed,
+into an :class:`Instance`: the :class:`~ipp_gym.world.World`, the :class:`~ipp_gym.grid.Grid`,
+the ground truth and its targets, the :class:`~ipp_gym.sensors.Sensor`, and a factory for
+a fresh belief map. Random obstacles and random targets are drawn from the generator
+passed in, so the same seed gives the same instance in any process.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ipp_gym.config import ScenarioConfig, load_scenario
+from ipp_gym.geometry import Box
+from ipp_gym.grid import Grid
+from ipp_gym.maps import BeliefMap, GaussianProcessMap, OccupancyGridMap
+from ipp_gym.metrics import map_metrics
+from ipp_gym.sensors import Camera, Sensor
+from ipp_gym.world import World, random_boxes
+
+__all__ = ["Instance", "build", "make_sensor", "rect_cells"]
+
+
+@dataclass
+class Instance:
+    """Everything one episode needs, built from a scenario and a seed.
+
+    Attributes:
+        config: the scenario it came from.
+        world: bounds, obstacles (fixed and drawn), flight band, UAV radius.
+        grid: the field's cells.
+        truth: (n,) ground truth in [0, 1] (1 where a target is).
+        target_cells: flat cell indices of each target.
+        obstacle_mask: (n,) cells under opaque obstacles (never measured, low prior).
+        sensor: camera, noise and classifier models.
+        start: (3,) start position [m].
+        budget_s: flight-time budget [s].
+    """
+
+    config: ScenarioConfig
+    world: World
+    grid: Grid
+    truth: np.ndarray
+    target_cells: list[np.ndarray]
+    obstacle_mask: np.ndarray
+    sensor: Sensor
+    start: np.ndarray
+    budget_s: float
+    seed: int | None = None
+    _belief_template: BeliefMap | None = field(default=None, repr=False)
+
+    def new_belief(self) -> BeliefMap:
+        """A fresh prior belief map of the scenario's type (built once, then copied)."""
+        if self._belief_template is None:
+            self._belief_template = _make_belief(self.config, self.grid, self.sensor, self.obstacle_mask)
+        return self._belief_template.copy()
+
+    def metrics(self, belief: BeliefMap) -> dict:
+        return map_metrics(belief, self.truth, self.target_cells, self.config.metrics.found_threshold)
+
+
+def make_sensor(cfg: ScenarioConfig) -> Sensor:
+    s = cfg.sensor
+    return Sensor(
+        camera=Camera(tuple(float(a) for a in s.fov_deg)),
+        noise=s.noise.to_model(),
+        classifier=s.classifier.to_model(),
+        measurement=s.measurement,
+        frequency_hz=s.frequency_hz,
+    )
+
+
+def rect_cells(grid: Grid, lo_xy, hi_xy) -> np.ndarray:
+    """Cells whose centres lie in the half-open rectangle [lo, hi): a w × h m target covers
+    exactly (w/res) × (h/res) cells wherever it sits on the cell lattice."""
+    c = grid.centers
+    eps = 1e-9
+    inside = (
+        (c[:, 0] >= lo_xy[0] - eps) & (c[:, 0] < hi_xy[0] - eps)
+        & (c[:, 1] >= lo_xy[1] - eps) & (c[:, 1] < hi_xy[1] - eps)
+    )
+    return np.flatnonzero(inside)
+
+
+def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None = None) -> Instance:
+    """Build an instance of ``scenario`` (a config or a scenario name / YAML path).
+
+    Args:
+        scenario: the scenario.
+        seed: an int, a generator, or None (fresh entropy). Only random obstacles and
+            random targets draw from it.
+    """
+    cfg = load_scenario(scenario) if isinstance(scenario, str) else scenario
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    fl = cfg.flight
+    grid = Grid.from_extent(cfg.field.x_m, cfg.field.y_m, cfg.field.resolution_m)
+    bounds = cfg.bounds()
+    start = np.asarray(fl.start_m, dtype=float)
+    obstacles = list(cfg.obstacle_geometries())
+
+    fixed_targets = [(np.asarray(t.center_m) - np.asarray(t.size_m) / 2,
+                      np.asarray(t.center_m) + np.asarray(t.size_m) / 2) for t in cfg.targets]
+    ro = cfg.random_obstacles
+    if ro is not None and ro.count > 0:
+        boxes = random_boxes(
+            bounds, ro.count, tuple(ro.footprint_m), ro.height_m, rng,
+            keep_clear=[(start, fl.uav_radius_m + 0.5)],
+            keep_uncovered_xy=fixed_targets,
+        )
+        if not ro.opaque:
+            boxes = tuple(Box(b.center, b.size, opaque=False) for b in boxes)
+        obstacles.extend(boxes)
+    world = World(bounds, tuple(obstacles), fl.min_height_m, fl.max_height_m, fl.uav_radius_m)
+    obstacle_mask = world.obstacle_mask(grid.centers)
+
+    truth = np.zeros(grid.n)
+    target_cells: list[np.ndarray] = []
+    if cfg.truth_file is not None:
+        image = cfg.load_truth()
+        truth = grid.to_flat(np.asarray(image, dtype=float)).copy()
+        target_cells = _components(grid, truth >= 0.5)
+    else:
+        rects = list(fixed_targets)
+        rt = cfg.random_targets
+        if rt is not None and rt.count > 0:
+            rects.extend(_random_rects(cfg, grid, obstacle_mask, rng))
+        for lo, hi in rects:
+            cells = rect_cells(grid, lo, hi)
+            cells = cells[~obstacle_mask[cells]]
+            if cells.size:
+                truth[cells] = 1.0
+                target_cells.append(cells)
+    return Instance(
+        config=cfg,
+        world=world,
+        grid=grid,
+        truth=truth,
+        target_cells=target_cells,
+        obstacle_mask=obstacle_mask,
+        sensor=make_sensor(cfg),
+        start=start,
+        budget_s=float(fl.budget_s),
+        seed=seed if isinstance(seed, int) else None,
+    )
+
+
+def _random_rects(cfg: ScenarioConfig, grid: Grid, obstacle_mask: np.ndarray, rng: np.random.Generator):
+    rt = cfg.random_targets
+    rx = rt.region_x_m or cfg.field.x_m
+    ry = rt.region_y_m or cfg.field.y_m
+    lo_size = np.asarray(rt.size_m, dtype=float)
+    hi_size = np.asarray(rt.max_size_m or rt.size_m, dtype=float)
+    res = grid.resolution
+    out = []
+    tries = 0
+    while len(out) < rt.count:
+        tries += 1
+        if tries > 10_000:
+            raise ValueError(f"scenario {cfg.name!r}: could not place {rt.count} random targets clear of obstacles")
+        size = lo_size + rng.random(2) * (hi_size - lo_size)
+        size = np.maximum(np.round(size / res), 1) * res  # whole cells
+        cx = rng.uniform(rx[0] + size[0] / 2, rx[1] - size[0] / 2)
+        cy = rng.uniform(ry[0] + size[1] / 2, ry[1] - size[1] / 2)
+        lo = np.array([cx, cy]) - size / 2
+        # snap to the cell lattice so a target covers whole cells
+        lo = np.array([grid.x_min, grid.y_min]) + np.round((lo - [grid.x_min, grid.y_min]) / res) * res
+        hi = lo + size
+        cells = rect_cells(grid, lo, hi)
+        if cells.size == 0 or obstacle_mask[cells].any():
+            continue
+        out.append((lo, hi))
+    return out
+
+
+def _components(grid: Grid, mask: np.ndarray) -> list[np.ndarray]:
+    from scipy import ndimage
+
+    labels, count = ndimage.label(grid.to_image(mask))
+    flat = labels.ravel()
+    return [np.flatnonzero(flat == k) for k in range(1, count + 1)]
+
+
+def _make_belief(cfg: ScenarioConfig, grid: Grid, sensor: Sensor, obstacle_mask: np.ndarray) -> BeliefMap:
+    m = cfg.map
+    if m.type == "gp":
+        return GaussianProcessMap(
+            grid, sensor.noise, prior_mean=m.prior_mean,
+            log_length_cells=m.gp.log_length_cells, log_sigma=m.gp.log_sigma,
+            obstacle_mask=obstacle_mask, obstacle_prior=m.obstacle_prior,
+            obstacle_noise_var=m.gp.obstacle_noise_var,
+        )
+    return OccupancyGridMap(grid, sensor.classifier, prior=m.prior_mean, obstacle_mask=obstacle_mask,
+                            obstacle_prior=m.obstacle_prior, clamp=m.og.clamp_logodds)

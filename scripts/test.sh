@@ -1,0 +1,13 @@
+#!/usr/bin/env bash
+# Set up and run the whole test suite (slow-marked tests included). Extra arguments go to pytest.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh || exit 1
+export MPLBACKEND=Agg
+.venv/bin/python -m pytest -q "$@"
+rc=$?
+if [ "$rc" -eq 5 ]; then
+  echo "pytest collected no tests (exit 5): the suite is missing or mis-configured" >&2
+  exit 1
+fi
+exit "$rc"
