@@ -502,8 +502,13 @@ class ObjectiveConfig(_Model):
     sigma2_cutoff: float = Field(0.02, ge=0, description="acquisition is 0 where variance < this")
     height_weight: HeightWeight | None = HeightWeight()
     penalty: Literal["hard", "logistic"] = Field("hard", description="collision penalty 3.7 / 3.8")
-    penalty_weight: float = Field(1.0, ge=0)
-    time_weight: float = Field(0.0, ge=0)
+    info_weight: float = Field(1.0, ge=0, description="k1 of 5.1: weight of the information term")
+    penalty_weight: float = Field(
+        1.0e4, ge=0,
+        description="k2 of 5.1: weight of the collision penalty (<= 0); larger than any "
+                    "plan's information on the thesis grid (the GP prior trace is ~2900), so "
+                    "that no amount of information pays for a collision")
+    per_second: bool = Field(True, description="divide by the plan's flight time, as 5.1 does")
 
     @property
     def xi_value(self) -> float:
@@ -688,6 +693,13 @@ class ScenarioConfig(_Model):
         if problem:
             errors.append((("sensor", "classifier"), problem,
                            self.sensor.classifier.model_dump()))
+
+        needs = {"variance": "gp", "entropy": "og"}.get(self.objective.type)
+        if needs is not None and self.map.type != needs:
+            errors.append((("objective", "type"),
+                           f"the {self.objective.type} objective needs map.type {needs!r} "
+                           f"(got {self.map.type!r}): variance reduction is a GP's, entropy "
+                           "reduction an occupancy grid's", self.objective.type))
 
         _raise(errors)
         return self

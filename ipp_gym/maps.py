@@ -221,6 +221,32 @@ class GaussianProcessMap:
             a[low] = b[low]
         return np.asfortranarray(a)
 
+    def _block(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """P[rows][:, cols] of the full symmetric covariance, read from the upper triangle."""
+        a = self._cov[np.ix_(rows, cols)]
+        b = self._cov[np.ix_(cols, rows)].T
+        return np.where(rows[:, None] <= cols[None, :], a, b)
+
+    def sequential_variances(self, shots: Sequence[Shot]) -> list[np.ndarray]:
+        """For each shot, the variance of its cells after the *earlier* shots' predicted
+        update (the first shot sees the current variance). Exact, and costs only small
+        matrices: var_B = diag(P_BB) − diag(P_BA (P_AA + R_A)⁻¹ P_AB)."""
+        out = []
+        diag = np.diag(self._cov)
+        for k, s in enumerate(shots):
+            cells = np.asarray(s.cells, dtype=np.intp)
+            var = diag[cells].copy()
+            if k and cells.size:
+                idx, r = merge_shots(shots[:k], self.noise)
+                if idx.size:
+                    s_a = self._block(idx, idx)
+                    s_a[np.diag_indices_from(s_a)] += r
+                    chol = _cholesky_lower(s_a, "innovation covariance S")
+                    w, info = lapack.dtrtrs(chol, self._block(idx, cells), lower=1)
+                    var -= np.einsum("ij,ij->j", w, w)
+            out.append(np.maximum(var, 0.0))
+        return out
+
     def _kalman(self, idx: np.ndarray, z: np.ndarray | None, r: np.ndarray) -> None:
         idx = np.asarray(idx, dtype=np.intp)
         if idx.size == 0:
