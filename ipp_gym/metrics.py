@@ -46,7 +46,8 @@ def precision_recall(mean: np.ndarray, truth: np.ndarray, threshold: float = 0.5
 def map_metrics(belief, truth: np.ndarray, target_cells: Sequence[np.ndarray], threshold: float = 0.5) -> dict:
     """Every metric of a belief map, by name.
 
-    Keys: ``rse``, ``trace`` (GP covariance trace, or NaN), ``entropy`` (Σ cell entropy in
+    Keys: ``rse``, ``trace`` (the covariance trace: the GP's, or for the occupancy grid, whose
+    cells are independent Bernoulli variables, Σ p(1 − p)), ``entropy`` (Σ cell entropy in
     nats: exact for the OG; for the GP, that of its mean read as occupancy probabilities),
     ``targets_found``, ``targets_total``, ``precision``, ``recall``.
     """
@@ -54,7 +55,11 @@ def map_metrics(belief, truth: np.ndarray, target_cells: Sequence[np.ndarray], t
 
     mean = belief.mean
     p, r = precision_recall(mean, truth, threshold)
-    trace = belief.trace() if isinstance(belief, GaussianProcessMap) else float("nan")
+    if isinstance(belief, GaussianProcessMap):
+        trace = belief.trace()
+    else:
+        pm = np.clip(mean, 0.0, 1.0)
+        trace = float(np.sum(pm * (1.0 - pm)))
     return {
         "rse": rse(mean, truth),
         "trace": trace,

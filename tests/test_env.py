@@ -1,0 +1,243 @@
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import ipp_gym
+from ipp_gym.envs import SearchEnv
+
+ENV_IDS = sorted(ipp_gym.ENV_IDS)
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_gymnasium_env_checker_without_warnings(env_id):
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(env_id, render_mode="rgb_array").unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, skip_render_check=env_id != "ipp_gym/Search-v0")
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_sb3_env_checker_without_warnings(env_id):
+    sb3_checker = pytest.importorskip("stable_baselines3.common.env_checker")
+    env = gym.make(env_id).unwrapped
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sb3_checker.check_env(env, warn=True)
+
+
+def _same(a, b):
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.array_equal(np.asarray(a), np.asarray(b))
+    return a == b
+
+
+def _episode(env, seed, actions):
+    obs, info = env.reset(seed=seed)
+    out = [(obs, None, info)]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs, r, info))
+        if term or trunc:
+            break
+    return out
+
+
+@pytest.mark.parametrize("env_id", ["ipp_gym/Search-v0", "ipp_gym/SearchOG-v0", "ipp_gym/SearchRandom-v0"])
+def test_same_seed_same_episode(env_id):
+    rng = np.random.default_rng(0)
+    # a gentle policy (waypoints near the current height band) so episodes last a while
+    actions = rng.uniform(-1, 1, size=(40, 3 * ipp_gym.ENV_IDS[env_id]["n_waypoints"])).astype(np.float32)
+    for seed in (3, 4):
+        a = _episode(gym.make(env_id), seed, actions)
+        b = _episode(gym.make(env_id), seed, actions)
+        assert len(a) == len(b) and len(a) >= 2
+        for (oa, ra, ia), (ob, rb, ib) in zip(a, b):
+            assert _same(oa, ob) and ra == rb and _same(ia, ib)
+
+
+def test_different_seeds_differ_in_readings_and_worlds():
+    env = gym.make("ipp_gym/SearchRandom-v0").unwrapped
+    env.reset(seed=1)
+    w1 = env.instance.world.obstacles
+    env.reset(seed=2)
+    assert env.instance.world.obstacles != w1
+    env.reset(seed=1)
+    assert env.instance.world.obstacles == w1
+
+
+def test_env_pickles_and_continues_identically():
+    env = SearchEnv("people_one_side")
+    env.reset(seed=5)
+    env.step(np.array([-0.8, 0.8, 0.0, -0.8, -0.8, 0.2], dtype=np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    act = np.array([-0.9, 0.9, 0.1, 0.9, 0.9, 0.1], dtype=np.float32)
+    r1 = env.step(act)
+    r2 = clone.step(act)
+    assert _same(r1[0], r2[0]) and r1[1:4] == r2[1:4] and _same(r1[4], r2[4])
+
+
+@pytest.mark.parametrize("bad", [np.full(6, np.nan), np.array([0, 0, 0, 0, 0, np.inf]), np.zeros(5), np.zeros((2, 3)), "up"])
+def test_bad_actions_raise_before_any_state_changes(bad):
+    env = SearchEnv("people_one_side")
+    obs0, _ = env.reset(seed=0)
+    ctx0 = env.planning_context()
+    with pytest.raises(ValueError, match="action"):
+        env.step(bad)
+    ctx1 = env.planning_context()
+    assert ctx1.elapsed_s == ctx0.elapsed_s and np.array_equal(ctx1.belief.mean, ctx0.belief.mean)
+    assert np.array_equal(ctx1.position, ctx0.position) and ctx1.sensor_phase_s == ctx0.sensor_phase_s
+    # and the env still works
+    env.step(np.array([-0.9, 0.5, 0.0, -0.9, 0.9, 0.0], dtype=np.float32))
+
+
+def test_out_of_box_actions_are_clipped_and_flagged():
+    env = SearchEnv("people_one_side")
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([-3.0, 0.5, 0.0, -0.9, 0.9, 0.0], dtype=np.float32))
+    assert info["action_clipped"] is True
+    assert info["waypoints"][0, 0] == pytest.approx(env.planning_context().mapping.low[0])
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([-0.9, 0.5, 0.0, -0.9, 0.9, 0.0], dtype=np.float32))
+    assert info["action_clipped"] is False
+
+
+def test_action_mapping_round_trip_and_bounds():
+    env = SearchEnv("people_one_side")
+    env.reset(seed=0)
+    m = env.planning_context().mapping
+    w = m.to_waypoints(np.array([-1, -1, -1, 1, 1, 1.0]))
+    w_world = env.instance.world
+    assert w[0, 2] == pytest.approx(w_world.min_height + 0.05) and w[1, 2] == pytest.approx(w_world.max_height - 0.05)
+    assert w[0, 0] == pytest.approx(w_world.bounds.x_min + w_world.uav_radius + 0.1)
+    a = np.array([0.3, -0.2, 0.7, -0.5, 0.1, 0.0], dtype=np.float32)
+    np.testing.assert_allclose(m.to_action(m.to_waypoints(a)), a, atol=1e-6)
+
+
+def test_scripted_flight_in_two_buildings_keeps_clear():
+    env = SearchEnv("two_buildings", n_waypoints=2)
+    obs, info = env.reset(seed=0)
+    ctx = env.planning_context()
+    world = ctx.world
+    # around the buildings at 10-14 m, then through the 6 m gap between them; each plan flies
+    # one leg through its midpoint, so the minimum-snap path stays on the straight leg
+    route = [(-10, -10, 12), (10, -10, 14), (10, 10, 12), (-10, 10, 14), (-10, 0, 12), (10, 0, 12), (10, -10, 10)]
+    done = False
+    k = 0
+    min_clear = np.inf
+    here = ctx.position.copy()
+    while not done:
+        end = np.array(route[k % len(route)], dtype=float)
+        k += 1
+        wps = np.array([(here + end) / 2, end])
+        traj = env.planning_context().plan(wps)
+        _, samples = traj.sample(0.02)
+        obs, r, term, trunc, info = env.step(ctx.mapping.to_action(wps))
+        flown = samples[: max(2, int(info["reward_terms"]["flight_time"] / 0.02))]
+        min_clear = min(min_clear, world.signed_distance(flown).min())
+        assert not term, f"scripted flight touched something at {info['path'][-1]}"
+        here = env.planning_context().position.copy()
+        done = trunc
+    assert min_clear >= world.uav_radius
+    assert info["remaining_s"] == 0.0 and info["elapsed_s"] == pytest.approx(env.instance.budget_s)
+    assert info["collisions"] == 0
+
+
+def test_plan_into_a_building_stops_at_contact():
+    env = SearchEnv("one_building", n_waypoints=1)
+    env.reset(seed=0)
+    ctx = env.planning_context()
+    world = ctx.world
+    start = ctx.position.copy()
+    target = np.array([10.0, start[1], start[2]])  # straight through the building at x in [-5, 5]
+    obs, r, term, trunc, info = env.step(ctx.mapping.to_action(target[None]))
+    assert term and not trunc
+    end = info["path"][-1]
+    clearance = world.signed_distance(end[None])[0]
+    assert abs(clearance - world.uav_radius) <= 0.01  # stopped at the contact point (on its safe side)
+    assert end[0] < -5.0 + 1e-9  # nothing passes through walls
+    assert info["reward_terms"]["collision"] == -1.0 and r < 0
+    assert info["collisions"] == 1
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(3, dtype=np.float32))
+
+
+def test_reset_options_override_the_scenario():
+    env = SearchEnv("people_one_side")
+    _, info = env.reset(seed=0, options={"flight": {"budget_s": 30}})
+    assert info["remaining_s"] == 30
+    _, info = env.reset(seed=0)
+    assert info["remaining_s"] == 150
+    _, info = env.reset(seed=0, options={"scenario": "scattered_people"})
+    assert env.instance.config.name == "scattered_people"
+    from ipp_gym.config import ConfigError
+
+    with pytest.raises(ConfigError, match="budget_s"):
+        env.reset(seed=0, options={"flight": {"budget_s": -1}})
+    with pytest.raises(ValueError, match="grid"):
+        env.reset(seed=0, options={"scenario": "lab"})
+
+
+def test_planning_context_belief_is_a_copy():
+    env = SearchEnv("people_one_side")
+    env.reset(seed=0)
+    ctx = env.planning_context()
+    from ipp_gym.sensors import Measurement
+
+    ctx.belief.update(Measurement(np.arange(100), np.ones(100), 5.0))
+    assert np.allclose(env.planning_context().belief.mean[:100], ctx.belief.mean[:100]) is False
+    # the context predicts exactly what the env flies
+    wps = np.array([[-12.0, 8.0, 12.0], [-8.0, 12.0, 14.0]])
+    traj = ctx.plan(wps)
+    times = ctx.shot_times(traj)
+    _, _, _, _, info = env.step(ctx.mapping.to_action(wps))
+    np.testing.assert_allclose(info["shot_poses"], np.atleast_2d(traj.position(times)).reshape(-1, 3))
+
+
+def test_reward_terms_combine_as_5_1():
+    env = SearchEnv("people_one_side", overrides={"objective": {"type": "variance"}})
+    env.reset(seed=0)
+    ctx = env.planning_context()
+    trace0 = ctx.belief.trace()
+    wps = np.array([[-12.0, 8.0, 12.0], [-8.0, 12.0, 14.0]])
+    _, r, term, _, info = env.step(ctx.mapping.to_action(wps))
+    t = info["reward_terms"]
+    assert not term and t["collision"] == 0.0
+    assert t["information"] == pytest.approx(trace0 - info["trace"])
+    assert r == pytest.approx(t["information"] / max(t["flight_time"], 1.0))
+
+
+def test_measurement_phase_is_carried_across_steps():
+    env = SearchEnv("people_one_side")
+    env.reset(seed=0)
+    ctx = env.planning_context()
+    times = []
+    for wps in ([[-12, 8, 12], [-8, 12, 14]], [[-12, 12, 12], [-12, 6, 10]], [[-8, 10, 14], [-12, 4, 12]]):
+        elapsed = env.planning_context().elapsed_s
+        wps = np.array(wps, dtype=float)
+        traj = env.planning_context().plan(wps)
+        t_shots = env.planning_context().shot_times(traj)
+        env.step(ctx.mapping.to_action(wps))
+        times.extend(elapsed + t_shots)
+    period = 1 / 0.15
+    np.testing.assert_allclose(np.diff(times), period, rtol=1e-9)
+    assert times[0] == pytest.approx(period)
+
+
+def test_render_shows_belief_and_3d_path(tmp_path):
+    env = gym.make("ipp_gym/Search-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(np.array([-0.9, 0.6, 0.0, -0.6, 0.9, 0.2], dtype=np.float32))
+    img = env.render()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.shape[1] > 2 * img.shape[0]
+    assert img.std() > 10  # not a blank canvas
+    import matplotlib.pyplot as plt
+
+    plt.imsave(tmp_path / "frame.png", img)
+    assert (tmp_path / "frame.png").stat().st_size > 10_000
