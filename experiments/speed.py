@@ -17,6 +17,10 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   copying the map and updating it shot by shot; P² is computed once per planning call and
   reported on its own. The ``_disjoint`` keys repeat it with the 9 footprints scattered at
   random (little overlap: the merged problem is largest there).
+* ``env_steps_per_s_gp``, ``env_steps_per_s_og`` — random-action steps per second of
+  ``ipp_gym/Search-v0`` (GP) and ``ipp_gym/SearchOG-v0`` (OG) through ``gymnasium.make``,
+  resets included; ``cartpole_steps_per_s`` — CartPole-v1 in the same run, the machine's
+  yardstick, and the ratios ``env_{gp,og}_vs_cartpole``.
 """
 
 from __future__ import annotations
@@ -147,9 +151,44 @@ def _path_shots(grid, rng, n_shots: int = 9, m: int = 150, step_cells: int = 4):
     return shots
 
 
+def _steps_per_s(make, seconds: float = 4.0, seed: int = 0) -> float:
+    """Random-action env steps per second (resets included, as an agent sees them)."""
+    env = make()
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    n = 0
+    episode = 0
+    t0 = time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        n += 1
+        if term or trunc:
+            episode += 1
+            env.reset(seed=seed + episode)
+    return n / (time.perf_counter() - t0)
+
+
+@benchmark("env")
+def bench_env() -> dict:
+    import gymnasium as gym
+
+    import ipp_gym  # noqa: F401  (registers the ids)
+
+    out = {
+        "cartpole_steps_per_s": _steps_per_s(lambda: gym.make("CartPole-v1"), seconds=2.0),
+        "env_steps_per_s_gp": _steps_per_s(lambda: gym.make("ipp_gym/Search-v0")),
+        "env_steps_per_s_og": _steps_per_s(lambda: gym.make("ipp_gym/SearchOG-v0")),
+    }
+    out["env_gp_vs_cartpole"] = out["env_steps_per_s_gp"] / out["cartpole_steps_per_s"]
+    out["env_og_vs_cartpole"] = out["env_steps_per_s_og"] / out["cartpole_steps_per_s"]
+    return out
+
+
 TARGETS = {
     "gp_update_speedup_m150": (">=", 10.0),
     "candidate_gain_speedup_9shot_m150": (">=", 5.0),
+    "env_steps_per_s_gp": (">=", 20.0),
+    "env_steps_per_s_og": (">=", 200.0),
 }
 
 
@@ -162,7 +201,7 @@ def _format(figures: dict) -> str:
             op, t = TARGETS[k]
             ok = v >= t if op == ">=" else v <= t
             tgt = f"{op} {t:g}  {'ok' if ok else 'MISSED'}"
-        val = f"{v:12.3f}" if isinstance(v, float) else f"{v!s:>12s}"
+        val = f"{v:12.4g}" if isinstance(v, float) else f"{v!s:>12s}"
         lines.append(f"{k:44s} {val}  {tgt}")
     return "\n".join(lines)
 

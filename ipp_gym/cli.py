@@ -7,6 +7,7 @@ import sys
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
+    import agents.config  # noqa: F401  (registers the "agent" config kind)
     from ipp_gym.config import validate_file
 
     status = 0

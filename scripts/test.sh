@@ -2,7 +2,7 @@
 # Set up and run the whole test suite (slow-marked tests included). Extra arguments go to pytest.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-bash scripts/setup.sh || exit 1
+IPP_GYM_EXTRAS=${IPP_GYM_EXTRAS:-dev,rl} bash scripts/setup.sh || exit 1
 export MPLBACKEND=Agg
 .venv/bin/python -m pytest -q "$@"
 rc=$?

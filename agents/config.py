@@ -1,0 +1,84 @@
+"""Agent configs: ``configs/agents/*.yaml`` (``kind: agent``).
+
+```yaml
+kind: agent
+name: ipp_ucb            # display name in results and tables
+type: ipp                # a built-in name, an entry point of group ipp_gym.agents, or "pkg.module:Class"
+params: {optimizer: cmaes, max_evals: 15}
+```
+
+Validating a config resolves ``type`` and checks ``params`` against the agent class's
+``Params`` model, so a typo in a parameter fails with ``params.<field>`` in the message.
+Importing this module registers the kind with :data:`ipp_gym.config.CONFIG_KINDS`.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from ipp_gym import config as _config
+
+__all__ = ["AgentConfig", "load_agent_config", "list_agent_configs", "agent_from_config"]
+
+
+class AgentConfig(BaseModel):
+    """One agent with its settings."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kind: Literal["agent"] = "agent"
+    name: str = Field(min_length=1, description="display name in results and tables")
+    type: str = Field(min_length=1, description="built-in name, entry point, or 'package.module:Class'")
+    description: str = ""
+    params: dict[str, Any] = Field(default_factory=dict, description="the agent class's parameters")
+
+    @model_validator(mode="after")
+    def _check_params(self) -> "AgentConfig":
+        from agents.registry import AgentSpecError, resolve_agent_class
+
+        try:
+            cls = resolve_agent_class(self.type)
+        except AgentSpecError as exc:
+            _config._raise([(("type",), str(exc), self.type)])
+        model = getattr(cls, "Params", None)
+        if model is not None:
+            try:
+                model(**self.params)
+            except ValidationError as exc:
+                _config._raise([(("params", *err["loc"]), err["msg"], err.get("input")) for err in exc.errors()])
+        return self
+
+    def __hash__(self) -> int:  # params is a dict; hash its repr so configs can key caches
+        return hash((self.name, self.type, repr(sorted(self.params.items()))))
+
+
+_config.CONFIG_KINDS["agent"] = AgentConfig
+
+
+def list_agent_configs() -> list[str]:
+    folder = _config.configs_root() / "agents"
+    return sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
+
+
+def load_agent_config(name_or_path: str | os.PathLike[str]) -> AgentConfig:
+    """An agent config by name (``configs/agents/<name>.yaml``) or path; raises ConfigError."""
+    text = str(name_or_path)
+    if text.endswith((".yaml", ".yml")) or "/" in text or os.sep in text:
+        path = Path(text)
+    else:
+        path = _config.configs_root() / "agents" / f"{text}.yaml"
+        if not path.is_file():
+            raise _config.ConfigError([f"unknown agent config {text!r}; available: {', '.join(list_agent_configs())}"])
+    cfg = _config.load_config(path, kind="agent")
+    assert isinstance(cfg, AgentConfig)
+    return cfg
+
+
+def agent_from_config(cfg: AgentConfig):
+    from agents.registry import make_agent
+
+    return make_agent(cfg.type, name=cfg.name, **cfg.params)

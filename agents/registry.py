@@ -1,0 +1,94 @@
+"""Agents by name: the built-in table, third-party entry points, and import paths.
+
+``make_agent(spec, **params)`` finds the class for ``spec``:
+
+1. a built-in name from :data:`AGENT_TYPES` (``ipp``, ``coverage``, ``random``, ...);
+2. an entry point in the group ``ipp_gym.agents`` that a researcher's own package declares
+   (``[project.entry-points."ipp_gym.agents"] myplanner = "mypkg.planner:MyPlanner"``);
+3. an import path ``"package.module:ClassName"``.
+
+If the class has a nested pydantic model ``Params``, the parameters are validated with it
+(unknown keys and bad values rejected, each error naming ``params.<field>``) and the class
+is built with the validated model's fields; otherwise they are passed as keyword arguments.
+"""
+
+from __future__ import annotations
+
+import importlib
+from importlib.metadata import entry_points
+from typing import Any
+
+__all__ = ["AGENT_TYPES", "ENTRY_POINT_GROUP", "make_agent", "resolve_agent_class", "AgentSpecError"]
+
+ENTRY_POINT_GROUP = "ipp_gym.agents"
+
+#: built-in agents, by name -> "module:Class" (imported on first use)
+AGENT_TYPES: dict[str, str] = {
+    "ipp": "agents.ipp:IPPPlanner",
+    "greedy": "baselines.greedy:GreedyNBV",
+    "coverage": "baselines.coverage:CoveragePlanner",
+    "random": "baselines.random_sampling:RandomSampling",
+}
+
+
+class AgentSpecError(ValueError):
+    """An agent name, path or parameter set that cannot be used (the message says why)."""
+
+
+def _load(path: str):
+    module, _, attr = path.partition(":")
+    if not module or not attr:
+        raise AgentSpecError(f"agent import path {path!r} must look like 'package.module:ClassName'")
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise AgentSpecError(f"cannot import module {module!r} for agent {path!r}: {exc}") from exc
+    try:
+        return getattr(mod, attr)
+    except AttributeError as exc:
+        raise AgentSpecError(f"module {module!r} has no attribute {attr!r} (agent {path!r})") from exc
+
+
+def resolve_agent_class(spec: str):
+    """The class an agent spec names (see the module docstring)."""
+    if spec in AGENT_TYPES:
+        return _load(AGENT_TYPES[spec])
+    if ":" in spec:
+        return _load(spec)
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name == spec:
+            try:
+                return ep.load()
+            except Exception as exc:  # a broken plugin is a clear error, not a deep traceback
+                raise AgentSpecError(f"entry point {spec!r} ({ep.value}) failed to load: {exc}") from exc
+    known = sorted(AGENT_TYPES) + sorted(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))
+    raise AgentSpecError(f"unknown agent {spec!r}; known: {', '.join(known)} (or 'package.module:ClassName')")
+
+
+def make_agent(spec: str, name: str | None = None, **params: Any):
+    """Build the agent ``spec`` with ``params``; ``name`` overrides its display name."""
+    cls = resolve_agent_class(spec)
+    model = getattr(cls, "Params", None)
+    if model is not None:
+        from pydantic import ValidationError
+
+        try:
+            validated = model(**params)
+        except ValidationError as exc:
+            msgs = []
+            for err in exc.errors():
+                loc = ".".join(str(p) for p in err["loc"])
+                msgs.append(f"params.{loc}: {err['msg']}")
+            raise AgentSpecError(f"agent {spec!r}: " + "; ".join(msgs)) from None
+        agent = cls(validated)
+    else:
+        try:
+            agent = cls(**params)
+        except TypeError as exc:
+            raise AgentSpecError(f"agent {spec!r} does not take these parameters: {exc}") from exc
+    if name:
+        agent.name = name
+    for attr in ("name", "reset", "act"):
+        if not hasattr(agent, attr):
+            raise AgentSpecError(f"agent {spec!r} has no {attr!r}: an agent needs name, reset(context, seed) and act(observation, context)")
+    return agent

@@ -1,0 +1,67 @@
+"""Run one agent for one episode and record what happened, step by step.
+
+This is the loop the harness, the tests and the examples share: reset the env with a
+seed, hand the agent the planning context, act, step, record the metrics after each step
+against flight time. It knows the Gymnasium step API and the Agent protocol, nothing else.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+__all__ = ["run_episode", "METRIC_KEYS"]
+
+#: per-step metrics recorded from the env's info
+METRIC_KEYS = ("rse", "trace", "entropy", "targets_found", "targets_total", "precision", "recall", "collisions")
+
+
+def _context(env):
+    base = getattr(env, "unwrapped", env)
+    fn = getattr(base, "planning_context", None)
+    return fn() if fn is not None else None
+
+
+def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: int = 10_000) -> dict[str, Any]:
+    """Fly ``agent`` in ``env`` for one episode.
+
+    Returns:
+        A dict with ``curve`` (a list of per-step rows: ``t_s`` flight time, the metrics of
+        :data:`METRIC_KEYS`, ``reward``, ``plan_s`` the agent's wall time for that decision),
+        ``path`` (N, 3), ``shot_poses`` (M, 3), ``terminated``, ``truncated``, ``steps``,
+        ``return``, ``plan_s_total``.
+    """
+    obs, info = env.reset(seed=seed, options=options)
+    agent.reset(_context(env), seed)
+    rows = [{"t_s": 0.0, **{k: info.get(k) for k in METRIC_KEYS}, "reward": 0.0, "plan_s": 0.0}]
+    path = [np.asarray(info["path"], dtype=float).reshape(-1, 3)]
+    shots = []
+    total = 0.0
+    terminated = truncated = False
+    steps = 0
+    plan_total = 0.0
+    while not (terminated or truncated) and steps < max_steps:
+        ctx = _context(env)
+        t0 = time.perf_counter()
+        action = agent.act(obs, ctx)
+        plan_s = time.perf_counter() - t0
+        plan_total += plan_s
+        obs, reward, terminated, truncated, info = env.step(action)
+        steps += 1
+        total += float(reward)
+        rows.append({"t_s": float(info["elapsed_s"]), **{k: info.get(k) for k in METRIC_KEYS},
+                     "reward": float(reward), "plan_s": plan_s})
+        path.append(np.asarray(info["path"], dtype=float).reshape(-1, 3)[1:])
+        shots.append(np.asarray(info["shot_poses"], dtype=float).reshape(-1, 3))
+    return {
+        "curve": rows,
+        "path": np.concatenate(path),
+        "shot_poses": np.concatenate(shots) if shots else np.zeros((0, 3)),
+        "terminated": bool(terminated),
+        "truncated": bool(truncated),
+        "steps": steps,
+        "return": total,
+        "plan_s_total": plan_total,
+    }
