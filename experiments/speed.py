@@ -21,6 +21,10 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   ``ipp_gym/Search-v0`` (GP) and ``ipp_gym/SearchOG-v0`` (OG) through ``gymnasium.make``,
   resets included; ``cartpole_steps_per_s`` — CartPole-v1 in the same run, the machine's
   yardstick, and the ratios ``env_{gp,og}_vs_cartpole``.
+* ``replan_to_flight_time_ratio`` (median over one episode's decisions; ``_max`` too),
+  ``replan_wall_s_median``, ``replan_flight_s_median`` — one replan of the default IPP
+  planner (``configs/agents/ipp.yaml``) on ``people_one_side`` against the flight time of
+  the plan it returns (cut at the budget).
 """
 
 from __future__ import annotations
@@ -184,11 +188,43 @@ def bench_env() -> dict:
     return out
 
 
+@benchmark("planner")
+def bench_planner() -> dict:
+    """Wall time of one replan of the default IPP planner against the flight time of the
+    plan it returns, over the decisions of one episode on the thesis scenario."""
+    from agents.registry import make_agent
+    from ipp_gym.envs import SearchEnv
+
+    env = SearchEnv("people_one_side")
+    agent = make_agent("ipp")
+    obs, _ = env.reset(seed=0)
+    agent.reset(env.planning_context(), 0)
+    walls, flights = [], []
+    done = False
+    while not done:
+        ctx = env.planning_context()
+        t0 = time.perf_counter()
+        action = agent.act(obs, ctx)
+        walls.append(time.perf_counter() - t0)
+        traj = ctx.plan(ctx.mapping.to_waypoints(action))
+        flights.append(min(traj.duration, ctx.remaining_s))
+        obs, _, term, trunc, _ = env.step(action)
+        done = term or trunc
+    walls, flights = np.array(walls), np.array(flights)
+    return {
+        "replan_wall_s_median": float(np.median(walls)),
+        "replan_flight_s_median": float(np.median(flights)),
+        "replan_to_flight_time_ratio": float(np.median(walls / np.maximum(flights, 1e-6))),
+        "replan_to_flight_time_ratio_max": float(np.max(walls / np.maximum(flights, 1e-6))),
+    }
+
+
 TARGETS = {
     "gp_update_speedup_m150": (">=", 10.0),
     "candidate_gain_speedup_9shot_m150": (">=", 5.0),
     "env_steps_per_s_gp": (">=", 20.0),
     "env_steps_per_s_og": (">=", 200.0),
+    "replan_to_flight_time_ratio": ("<=", 1.0),
 }
 
 

@@ -1,0 +1,127 @@
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agents.base import Agent, straight_leg_action
+from agents.registry import AgentSpecError, make_agent
+from agents.rollout import run_episode
+from ipp_gym.envs import SearchEnv
+
+DOCS_EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
+
+
+@pytest.mark.parametrize("spec,params", [("ipp", {}), ("ipp", {"optimizer": "bo", "max_evals": 6}), ("greedy", {})])
+def test_seeded_planner_returns_the_same_waypoints(spec, params):
+    env = SearchEnv("people_one_side")
+    obs, _ = env.reset(seed=2)
+    out = []
+    for _ in range(2):
+        agent = make_agent(spec, **params)
+        agent.reset(env.planning_context(), seed=11)
+        out.append(agent.act(obs, env.planning_context()))
+    assert np.array_equal(out[0], out[1])
+    other = make_agent(spec, **params)
+    other.reset(env.planning_context(), seed=12)
+    assert not np.array_equal(out[0], other.act(obs, env.planning_context()))
+
+
+def test_ipp_plans_are_collision_free_and_use_the_budget():
+    env = SearchEnv("two_buildings")
+    agent = make_agent("ipp")
+    res = run_episode(env, agent, seed=0)
+    assert not res["terminated"] and res["truncated"]
+    assert res["curve"][-1]["collisions"] == 0
+    assert res["curve"][-1]["rse"] < res["curve"][0]["rse"]
+    assert agent.last_plan_info["searches"] >= 1
+
+
+def test_planner_objective_override():
+    env = SearchEnv("people_one_side")
+    env.reset(seed=0)
+    ctx = env.planning_context()
+    agent = make_agent("ipp", objective={"type": "variance", "penalty": "logistic"})
+    obj = agent.objective_for(ctx)
+    assert (obj.kind, obj.penalty) == ("variance", "logistic") and ctx.objective.kind == "acquisition"
+    with pytest.raises(Exception, match="type"):
+        make_agent("ipp", objective={"type": "nonsense"}).objective_for(ctx)
+
+
+def test_registry_errors_are_clear():
+    with pytest.raises(AgentSpecError, match="unknown agent 'nope'.*ipp"):
+        make_agent("nope")
+    with pytest.raises(AgentSpecError, match="params.max_evals"):
+        make_agent("ipp", max_evals=0)
+    with pytest.raises(AgentSpecError, match="params.optimiser"):
+        make_agent("ipp", optimiser="bo")
+    with pytest.raises(AgentSpecError, match="cannot import module"):
+        make_agent("no_such_pkg.mod:Planner")
+
+
+def test_docs_example_planner_runs(monkeypatch):
+    monkeypatch.syspath_prepend(str(DOCS_EXAMPLES))
+    agent = make_agent("best_of_n:BestOfN", n_candidates=8)
+    assert isinstance(agent, Agent)
+    res = run_episode(SearchEnv("people_one_side", overrides={"flight": {"budget_s": 60}}), agent, seed=1)
+    assert not res["terminated"] and res["curve"][-1]["collisions"] == 0
+    assert res["curve"][-1]["rse"] < res["curve"][0]["rse"]
+    lines = [l for l in (DOCS_EXAMPLES / "best_of_n.py").read_text().splitlines()]
+    assert len(lines) < 60
+
+
+def test_entry_point_plugin_is_found(tmp_path, monkeypatch):
+    pkg = tmp_path / "site"
+    (pkg / "my_ipp_plugin").mkdir(parents=True)
+    (pkg / "my_ipp_plugin" / "__init__.py").write_text(textwrap.dedent('''
+        import numpy as np
+        class Hover:
+            name = "hover"
+            def reset(self, context, seed=None):
+                pass
+            def act(self, observation, context):
+                return context.mapping.to_action(np.repeat(context.position[None], context.n_waypoints, 0))
+    '''))
+    dist = pkg / "my_ipp_plugin-0.1.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: my-ipp-plugin\nVersion: 0.1\n")
+    (dist / "entry_points.txt").write_text("[ipp_gym.agents]\nhover = my_ipp_plugin:Hover\n")
+    monkeypatch.syspath_prepend(str(pkg))
+    agent = make_agent("hover")
+    env = SearchEnv("people_one_side")
+    obs, _ = env.reset(seed=0)
+    agent.reset(env.planning_context(), 0)
+    _, _, term, _, info = env.step(agent.act(obs, env.planning_context()))
+    assert not term and np.allclose(info["path"][-1], env.instance.start, atol=1e-5)
+
+
+def test_straight_leg_action_is_straight():
+    env = SearchEnv("people_one_side")
+    env.reset(seed=0)
+    ctx = env.planning_context()
+    target = np.array([-12.0, 10.0, 20.0])
+    traj = ctx.plan(ctx.mapping.to_waypoints(straight_leg_action(ctx, target)))
+    _, pts = traj.sample(0.1)
+    d = target - ctx.position
+    rel = pts - ctx.position
+    off = np.linalg.norm(rel - np.outer(rel @ d / (d @ d), d), axis=1)
+    assert off.max() < 1e-4
+    np.testing.assert_allclose(pts[-1], target, atol=1e-4)
+
+
+@pytest.mark.slow
+def test_ipp_never_collides_in_100_random_tall_worlds():
+    env = SearchEnv("random_tall_15", overrides={"flight": {"budget_s": 40}})
+    agent = make_agent("ipp")
+    collided = []
+    for seed in range(100):
+        obs, _ = env.reset(seed=seed)
+        agent.reset(env.planning_context(), seed)
+        for _ in range(2):
+            obs, _, term, trunc, info = env.step(agent.act(obs, env.planning_context()))
+            if term:
+                collided.append(seed)
+            if term or trunc:
+                break
+    assert collided == []
