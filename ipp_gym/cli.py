@@ -8,6 +8,7 @@ import sys
 
 def _cmd_validate(args: argparse.Namespace) -> int:
     import agents.config  # noqa: F401  (registers the "agent" config kind)
+    import experiments.config  # noqa: F401  (registers the "experiment" config kind)
     from ipp_gym.config import validate_file
 
     status = 0
@@ -29,6 +30,85 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     return demo_main(scenario=args.scenario, out=args.out, seed=args.seed)
 
 
+#: what ``ipp-gym run`` with no experiment runs: the thesis planner, coverage at 10 m and
+#: random sampling on the default scenario (Fig. 6.11), quick variant
+MAIN_JOB = ("fig6_11", True)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from experiments.config import load_experiment
+    from experiments.harness import run_experiment
+    from ipp_gym.config import ConfigError
+
+    if args.workers is not None and args.workers < 1:
+        print(f"ipp-gym run: --workers must be >= 1 (got {args.workers})", file=sys.stderr)
+        return 2
+    name, quick = (args.experiment, args.quick) if args.experiment else MAIN_JOB
+    if not args.experiment:
+        print(f"ipp-gym run: the main job, {name} --quick (the thesis IPP planner, coverage at 10 m and "
+              "random sampling on people_one_side)", flush=True)
+    try:
+        exp = load_experiment(name)
+        if quick:
+            exp = exp.quick_variant()
+    except ConfigError as exc:
+        print(f"ipp-gym run: {exc}", file=sys.stderr)
+        return 2
+    backend = "ray" if (args.ray or args.address) else "local"
+    n = len(exp.scenarios) * len(exp.agents) * len(exp.trial_seeds())
+    print(f"{exp.name}: {len(exp.scenarios)} scenario(s) x {len(exp.agents)} agent(s) x "
+          f"{len(exp.trial_seeds())} seeds = {n} trials, on {backend}"
+          f"{' at ' + args.address if args.address else ''}", flush=True)
+    try:
+        summary = run_experiment(exp, args.results, workers=args.workers, backend=backend, address=args.address,
+                                 progress=not args.no_progress)
+    except RuntimeError as exc:
+        print(f"ipp-gym run: {exc}", file=sys.stderr)
+        return 2
+    print(f"{exp.name}: {summary.ran} trial(s) run, {summary.skipped} skipped (already complete), "
+          f"{len(summary.failed)} failed, in {summary.wall_s:.1f} s")
+    if summary.interrupted:
+        print(f"interrupted: the finished trials are written; run the same command again to resume", file=sys.stderr)
+    print(f"results: {summary.folder}")
+    if not args.no_report:
+        from experiments.report import write_report
+
+        rep = write_report(summary.folder)
+        print(f"plot:    {', '.join(str(p) for p in rep['plots'] if p.suffix == '.png')}")
+        print(f"table:   {rep['report']}")
+        print()
+        print(rep["table"])
+        if rep["claims"]:
+            print()
+            for line in rep["claims"]:
+                print(f"- {line}")
+    if summary.failed:
+        print(f"\n{len(summary.failed)} trial(s) failed:", file=sys.stderr)
+        for trial, err, side in summary.failed:
+            print(f"  {trial}: {err}  (traceback in {side})", file=sys.stderr)
+        return 1
+    return 130 if summary.interrupted else 0
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from experiments.report import write_report
+
+    folder = Path(args.results)
+    if not folder.is_dir() and (Path("results") / args.results).is_dir():
+        folder = Path("results") / args.results
+    try:
+        rep = write_report(folder, args.out)
+    except FileNotFoundError as exc:
+        print(f"ipp-gym report: {exc}", file=sys.stderr)
+        return 2
+    print(rep["markdown"])
+    print(f"plots:  {', '.join(str(p) for p in rep['plots'])}")
+    print(f"report: {rep['report']}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ipp-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -42,6 +122,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", help="output folder")
     p.add_argument("--seed", type=int, default=0)
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser("run", help="run an experiment's trials (none named: the quick IPP vs coverage vs random)",
+                       description="Run every (scenario, agent, seed) trial of an experiment that is not already "
+                                   "complete, in parallel, then write its report. With no experiment: the main "
+                                   "job, fig6_11 --quick.")
+    p.add_argument("experiment", nargs="?", help="experiment name (configs/experiments) or YAML path")
+    p.add_argument("--quick", action="store_true", help="the experiment's quick variant (results in <name>_quick)")
+    p.add_argument("--workers", type=int, default=None, help="parallel trials (default: the CPU count)")
+    p.add_argument("--ray", action="store_true", help="run the trials on Ray (a local Ray unless --address)")
+    p.add_argument("--address", default=None, help="address of an existing Ray cluster (implies --ray)")
+    p.add_argument("--results", default="results", help="results root (default: ./results)")
+    p.add_argument("--no-report", action="store_true", help="skip the plots and table at the end")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("report", help="plots, table and claim tests of one experiment's results folder")
+    p.add_argument("results", help="a results folder (results/<experiment>) or an experiment name")
+    p.add_argument("--out", default=None, help="output folder (default: RESULTS/report)")
+    p.set_defaults(func=_cmd_report)
     return parser
 
 

@@ -1,0 +1,468 @@
+"""The experiment harness: run every (scenario, agent, seed) trial of an experiment.
+
+``ipp-gym run EXPERIMENT`` calls :func:`run_experiment`. A trial builds the scenario's
+:class:`~ipp_gym.envs.SearchEnv`, the agent (:func:`agents.registry.make_agent`) and flies one
+episode with :func:`agents.rollout.run_episode`; its randomness comes from its seed alone,
+so a trial gives the same curve in any process, locally or on Ray.
+
+Layout of a results folder (``<results>/<experiment>/``)::
+
+    experiment.json                      the resolved experiment: config, scenarios, agents, seeds
+    <scenario>/<agent>/seed_0007.csv     the curve: one row per decision (row 0 = the start)
+    <scenario>/<agent>/seed_0007.json    the sidecar: status, wall time, versions, configs, error
+    report/                              what ``ipp-gym report`` writes (plots, report.md)
+
+Curve columns (:data:`COLUMNS`): ``step``, ``t_s`` (flight time), ``rse``, ``trace``,
+``entropy``, ``targets_found``, ``targets_total``, ``precision``, ``recall``, ``collisions``,
+``plan_s`` (the agent's wall time for the decision that led to the row), ``reward``. Floats
+are written with ``repr`` (they read back bit for bit); a metric the map does not have is
+empty.
+
+Robustness:
+
+* **Atomic writes.** Each file is written to a temporary file in the same folder and moved
+  into place with ``os.replace``; the curve first, then the sidecar. Only the parent process
+  writes (workers return their results), so a killed sweep leaves whole files or none.
+* **Resume.** A trial is complete when its sidecar says ``ok``, carries the fingerprint of the
+  trial's resolved scenario, agent and seed, and the curve's SHA-256 matches. A re-run skips
+  complete trials and re-runs the rest (errored ones included).
+* **Errors.** An exception in a trial (the agent's ``act``, a bad config) is caught in the
+  worker; the sidecar gets ``status: error``, the message and the traceback; the sweep goes on
+  and :func:`run_experiment` reports the failures.
+
+Parallelism: local worker processes (``spawn``), ``workers`` of them, each with one BLAS
+thread (``OMP_NUM_THREADS`` and friends set before the worker starts, and ``threadpoolctl``
+around the episode); or Ray (``backend="ray"``): a local Ray started here with ``workers``
+CPUs, or an existing cluster at ``address`` (ipp-gym must be installed on its nodes).
+Workers die with the parent (``PR_SET_PDEATHSIG`` on Linux), so a killed sweep leaves no
+orphans writing behind a re-run.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import hashlib
+import json
+import multiprocessing as mp
+import numbers
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+import traceback
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, Iterator
+
+from experiments.config import ExperimentConfig
+
+__all__ = [
+    "COLUMNS",
+    "THREAD_ENV",
+    "Trial",
+    "RunSummary",
+    "plan_trials",
+    "run_trial",
+    "run_experiment",
+    "trial_status",
+    "atomic_write",
+    "read_curve",
+    "default_workers",
+]
+
+COLUMNS = ("step", "t_s", "rse", "trace", "entropy", "targets_found", "targets_total", "precision", "recall",
+           "collisions", "plan_s", "reward")
+#: environment of every worker: one BLAS/OpenMP thread (set before numpy loads there)
+THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                               "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")}
+SCHEMA_VERSION = 1
+
+
+def default_workers() -> int:
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+# --------------------------------------------------------------------------- trials
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One (scenario, agent, seed) of an experiment, with its resolved configs."""
+
+    experiment: str
+    scenario: str
+    agent: str
+    seed: int
+    scenario_config: dict = field(repr=False, compare=False)
+    agent_config: dict = field(repr=False, compare=False)
+    n_waypoints: int = 2
+
+    @property
+    def stem(self) -> Path:
+        return Path(self.scenario) / self.agent / f"seed_{self.seed:04d}"
+
+    @property
+    def fingerprint(self) -> str:
+        blob = json.dumps({"scenario": self.scenario_config, "agent": self.agent_config, "seed": self.seed,
+                           "n_waypoints": self.n_waypoints, "schema": SCHEMA_VERSION}, sort_keys=True)
+        return hashlib.sha256(blob.encode()).hexdigest()
+
+    def payload(self) -> dict:
+        return {"experiment": self.experiment, "scenario": self.scenario, "agent": self.agent, "seed": self.seed,
+                "scenario_config": self.scenario_config, "agent_config": self.agent_config,
+                "n_waypoints": self.n_waypoints}
+
+    def __str__(self) -> str:
+        return f"{self.scenario}/{self.agent}/seed {self.seed}"
+
+
+def plan_trials(exp: ExperimentConfig) -> list[Trial]:
+    """Every trial of ``exp``, seed by seed (so a partial sweep covers all agents evenly)."""
+    scen = []
+    for i, ref in enumerate(exp.scenarios):
+        cfg = exp.scenario_config(i)
+        scen.append((ref.key, cfg.model_dump(mode="json"), cfg.flight.control_points - 1))
+    agents = [(a.name, a.model_dump(mode="json")) for a in exp.agents]
+    return [Trial(exp.name, label, name, int(seed), scfg, acfg, nwp)
+            for seed in exp.trial_seeds() for (label, scfg, nwp) in scen for (name, acfg) in agents]
+
+
+def _versions() -> dict:
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for mod in ("ipp_gym", "numpy", "scipy", "gymnasium", "cma", "pydantic"):
+        try:
+            out[mod] = getattr(__import__(mod), "__version__", None)
+        except Exception:  # pragma: no cover
+            out[mod] = None
+    return out
+
+
+def run_trial(payload: dict) -> dict:
+    """Fly one trial (in a worker); never raises: an exception becomes ``status: error``."""
+    t0 = time.perf_counter()
+    out: dict[str, Any] = {"status": "error", "host": platform.node(), "pid": os.getpid()}
+    try:
+        from threadpoolctl import threadpool_limits
+
+        from agents.registry import make_agent
+        from agents.rollout import run_episode
+        from ipp_gym.config import ScenarioConfig
+        from ipp_gym.envs import SearchEnv
+
+        cfg = ScenarioConfig.model_validate(payload["scenario_config"], context={"base_dir": Path.cwd()})
+        acfg = payload["agent_config"]
+        env = SearchEnv(cfg, n_waypoints=payload["n_waypoints"])
+        agent = make_agent(acfg["type"], name=acfg["name"], **acfg.get("params", {}))
+        with threadpool_limits(limits=1):
+            res = run_episode(env, agent, seed=int(payload["seed"]))
+        rows = []
+        for i, r in enumerate(res["curve"]):
+            rows.append({"step": i, **{k: r.get(k) for k in COLUMNS if k != "step"}})
+        out.update(status="ok", curve=rows, terminated=res["terminated"], truncated=res["truncated"],
+                   steps=res["steps"], episode_return=float(res["return"]), plan_s_total=float(res["plan_s_total"]))
+    except BaseException as exc:  # noqa: BLE001 - a trial's failure is data, the sweep goes on
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        out.update(error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    out["wall_s"] = time.perf_counter() - t0
+    out["versions"] = _versions()
+    return out
+
+
+# --------------------------------------------------------------------------- files
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def _cell(v: Any) -> str:
+    """A CSV cell: integers as integers, floats by repr (exact round trip), None empty."""
+    if v is None:
+        return ""
+    if isinstance(v, (bool, numbers.Integral)):
+        return str(int(v))
+    return repr(float(v))
+
+
+def curve_csv(rows: list[dict]) -> bytes:
+    lines = [",".join(COLUMNS)]
+    for r in rows:
+        lines.append(",".join(_cell(r.get(k)) for k in COLUMNS))
+    return ("\n".join(lines) + "\n").encode()
+
+
+def read_curve(path: str | os.PathLike[str]) -> dict[str, list[float]]:
+    """A curve CSV as columns of floats (NaN where empty)."""
+    text = Path(path).read_text().splitlines()
+    header = text[0].split(",")
+    cols: dict[str, list[float]] = {h: [] for h in header}
+    for line in text[1:]:
+        if not line:
+            continue
+        for h, v in zip(header, line.split(",")):
+            cols[h].append(float(v) if v != "" else float("nan"))
+    return cols
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def trial_status(folder: Path, trial: Trial) -> str:
+    """``complete``, ``error``, ``stale`` (another config), ``partial`` or ``missing``."""
+    side = folder / trial.stem.with_suffix(".json")
+    csv = folder / trial.stem.with_suffix(".csv")
+    if not side.is_file():
+        return "partial" if csv.exists() else "missing"
+    try:
+        meta = json.loads(side.read_text())
+    except (OSError, ValueError):
+        return "partial"
+    if meta.get("fingerprint") != trial.fingerprint:
+        return "stale"
+    if meta.get("status") != "ok":
+        return "error"
+    if not csv.is_file() or _sha256(csv) != meta.get("curve_sha256"):
+        return "partial"
+    return "complete"
+
+
+def _write_trial(folder: Path, trial: Trial, result: dict, extra: dict) -> None:
+    side = folder / trial.stem.with_suffix(".json")
+    csv = folder / trial.stem.with_suffix(".csv")
+    meta = {"schema": SCHEMA_VERSION, "experiment": trial.experiment, "scenario": trial.scenario,
+            "agent": trial.agent, "seed": trial.seed, "status": result["status"], "fingerprint": trial.fingerprint}
+    if result["status"] == "ok":
+        data = curve_csv(result["curve"])
+        atomic_write(csv, data)
+        meta.update(curve_file=csv.name, curve_sha256=hashlib.sha256(data).hexdigest(), rows=len(result["curve"]),
+                    steps=result["steps"], terminated=result["terminated"], truncated=result["truncated"],
+                    episode_return=result["episode_return"], plan_s_total=result["plan_s_total"])
+    else:
+        with contextlib.suppress(FileNotFoundError):
+            csv.unlink()
+        meta.update(error=result.get("error"), traceback=result.get("traceback"))
+    meta.update(wall_s=result.get("wall_s"), host=result.get("host"), pid=result.get("pid"),
+                finished_at=datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                versions={**(result.get("versions") or {}), **extra.get("versions", {})},
+                backend=extra.get("backend"),
+                config={"scenario": trial.scenario_config, "agent": trial.agent_config,
+                        "n_waypoints": trial.n_waypoints, "seed": trial.seed})
+    atomic_write(side, (json.dumps(meta, indent=1, sort_keys=True) + "\n").encode())
+
+
+def _git_commit() -> str | None:
+    try:
+        root = Path(__file__).resolve().parents[1]
+        out = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        return out.stdout.strip() or None if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def _write_experiment(folder: Path, exp: ExperimentConfig, trials: list[Trial]) -> None:
+    scen = {}
+    for t in trials:
+        scen.setdefault(t.scenario, t.scenario_config)
+    data = {"schema": SCHEMA_VERSION, "name": exp.name, "config": exp.model_dump(mode="json"),
+            "scenarios": scen, "agents": {a.name: a.model_dump(mode="json") for a in exp.agents},
+            "seeds": list(exp.trial_seeds()),
+            "written_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+    atomic_write(folder / "experiment.json", (json.dumps(data, indent=1) + "\n").encode())
+
+
+# --------------------------------------------------------------------------- backends
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Die with the parent (a killed sweep leaves no orphan workers), one BLAS thread."""
+    os.environ.update(THREAD_ENV)
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(Exception):
+            import ctypes
+            import signal
+
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+    if os.getppid() != parent_pid:  # the parent died before prctl
+        os._exit(1)
+
+
+@contextlib.contextmanager
+def _thread_env() -> Iterator[None]:
+    """THREAD_ENV in os.environ while workers start (they inherit it), restored after."""
+    saved = {k: os.environ.get(k) for k in THREAD_ENV}
+    os.environ.update(THREAD_ENV)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+def _iter_local(todo: list[Trial], workers: int) -> Iterator[tuple[Trial, dict]]:
+    """Results as trials finish, on ``workers`` spawned processes (at most workers+1 queued)."""
+    ctx = mp.get_context("spawn")
+    pending = list(reversed(todo))
+    with _thread_env():
+        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                                      initargs=(os.getpid(),))
+        running: dict[cf.Future, Trial] = {}
+        try:
+            while pending or running:
+                while pending and len(running) < workers + 1:
+                    t = pending.pop()
+                    running[pool.submit(run_trial, t.payload())] = t
+                done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
+                broken = False
+                for fut in done:
+                    t = running.pop(fut)
+                    try:
+                        yield t, fut.result()
+                    except cf.process.BrokenProcessPool as exc:
+                        broken = True
+                        yield t, {"status": "error", "error": f"worker process died: {exc}",
+                                  "traceback": traceback.format_exc()}
+                if broken:  # the in-flight trials are lost with the pool; start a new one
+                    for fut, t in list(running.items()):
+                        pending.append(t)
+                    running.clear()
+                    pool.shutdown(wait=False, cancel_futures=True)
+                    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
+                                                  initargs=(os.getpid(),))
+        except BaseException:  # interrupted (or the consumer stopped): end the workers now
+            procs = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            for proc in procs:
+                with contextlib.suppress(Exception):
+                    if proc.is_alive():
+                        proc.kill()
+            raise
+        pool.shutdown(wait=True)
+
+
+def _iter_ray(todo: list[Trial], workers: int, address: str | None) -> Iterator[tuple[Trial, dict]]:
+    try:
+        import ray
+    except ImportError as exc:
+        raise RuntimeError("--ray needs Ray: pip install 'ipp-gym[distributed]'") from exc
+    started = False
+    if not ray.is_initialized():
+        kwargs: dict[str, Any] = {"runtime_env": {"env_vars": dict(THREAD_ENV)}, "log_to_driver": False}
+        if address:
+            ray.init(address=address, **kwargs)
+        else:
+            ray.init(num_cpus=workers, include_dashboard=False, **kwargs)
+        started = True
+    try:
+        remote = ray.remote(num_cpus=1, max_retries=0)(run_trial)
+        refs = {remote.remote(t.payload()): t for t in todo}
+        while refs:
+            done, _ = ray.wait(list(refs), num_returns=1)
+            for ref in done:
+                t = refs.pop(ref)
+                try:
+                    yield t, ray.get(ref)
+                except Exception as exc:  # a worker crash (the task itself never raises)
+                    yield t, {"status": "error", "error": f"ray task failed: {type(exc).__name__}: {exc}",
+                              "traceback": traceback.format_exc()}
+    finally:
+        if started:
+            ray.shutdown()
+
+
+# --------------------------------------------------------------------------- the sweep
+
+
+@dataclass
+class RunSummary:
+    experiment: str
+    folder: Path
+    total: int = 0
+    skipped: int = 0
+    ran: int = 0
+    failed: list[tuple[str, str, Path]] = field(default_factory=list)  # (trial, error, sidecar)
+    wall_s: float = 0.0
+    interrupted: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed and not self.interrupted
+
+
+def run_experiment(exp: ExperimentConfig, results: str | os.PathLike[str] = "results", *, workers: int | None = None,
+                   backend: str = "local", address: str | None = None, progress: bool = True,
+                   log=None) -> RunSummary:
+    """Run every trial of ``exp`` not already complete under ``results/<exp.name>/``.
+
+    Args:
+        exp: the experiment (apply ``quick_variant()`` first for the quick run).
+        results: the results root.
+        workers: parallel trials (default: the CPUs available).
+        backend: ``"local"`` (processes) or ``"ray"``.
+        address: a Ray cluster's address (``backend="ray"``); None starts a local Ray.
+        progress: show a progress bar (tqdm, on stderr).
+        log: where to print one-line notes (default: stderr).
+    """
+    say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    folder = Path(results) / exp.name
+    trials = plan_trials(exp)
+    summary = RunSummary(exp.name, folder, total=len(trials))
+    folder.mkdir(parents=True, exist_ok=True)
+    _write_experiment(folder, exp, trials)
+    todo = [t for t in trials if trial_status(folder, t) != "complete"]
+    summary.skipped = len(trials) - len(todo)
+    if summary.skipped:
+        say(f"{exp.name}: {summary.skipped} of {len(trials)} trials already complete, skipped")
+    workers = max(1, min(workers or default_workers(), max(1, len(todo))))
+    extra = {"backend": backend if backend == "local" else f"ray{'@' + address if address else ' (local)'}",
+             "versions": {"git_commit": _git_commit()}}
+    t0 = time.perf_counter()
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(trials), initial=summary.skipped, desc=exp.name, unit="trial", file=sys.stderr,
+                   dynamic_ncols=True, smoothing=0.1)
+    try:
+        if todo:
+            it = _iter_local(todo, workers) if backend == "local" else _iter_ray(todo, workers, address)
+            for trial, result in it:
+                _write_trial(folder, trial, result, extra)
+                summary.ran += 1
+                if result["status"] != "ok":
+                    summary.failed.append((str(trial), result.get("error") or "?",
+                                           folder / trial.stem.with_suffix(".json")))
+                if bar is not None:
+                    bar.update(1)
+                    if summary.failed:
+                        bar.set_postfix(failed=len(summary.failed))
+    except KeyboardInterrupt:
+        summary.interrupted = True
+    finally:
+        if bar is not None:
+            bar.close()
+    summary.wall_s = time.perf_counter() - t0
+    return summary
