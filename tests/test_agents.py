@@ -99,6 +99,8 @@ def test_entry_point_plugin_is_found(tmp_path, monkeypatch):
 def test_straight_leg_action_is_straight():
     env = SearchEnv("people_one_side")
     env.reset(seed=0)
+    # after a plan has been flown (the state carries no end snap into the next plan)
+    env.step(straight_leg_action(env.planning_context(), np.array([-10.0, 0.0, 13.3])))
     ctx = env.planning_context()
     target = np.array([-12.0, 10.0, 20.0])
     traj = ctx.plan(ctx.mapping.to_waypoints(straight_leg_action(ctx, target)))

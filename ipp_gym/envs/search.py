@@ -342,7 +342,11 @@ class SearchEnv(gym.Env):
 
         self._elapsed += t_fly
         self._phase = next_phase
-        self._state = flown.state(t_fly) if not terminated else State(position=flown.position(t_fly))
+        # Plans end at rest (velocity, acceleration and jerk fixed to zero; the end snap is
+        # free in the optimisation and carrying it into the next plan would bend that plan),
+        # so the next plan starts from rest at the end point. A plan cut short (contact or
+        # budget) ends the episode.
+        self._state = State(position=flown.position(t_fly))
         if terminated:
             self._collisions += 1
         self._done = terminated or truncated
