@@ -47,10 +47,10 @@ Safety
     one failed: a construction bug); an unreachable coverage point is skipped (listed in
     ``skipped``). ``act`` checks each leg once more as the env will fly it
     (:func:`baselines.random_sampling.checked_leg`: the float32 action mapped back to
-    metres, the env's own plan and contact check). When the UAV is not at rest (the env
-    carries the previous plan's end snap into the next plan, which bends a straight leg)
-    it first hovers for one step; should a leg still fail, it goes on to the next route
-    point that is safe, then hovers: it never flies a leg the world rejects.
+    metres, the env's own plan and contact check). Should the UAV not be at rest (an env
+    that chains plans through their full end state), it first hovers for one step; should
+    a leg still fail, it goes on to the next route point that is safe, then hovers: it
+    never flies a leg the world rejects.
 
 When the route is done and budget remains, the coverage part is flown back in reverse,
 then forward again, and so on. Nothing is random: the seed is accepted and unused.

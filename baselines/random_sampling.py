@@ -7,9 +7,10 @@ the segment). Measurements are taken by the env along the way.
 
 The draws are vectorised: batches of ``batch_size`` points are tested at once and the
 first reachable one in draw order is kept, so the choice depends only on the seed and the
-world. Each leg is checked as the env will fly it (:func:`checked_leg`); when the UAV is
-not at rest (the env carries the previous plan's end snap into the next plan, which bends
-a straight leg) the agent hovers for one step and then flies to the point it chose.
+world. Each leg is checked as the env will fly it (:func:`checked_leg`); should the UAV not
+be at rest (an env that chains plans through their full end state would bend a straight
+leg) the agent hovers for one step and then flies to the point it chose. SearchEnv starts
+every plan from rest, so this guard does not fire there.
 
 If no point of the volume is reachable after ``max_draws`` draws (a UAV boxed in), short
 legs within ``rescue_radius_m`` are tried, and as the last resort the action holds the
@@ -141,10 +142,9 @@ def checked_leg(context, target: np.ndarray) -> tuple[np.ndarray | None, bool]:
     those waypoints (``context.plan``) stays within ``LEG_DEVIATION_TOL_M`` of that
     segment; and the env's contact check (``context.first_contact``) finds nothing.
 
-    The plan strays from the segment when the UAV is not at rest at its start: the env
-    chains plans through ``Trajectory.state``, which carries the previous plan's end snap
-    (non-zero even for a rest-to-rest plan), and the next minimum-snap plan honours it.
-    A short hover (all waypoints on the current position) drains it.
+    The plan strays from the segment when the UAV is not at rest at its start (a state
+    carrying a previous plan's end snap, which the next minimum-snap plan honours). A short
+    hover (all waypoints on the current position) drains it.
 
     Returns:
         ``(action, False)`` if the leg is safe; ``(None, True)`` if it is not but may be
