@@ -182,7 +182,7 @@ def run_trial(payload: dict) -> dict:
 def atomic_write(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -222,6 +222,28 @@ def read_curve(path: str | os.PathLike[str]) -> dict[str, list[float]]:
         for h, v in zip(header, line.split(",")):
             cols[h].append(float(v) if v != "" else float("nan"))
     return cols
+
+
+def remove_stale_temp_files(folder: Path) -> int:
+    """Delete temporary files that a killed writer left (their pid is no longer running)."""
+    n = 0
+    for p in folder.rglob(".*.tmp"):
+        try:
+            pid = int(p.name.rsplit(".", 3)[-3])
+        except (ValueError, IndexError):
+            continue
+        try:
+            os.kill(pid, 0)
+            alive = pid != os.getpid()
+        except ProcessLookupError:
+            alive = False
+        except PermissionError:
+            alive = True
+        if not alive:
+            with contextlib.suppress(FileNotFoundError):
+                p.unlink()
+                n += 1
+    return n
 
 
 def _sha256(path: Path) -> str:
@@ -431,6 +453,7 @@ def run_experiment(exp: ExperimentConfig, results: str | os.PathLike[str] = "res
     trials = plan_trials(exp)
     summary = RunSummary(exp.name, folder, total=len(trials))
     folder.mkdir(parents=True, exist_ok=True)
+    remove_stale_temp_files(folder)
     _write_experiment(folder, exp, trials)
     todo = [t for t in trials if trial_status(folder, t) != "complete"]
     summary.skipped = len(trials) - len(todo)

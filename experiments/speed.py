@@ -25,6 +25,11 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   ``replan_wall_s_median``, ``replan_flight_s_median`` — one replan of the default IPP
   planner (``configs/agents/ipp.yaml``) on ``people_one_side`` against the flight time of
   the plan it returns (cut at the budget).
+* ``harness_parallel_efficiency_2w`` — the experiment harness's parallel efficiency at 2
+  worker processes against 1, t1 / (2·t2), on the same batch of 8 short trials (the default
+  IPP planner on ``people_one_side``, 8 seeds, 40 s budget: ~2 s each; worker start-up, file
+  writes and the parent's bookkeeping included); ``harness_batch_s_1w``, ``harness_batch_s_2w``
+  the two wall times. Other load on the machine shows here first: read it on a quiet one.
 """
 
 from __future__ import annotations
@@ -219,12 +224,34 @@ def bench_planner() -> dict:
     }
 
 
+@benchmark("harness")
+def bench_harness() -> dict:
+    """The same 8 short trials through the harness with 1 and with 2 worker processes."""
+    import tempfile
+
+    from experiments.config import ExperimentConfig
+    from experiments.harness import run_experiment
+
+    exp = ExperimentConfig.model_validate({"name": "speed_harness", "scenarios": ["people_one_side"],
+                                           "agents": ["ipp"], "trials": 8, "budget_s": 40})
+    times = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for workers in (1, 2):
+            t0 = time.perf_counter()
+            summary = run_experiment(exp, f"{tmp}/w{workers}", workers=workers, progress=False, log=lambda _: None)
+            times[workers] = time.perf_counter() - t0
+            assert summary.ran == 8 and not summary.failed, summary
+    return {"harness_batch_s_1w": times[1], "harness_batch_s_2w": times[2],
+            "harness_parallel_efficiency_2w": times[1] / (2 * times[2])}
+
+
 TARGETS = {
     "gp_update_speedup_m150": (">=", 10.0),
     "candidate_gain_speedup_9shot_m150": (">=", 5.0),
     "env_steps_per_s_gp": (">=", 20.0),
     "env_steps_per_s_og": (">=", 200.0),
     "replan_to_flight_time_ratio": ("<=", 1.0),
+    "harness_parallel_efficiency_2w": (">=", 0.8),
 }
 
 

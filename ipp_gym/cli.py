@@ -76,6 +76,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         rep = write_report(summary.folder)
         print(f"plot:    {', '.join(str(p) for p in rep['plots'] if p.suffix == '.png')}")
         print(f"table:   {rep['report']}")
+        if rep["partial"]:
+            print(f"Partial results: {rep['complete']} of {rep['expected']} trials complete, "
+                  f"{len(rep['errored'])} errored, {len(rep['missing'])} missing")
         print()
         print(rep["table"])
         if rep["claims"]:

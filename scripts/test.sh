@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Set up and run the whole test suite (slow-marked tests included). Extra arguments go to pytest.
+# The distributed extra (Ray) is installed so that the local-versus-Ray harness test runs.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-IPP_GYM_EXTRAS=${IPP_GYM_EXTRAS:-dev,rl} bash scripts/setup.sh || exit 1
+IPP_GYM_EXTRAS=${IPP_GYM_EXTRAS:-dev,rl,distributed} bash scripts/setup.sh || exit 1
 export MPLBACKEND=Agg
 .venv/bin/python -m pytest -q "$@"
 rc=$?

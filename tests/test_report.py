@@ -1,0 +1,152 @@
+"""The report: step-curve sampling, the table, and the claim tests on synthetic results
+whose answers are known."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from experiments.config import ExperimentConfig
+from experiments.harness import _write_experiment, _write_trial, plan_trials, trial_status
+from experiments.report import claim_lines, load_results, step_integral, step_values, write_report
+
+
+def _experiment(claims, scenarios=("people_one_side",), agents=("A", "B"), trials=6, metrics=("rse",)):
+    return ExperimentConfig.model_validate({
+        "name": "synthetic",
+        "scenarios": [{"name": "people_one_side", "label": s} for s in scenarios],
+        "agents": [{"name": a, "type": "random", "params": {}} for a in agents],
+        "trials": trials,
+        "budget_s": 100,
+        "metrics": list(metrics),
+        "claims": claims,
+    })
+
+
+def _curve(final: float, start: float = 6.0, t_found: float | None = None):
+    """A three-step curve: start at 0 s, halfway at 40 s, ``final`` from 80 s on."""
+    rows = []
+    for i, (t, v) in enumerate([(0.0, start), (40.0, (start + final) / 2), (80.0, final)]):
+        found = 7 if t_found is not None and t >= t_found else 3
+        rows.append({"step": i, "t_s": t, "rse": v, "trace": 100.0 - t, "entropy": None, "targets_found": found,
+                     "targets_total": 7, "precision": 1.0, "recall": found / 7, "collisions": 0,
+                     "plan_s": 0.5 if i else 0.0, "reward": 0.0})
+    return rows
+
+
+def _write(tmp_path, exp, finals: dict, found: dict | None = None, skip=(), error=()):
+    folder = tmp_path / exp.name
+    trials = plan_trials(exp)
+    _write_experiment(folder, exp, trials)
+    k = {}
+    for t in trials:
+        key = (t.scenario, t.agent)
+        i = k.get(key, 0)
+        k[key] = i + 1
+        if (t.agent, t.seed) in skip:
+            continue
+        if (t.agent, t.seed) in error:
+            res = {"status": "error", "error": "RuntimeError: boom", "traceback": "Traceback ...\nRuntimeError: boom"}
+        else:
+            tf = (found or {}).get(key, [None] * 99)[i]
+            res = {"status": "ok", "curve": _curve(finals[key][i], t_found=tf), "steps": 2, "terminated": False,
+                   "truncated": True, "episode_return": 0.0, "plan_s_total": 1.0}
+        _write_trial(folder, t, res, {"backend": "test"})
+    return folder
+
+
+S = "people_one_side"
+
+
+def test_step_values_hold_the_last_measurement():
+    t = np.array([0.0, 10.0, 25.0])
+    v = np.array([5.0, 4.0, 3.0])
+    grid = np.array([0.0, 5.0, 9.999, 10.0, 24.0, 25.0, 100.0])
+    assert step_values(t, v, grid).tolist() == [5.0, 5.0, 5.0, 4.0, 4.0, 3.0, 3.0]
+    # 10 s at 5, 15 s at 4, then 3 held to the end (60 s): 50 + 60 + 105
+    assert step_integral(t, v, 60.0) == pytest.approx(215.0)
+
+
+def test_better_claim_mann_whitney_known_answer(tmp_path):
+    exp = _experiment([{"better": "A", "than": "B", "metric": "rse", "at": "final"},
+                       {"better": "B", "than": "A", "metric": "rse", "at": "final"}])
+    a = [1.0, 1.1, 1.2, 1.3, 1.4, 1.5]
+    b = [2.0, 2.1, 2.2, 2.3, 2.4, 2.5]
+    folder = _write(tmp_path, exp, {(S, "A"): a, (S, "B"): b})
+    res = load_results(folder)
+    first, second = claim_lines(res)
+    # complete separation, 6 vs 6: U = 0 and the exact one-sided p = 1 / C(12, 6)
+    assert first.status == "supported" and first.statistic == 0
+    assert first.p == pytest.approx(1 / 924)
+    assert first.n == (6, 6)
+    assert second.status == "not supported" and second.p == pytest.approx(1.0)
+    line = first.line(False)
+    assert "Mann–Whitney" in line and "p = 0.00108" in line and "n = 6 vs 6" in line
+
+
+def test_better_claim_respects_the_metric_direction(tmp_path):
+    exp = _experiment([{"better": "A", "than": "B", "metric": "targets_found", "at": "final"}],
+                      metrics=("rse", "targets_found"))
+    # A finds all 7 targets at 40 s, B never: more targets found is better
+    folder = _write(tmp_path, exp, {(S, "A"): [3.0] * 6, (S, "B"): [3.0] * 6},
+                    found={(S, "A"): [40.0] * 6, (S, "B"): [None] * 6})
+    (c,) = claim_lines(load_results(folder))
+    assert c.status == "supported" and "higher targets_found" in c.line(False)
+
+
+def test_spread_claim_is_one_sided_brown_forsythe(tmp_path):
+    rng = np.random.default_rng(3)
+    a = list(5 + 0.05 * rng.standard_normal(12))
+    b = list(5 + 1.0 * rng.standard_normal(12))
+    exp = _experiment([{"lower_std": "A", "than": "B", "at": "final"},
+                       {"lower_std": "B", "than": "A", "at": "final"}], trials=12)
+    folder = _write(tmp_path, exp, {(S, "A"): a, (S, "B"): b})
+    first, second = claim_lines(load_results(folder))
+    two_sided = stats.levene(a, b, center="median").pvalue
+    assert first.status == "supported"
+    assert first.p == pytest.approx(two_sided / 2, rel=1e-9)  # the t-test's square is Levene's W
+    assert second.status == "not supported" and second.p == pytest.approx(1 - two_sided / 2, rel=1e-9)
+    assert "Brown–Forsythe" in first.line(False)
+
+
+def test_claims_across_scenarios_and_auc(tmp_path):
+    exp = _experiment([{"better": "s1/A", "than": "s2/A", "at": "auc"}], scenarios=("s1", "s2"), agents=("A",))
+    folder = _write(tmp_path, exp, {("s1", "A"): [1.0, 1.1, 1.2, 1.3, 1.4, 1.5], ("s2", "A"): [3.0] * 6})
+    (c,) = claim_lines(load_results(folder))
+    assert c.subject == ("s1", "A") and c.other == ("s2", "A") and c.status == "supported"
+    assert "s1/A" in c.line(True) and "time-averaged" in c.line(True)
+
+
+def test_report_on_partial_results_says_so(tmp_path):
+    exp = _experiment([{"better": "A", "than": "B"}, {"lower_std": "A", "than": "B"}], trials=4)
+    folder = _write(tmp_path, exp, {(S, "A"): [1, 2, 3, 4], (S, "B"): [5, 6, 7, 8]},
+                    found={(S, "A"): [40.0, 80.0, None, None], (S, "B"): [None] * 4},
+                    skip={("B", 3)}, error={("A", 0)})
+    t = plan_trials(exp)[0]
+    assert trial_status(folder, t) == "error"
+    rep = write_report(folder)
+    md = rep["markdown"]
+    assert rep["partial"] and rep["complete"] == 6 and rep["expected"] == 8
+    assert "Partial results" in md and "1 errored, 1 missing" in md
+    assert "A/seed 0: RuntimeError: boom" in md and "B/seed 3" in md
+    assert "| A | 3/4 |" in md and "| B | 3/4 |" in md
+    # A: found all at 40 s and 80 s in two of its three complete trials (seeds 1, 2 -> 80 s, None)
+    row_a = next(line for line in md.splitlines() if line.startswith("| A |"))
+    assert "| 80 | 1/3 |" in row_a
+    for p in rep["plots"]:
+        assert p.is_file() and p.stat().st_size > 1000
+    assert {p.suffix for p in rep["plots"]} == {".png", ".svg"}
+    summary = json.loads((folder / "report" / "summary.json").read_text())
+    assert summary["complete"] == 6 and len(summary["claims"]) == 2
+    # with 3 vs 3 the spread test still runs; an empty group cannot be tested
+    assert all(c["status"] in ("supported", "not supported") for c in summary["claims"])
+
+
+def test_claim_without_trials_cannot_be_tested(tmp_path):
+    exp = _experiment([{"better": "A", "than": "B"}], trials=2)
+    folder = _write(tmp_path, exp, {(S, "A"): [1, 2], (S, "B"): [5, 6]}, skip={("B", 0), ("B", 1)})
+    (c,) = claim_lines(load_results(folder))
+    assert c.status == "cannot test" and c.n == (2, 0)
