@@ -293,7 +293,7 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
     n_seeds = len(exp.trial_seeds())
     head = (["scenario"] if multi else []) + ["agent", "trials"]
     for m in exp.metrics:
-        head += [f"final {m}", f"AUC {m} [·s]"]
+        head += [f"final {m}", f"AUC {m}"]
     head += ["all targets found at [s]", "found all", "plan s / decision"]
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     rows = []
@@ -402,7 +402,7 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
             md += [f"![{p.stem}]({p.name})", ""]
     md += [table, ""]
     md += ["Final and AUC: mean ± one standard deviation over trials; AUC is the area under the metric's step "
-           "curve from 0 to the budget. \"All targets found at\": mean over the trials that found every target.", ""]
+           "curve from 0 to the budget (metric × seconds). \"All targets found at\": mean over the trials that found every target.", ""]
     if claim_text:
         md += ["## Claims", ""] + [f"- {c}" for c in claim_text] + [""]
     if res.errored:

@@ -262,3 +262,28 @@ def test_local_and_ray_give_the_same_results(tmp_path):
         assert ma["backend"] == "local" and mb["backend"].startswith("ray")
         for k in ("status", "fingerprint", "steps", "terminated", "truncated", "episode_return", "config"):
             assert ma[k] == mb[k], k
+
+
+def test_trial_status_and_stale_temp_files(tmp_path):
+    from experiments.harness import _write_trial, remove_stale_temp_files
+
+    exp = ExperimentConfig.model_validate({"name": "st", "scenarios": ["people_one_side"], "agents": ["random"],
+                                           "trials": 1, "budget_s": 20})
+    (trial,) = plan_trials(exp)
+    assert trial_status(tmp_path, trial) == "missing"
+    rows = [{"step": 0, "t_s": 0.0, "rse": 1.0}]
+    _write_trial(tmp_path, trial, {"status": "ok", "curve": rows, "steps": 0, "terminated": False,
+                                   "truncated": True, "episode_return": 0.0, "plan_s_total": 0.0}, {})
+    assert trial_status(tmp_path, trial) == "complete"
+    (changed,) = plan_trials(exp.model_copy(update={"budget_s": 30.0}))
+    assert changed.stem == trial.stem and changed.fingerprint != trial.fingerprint
+    assert trial_status(tmp_path, changed) == "stale"  # another budget: re-run, not skipped
+    (tmp_path / trial.stem.with_suffix(".json")).unlink()
+    assert trial_status(tmp_path, trial) == "partial"  # a curve without its sidecar
+    folder = tmp_path / trial.stem.parent
+    dead = folder / ".seed_0000.json.999999999.abcd1234.tmp"
+    live = folder / f".seed_0000.csv.{os.getppid()}.abcd1234.tmp"  # a writer still running
+    dead.write_text("x")
+    live.write_text("x")
+    assert remove_stale_temp_files(tmp_path) == 1
+    assert not dead.exists() and live.exists()
