@@ -655,21 +655,7 @@ class Trajectory:
             trajectory (``phase_s + duration`` if there was no shot), to pass as
             ``phase_s`` to the next plan.
         """
-        period = 1.0 / _positive_finite(frequency_hz, "frequency_hz")
-        phase = float(phase_s)
-        if not np.isfinite(phase) or phase < 0.0 or phase >= period:
-            raise ValueError(f"phase_s must be in [0, period={period}), got {phase_s!r}")
-        first = period - phase
-        if first > self.duration:
-            return np.empty(0), phase + self.duration
-        n = int(np.floor((self.duration - first) / period))
-        while first + (n + 1) * period <= self.duration:
-            n += 1
-        while n > 0 and first + n * period > self.duration:
-            n -= 1
-        times = first + np.arange(n + 1) * period
-        next_phase = min(max(self.duration - times[-1], 0.0), np.nextafter(period, 0.0))
-        return times, float(next_phase)
+        return measurement_times(self.duration, frequency_hz, phase_s)
 
     # ------------------------------------------------------------------ cost, editing
     def snap_cost(self) -> float:
@@ -721,6 +707,28 @@ class Trajectory:
             f"Trajectory(segments={len(self.segment_times)}, duration={self.duration:.3f} s, "
             f"from {p0} to {p1})"
         )
+
+
+def measurement_times(duration: float, frequency_hz: float, phase_s: float = 0.0) -> tuple[np.ndarray, float]:
+    """Shot times in ``[0, duration]`` at the sensor frequency with the phase carried
+    (see :meth:`Trajectory.measurement_times`). Depends only on the duration, so a flight
+    that hovers after its plan (the multi-UAV env) uses it with the step's duration."""
+    duration = float(duration)
+    period = 1.0 / _positive_finite(frequency_hz, "frequency_hz")
+    phase = float(phase_s)
+    if not np.isfinite(phase) or phase < 0.0 or phase >= period:
+        raise ValueError(f"phase_s must be in [0, period={period}), got {phase_s!r}")
+    first = period - phase
+    if first > duration:
+        return np.empty(0), phase + duration
+    n = int(np.floor((duration - first) / period))
+    while first + (n + 1) * period <= duration:
+        n += 1
+    while n > 0 and first + n * period > duration:
+        n -= 1
+    times = first + np.arange(n + 1) * period
+    next_phase = min(max(duration - times[-1], 0.0), np.nextafter(period, 0.0))
+    return times, float(next_phase)
 
 
 def _falling_row(degree: int, order: int) -> np.ndarray:

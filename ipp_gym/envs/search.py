@@ -131,6 +131,39 @@ class PlanningContext:
         return self.world.signed_distance(pts)
 
 
+def fuse_shots(objective: Objective, belief: BeliefMap, shots: list[Shot], inst: Instance,
+               rng: np.random.Generator) -> float:
+    """Simulate and fuse ``shots`` in order; return their information under ``objective``
+    on the belief before them. For variance reduction that is the realised trace drop,
+    summed shot by shot (equal to the predicted one: a GP's covariance update ignores the
+    readings); for the others, the objective's prediction for the shots jointly."""
+    info = 0.0 if objective.kind == "variance" else objective.information(belief, shots)
+    for shot in shots:
+        before = belief.total_uncertainty() if objective.kind == "variance" else 0.0
+        belief.update(inst.sensor.measure(shot, inst.truth, rng))
+        if objective.kind == "variance":
+            info += before - belief.total_uncertainty()
+    return float(info)
+
+
+def belief_image(belief: BeliefMap, inst: Instance, unc_scale: float) -> np.ndarray:
+    """The observation's uint8 (ny, nx, 3) image: mean, normalised uncertainty, obstacle mask."""
+    mean = np.clip(belief.mean_image(), 0.0, 1.0)
+    unc = np.clip(belief.uncertainty_image() / unc_scale, 0.0, 1.0)
+    mask = inst.grid.to_image(inst.obstacle_mask).astype(float)
+    return np.round(np.stack([mean, unc, mask], axis=-1) * 255.0).astype(np.uint8)
+
+
+def normalise_pose(position, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    pos = np.asarray(position, dtype=float)
+    return np.clip(2.0 * (pos - lo) / (hi - lo) - 1.0, -1.0, 1.0).astype(np.float32)
+
+
+def uncertainty_scale(belief: BeliefMap) -> float:
+    """What the uncertainty channel is divided by: the GP's prior signal variance, ln 2 for an OG."""
+    return belief.signal_var if isinstance(belief, GaussianProcessMap) else float(np.log(2.0))
+
+
 class SearchEnv(gym.Env):
     """UAV target search by informative path planning (thesis ch. 3–6).
 
@@ -275,7 +308,7 @@ class SearchEnv(gym.Env):
         self._done = False
         self._path = [inst.start.copy()]
         self._shot_poses: list[np.ndarray] = []
-        self._unc_scale = (self._belief.signal_var if isinstance(self._belief, GaussianProcessMap) else np.log(2.0))
+        self._unc_scale = uncertainty_scale(self._belief)
         self._metrics = inst.metrics(self._belief)
         info = {**self._metrics, "collisions": 0, "elapsed_s": 0.0, "remaining_s": inst.budget_s,
                 "path": inst.start[None, :].copy(), "shot_poses": np.zeros((0, 3)), "action_clipped": False,
@@ -326,14 +359,7 @@ class SearchEnv(gym.Env):
         shots = [inst.sensor.shot(p, inst.grid, inst.world, inst.obstacle_mask) for p in poses]
 
         # information of the shots on the belief before them, then fuse the readings
-        if self._objective.kind == "variance":
-            before = self._belief.total_uncertainty()
-        else:
-            info_gain = self._objective.information(self._belief, shots)
-        for shot in shots:
-            self._belief.update(inst.sensor.measure(shot, inst.truth, self.np_random))
-        if self._objective.kind == "variance":
-            info_gain = before - self._belief.total_uncertainty()
+        info_gain = fuse_shots(self._objective, self._belief, shots, inst, self.np_random)
         collision = self._objective.collision(clearance, inst.world.uav_radius)
         if terminated:
             collision = min(collision, -1.0) if self._objective.penalty == "hard" else collision
@@ -372,16 +398,12 @@ class SearchEnv(gym.Env):
     # ------------------------------------------------------------------ views
     def _observe(self) -> dict:
         inst = self._instance
-        b = self._belief
-        mean = np.clip(b.mean_image(), 0.0, 1.0)
-        unc = np.clip(b.uncertainty_image() / self._unc_scale, 0.0, 1.0)
-        mask = inst.grid.to_image(inst.obstacle_mask).astype(float)
-        img = np.stack([mean, unc, mask], axis=-1)
-        belief = np.round(img * 255.0).astype(np.uint8)
-        pos = np.asarray(self._state.position, dtype=float)
-        pose = np.clip(2.0 * (pos - self._pose_lo) / (self._pose_hi - self._pose_lo) - 1.0, -1.0, 1.0)
         budget = np.clip((inst.budget_s - self._elapsed) / inst.budget_s, 0.0, 1.0)
-        return {"belief": belief, "pose": pose.astype(np.float32), "budget": np.array([budget], dtype=np.float32)}
+        return {
+            "belief": belief_image(self._belief, inst, self._unc_scale),
+            "pose": normalise_pose(self._state.position, self._pose_lo, self._pose_hi),
+            "budget": np.array([budget], dtype=np.float32),
+        }
 
     def planning_context(self) -> PlanningContext:
         """A read-only view of the episode for model-based planners (see the class doc)."""
