@@ -29,13 +29,16 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   worker processes against 1, t1 / (2·t2), on the same batch of 8 short trials (the default
   IPP planner on ``people_one_side``, 8 seeds, 40 s budget: ~2 s each; worker start-up, file
   writes and the parent's bookkeeping included); ``harness_batch_s_1w``, ``harness_batch_s_2w``
-  the two wall times. Other load on the machine shows here first: read it on a quiet one.
+  the two wall times (best of two interleaved runs each); ``harness_load_avg_before`` the
+  1-minute load average when it started: other load on the machine shows here first, read
+  the figure on a quiet machine.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -234,15 +237,19 @@ def bench_harness() -> dict:
 
     exp = ExperimentConfig.model_validate({"name": "speed_harness", "scenarios": ["people_one_side"],
                                            "agents": ["ipp"], "trials": 8, "budget_s": 40})
-    times = {}
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    times: dict[int, list[float]] = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as tmp:
-        for workers in (1, 2):
-            t0 = time.perf_counter()
-            summary = run_experiment(exp, f"{tmp}/w{workers}", workers=workers, progress=False, log=lambda _: None)
-            times[workers] = time.perf_counter() - t0
-            assert summary.ran == 8 and not summary.failed, summary
-    return {"harness_batch_s_1w": times[1], "harness_batch_s_2w": times[2],
-            "harness_parallel_efficiency_2w": times[1] / (2 * times[2])}
+        for rep in range(2):  # interleaved, the best of two each: other load on the machine shifts both
+            for workers in (1, 2):
+                t0 = time.perf_counter()
+                summary = run_experiment(exp, f"{tmp}/{rep}_w{workers}", workers=workers, progress=False,
+                                         log=lambda _: None)
+                times[workers].append(time.perf_counter() - t0)
+                assert summary.ran == 8 and not summary.failed, summary
+    t1, t2 = min(times[1]), min(times[2])
+    return {"harness_batch_s_1w": t1, "harness_batch_s_2w": t2, "harness_parallel_efficiency_2w": t1 / (2 * t2),
+            "harness_load_avg_before": load}
 
 
 TARGETS = {
