@@ -132,8 +132,13 @@ class IPPPlanner(BaseAgent):
             info["fallback"] = "best collision-free candidate"
             return safe, info
         info["fallback"] = "straight leg"
-        target = _reachable_point(context, self.rng)
-        return context.mapping.to_waypoints(straight_leg_action(context, target)), info
+        for _ in range(16):
+            target = _reachable_point(context, self.rng)
+            wps = context.mapping.to_waypoints(straight_leg_action(context, target))
+            if scorer.collision_free(wps):
+                return wps, info
+        info["fallback"] = "hover"
+        return context.mapping.to_waypoints(straight_leg_action(context, context.position)), info
 
     def greedy(self, context, scorer: "_Scorer") -> np.ndarray:
         """Alg. 5/6: K next-best viewpoints, each given the looks chosen before it."""
@@ -230,18 +235,9 @@ class _Scorer:
         self.belief = context.belief
         self.evaluations = 0
         self._safe: list[tuple[float, np.ndarray]] = []
-        w = context.world
-        self._zlim = (w.min_height, w.max_height, w.uav_radius)
 
     def information(self, shots) -> float:
         return self.obj.information(self.belief, shots)
-
-    def _clearance(self, traj) -> np.ndarray:
-        _, pts = traj.sample(0.05)
-        d = self.ctx.world.signed_distance(pts)
-        zmin, zmax, r = self._zlim
-        # leaving the flight band counts as contact, as in the env
-        return np.minimum(d, np.minimum(pts[:, 2] - zmin, zmax - pts[:, 2]) + r)
 
     def value(self, waypoints: np.ndarray) -> float:
         """The combined objective 5.1 of the plan through ``waypoints``."""
@@ -251,7 +247,7 @@ class _Scorer:
         flown = traj.truncated(t_fly)
         shots = self.ctx.shots(flown)
         info = self.information(shots)
-        col = self.obj.collision(self._clearance(flown), self.ctx.world.uav_radius)
+        col = self.obj.collision(self.ctx.clearance(flown), self.ctx.world.uav_radius)
         v = self.obj.combine(info, col, max(t_fly, 1.0))
         if col == 0.0 and self.ctx.first_contact(flown) is None:
             self._safe.append((v, np.array(waypoints, dtype=float)))

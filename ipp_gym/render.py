@@ -85,6 +85,9 @@ def save_figure(fig, path) -> None:
     plt.close(fig)
 
 
+_PATH_COLORS = ("tab:red", "tab:cyan", "tab:olive", "tab:pink", "tab:brown", "tab:purple")
+
+
 def _target_outlines(ax, instance) -> None:
     from matplotlib.patches import Rectangle
 
@@ -96,7 +99,8 @@ def _target_outlines(ax, instance) -> None:
         ax.add_patch(Rectangle(lo, *(hi - lo), fill=False, ec="cyan", lw=1.0))
 
 
-def search_figure(instance, belief, path: np.ndarray, shots: np.ndarray, title: str | None = None):
+def search_figure(instance, belief, path: np.ndarray, shots: np.ndarray, title: str | None = None,
+                  extra_paths: Sequence[np.ndarray] = ()):
     """The env's picture: belief mean (targets outlined in cyan) and uncertainty with the
     flown path, obstacles and shots (as the thesis's Figs. 5.4–5.7), and a 3D view of the
     path among the obstacles (Fig. 5.3)."""
@@ -118,10 +122,12 @@ def search_figure(instance, belief, path: np.ndarray, shots: np.ndarray, title: 
         fig.colorbar(im, ax=ax, shrink=0.8)
         _obstacle_patches(ax, instance.world)
         _target_outlines(ax, instance)
-        if len(path):
-            ax.plot(path[:, 0], path[:, 1], "-", color="w", lw=1.6)
-            ax.plot(path[:, 0], path[:, 1], "-", color="tab:red", lw=0.9)
-            ax.plot(*path[-1, :2], "^", color="tab:red", ms=7, mec="w")
+        for j, pth in enumerate([path, *extra_paths]):
+            if len(pth):
+                color = _PATH_COLORS[j % len(_PATH_COLORS)]
+                ax.plot(pth[:, 0], pth[:, 1], "-", color="w", lw=1.6)
+                ax.plot(pth[:, 0], pth[:, 1], "-", color=color, lw=0.9)
+                ax.plot(*pth[-1, :2], "^", color=color, ms=7, mec="w")
         if len(shots):
             ax.scatter(shots[:, 0], shots[:, 1], s=14, c="tab:orange", edgecolors="k", linewidths=0.4, zorder=3)
         ax.set_xlim(extent[0], extent[1])
@@ -156,8 +162,9 @@ def search_figure(instance, belief, path: np.ndarray, shots: np.ndarray, title: 
                 z = np.outer(np.ones_like(u), zz)
                 color = (0.9, 0.2, 0.2, 0.15) if not ob.opaque else (0.5, 0.5, 0.5, 0.35)
             ax3.plot_surface(x, y, z, color=color, lw=0)
-    if len(path):
-        ax3.plot(path[:, 0], path[:, 1], path[:, 2], "-", color="tab:red", lw=1.2)
+    for j, pth in enumerate([path, *extra_paths]):
+        if len(pth):
+            ax3.plot(pth[:, 0], pth[:, 1], pth[:, 2], "-", color=_PATH_COLORS[j % len(_PATH_COLORS)], lw=1.2)
     if len(shots):
         ax3.scatter(shots[:, 0], shots[:, 1], shots[:, 2], s=10, c="tab:orange", depthshade=False)
     b = instance.world.bounds

@@ -127,8 +127,42 @@ class PlanningContext:
                              z_min=self.world.min_height, z_max=self.world.max_height)
 
     def clearance(self, traj: Trajectory) -> np.ndarray:
+        """Signed clearance of ``traj``'s samples (every 0.05 s): the world's distance field,
+        with leaving the flight band counted like touching (below the UAV radius)."""
         _, pts = traj.sample(CONTACT_DT_S)
-        return self.world.signed_distance(pts)
+        d = self.world.signed_distance(pts)
+        r = self.world.uav_radius
+        band = np.minimum(pts[:, 2] - self.world.min_height, self.world.max_height - pts[:, 2]) + r
+        return np.minimum(d, band)
+
+
+def config_with_options(base: ScenarioConfig, options: dict | None) -> ScenarioConfig:
+    """The episode's scenario: ``options["scenario"]`` (a name, path or config) replaces the
+    base, ``options["overrides"]`` and any top-level scenario section (``flight``, ``map``,
+    ...) are deep-merged onto it and validated. Other keys are not the env's: they are
+    ignored with a warning naming them (Gymnasium and PettingZoo leave options to the env)."""
+    if not options:
+        return base
+    import warnings
+
+    opts = dict(options)
+    cfg = base
+    if "scenario" in opts:
+        scen = opts.pop("scenario")
+        cfg = scen if isinstance(scen, ScenarioConfig) else load_scenario(scen)
+    merged: dict = {}
+    extra = opts.pop("overrides", None)
+    sections = set(ScenarioConfig.model_fields)
+    unknown = sorted(str(k) for k in opts if str(k).split(".")[0] not in sections)
+    if unknown:
+        warnings.warn(f"reset options {unknown} are not scenario sections and were ignored "
+                      f"(use 'scenario', 'overrides' or one of {sorted(sections)})", stacklevel=3)
+    merged.update({k: v for k, v in opts.items() if str(k).split(".")[0] in sections})
+    if extra:
+        if not isinstance(extra, dict):
+            raise ValueError(f"reset option 'overrides' must be a mapping, got {type(extra).__name__}")
+        merged = {**merged, **extra}
+    return with_overrides(cfg, merged) if merged else cfg
 
 
 def fuse_shots(objective: Objective, belief: BeliefMap, shots: list[Shot], inst: Instance,
@@ -279,18 +313,12 @@ class SearchEnv(gym.Env):
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
-        """Start an episode. ``options`` may hold ``scenario`` (name, path or config) and any
-        scenario sections to override (deep-merged, validated), e.g.
-        ``{"flight": {"budget_s": 60}}``; they last for this episode only. The grid shape
-        must stay that of the env's spaces."""
+        """Start an episode. ``options`` may hold ``scenario`` (name, path or config),
+        ``overrides`` (a nested dict) and scenario sections to override (deep-merged,
+        validated), e.g. ``{"flight": {"budget_s": 60}}``; they last for this episode only
+        (see :func:`config_with_options`). The grid shape must stay that of the env's spaces."""
         super().reset(seed=seed)
-        cfg = self._base_config
-        if options:
-            opts = dict(options)
-            if "scenario" in opts:
-                cfg = self._resolve(opts.pop("scenario"), None)
-            if opts:
-                cfg = with_overrides(cfg, opts)
+        cfg = config_with_options(self._base_config, options)
         self._config = cfg
         inst = self._instance_for(cfg, self.np_random)
         if inst.grid.shape != self._instance.grid.shape:

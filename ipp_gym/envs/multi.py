@@ -1,0 +1,447 @@
+"""MultiSearchEnv: N UAVs searching one field with one shared belief (PettingZoo ParallelEnv).
+
+Built natively on the same pieces as :class:`~ipp_gym.envs.search.SearchEnv` (scenario
+instance, minimum-snap plans, contact check, sensor, belief map, objective), not wrapped
+around it. With ``n_uavs=1`` it flies exactly SearchEnv's episode for the same seed and
+actions (a test proves it).
+
+Time: synchronised segments. Every step each live UAV gets a plan (its action, as in
+SearchEnv); all start together and the step lasts until the longest plan is flown (cut at
+the budget). A UAV whose plan is shorter hovers at its end point, at rest, until the step
+ends — and its camera keeps shooting at the sensor frequency while it hovers. The budget is
+per UAV, and since time is shared every UAV's clock advances by the step's duration.
+
+Contacts: each UAV's path (plan, then hover) is checked every 0.05 s against obstacles,
+ground, walls and the flight band, and every pair of UAVs against each other: closer than
+twice the UAV radius is a collision for both. At the first contact of any kind, every UAV
+stops there (the step ends early); the UAVs involved are terminated with the collision
+penalty, the others fly on from where they are (their next plan starts from their state
+then, which need not be at rest).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+
+from ipp_gym.config import ScenarioConfig
+from ipp_gym.envs.search import (
+    CONTACT_DT_S,
+    MIN_CHARGED_TIME_S,
+    PlanningContext,
+    SearchEnv,
+    WaypointMapping,
+    belief_image,
+    config_with_options,
+    normalise_pose,
+    uncertainty_scale,
+)
+from ipp_gym.objectives import Objective
+from ipp_gym.scenario import Instance
+from ipp_gym.sensors import Shot
+from ipp_gym.trajectory import State, Trajectory, first_contact, measurement_times
+
+try:  # PettingZoo is the `multi` extra
+    from pettingzoo import ParallelEnv
+except ImportError:  # pragma: no cover
+    ParallelEnv = object  # type: ignore[misc,assignment]
+
+__all__ = ["MultiSearchEnv", "TeamPlanningContext", "starts_for"]
+
+
+def starts_for(inst: Instance, n: int, spacing: float) -> np.ndarray:
+    """Start positions: the scenario's start for UAV 0, the others ``spacing`` apart along y
+    (alternating sides), each clear of obstacles by the UAV radius and inside the field."""
+    start = np.asarray(inst.start, dtype=float)
+    out = [start]
+    k = 1
+    offsets = []
+    while len(offsets) < 4 * n:
+        offsets += [k * spacing, -k * spacing]
+        k += 1
+    for off in offsets:
+        if len(out) == n:
+            break
+        p = start + np.array([0.0, off, 0.0])
+        if inst.world.signed_distance(p[None])[0] >= inst.world.uav_radius + 0.1 and all(
+            np.linalg.norm(p - q) >= 2 * inst.world.uav_radius + 0.5 for q in out
+        ):
+            out.append(p)
+    if len(out) < n:
+        raise ValueError(f"cannot place {n} UAV starts {spacing} m apart around {start.tolist()} in scenario "
+                         f"{inst.config.name!r}; lower n_uavs or start_spacing_m")
+    return np.array(out)
+
+
+@dataclass(frozen=True)
+class TeamPlanningContext(PlanningContext):
+    """A UAV's planning context that also keeps clear of its teammates' planned flights.
+
+    ``teammates`` are the trajectories the other UAVs will fly this step (each hovers at its
+    end point afterwards, as the env flies it). ``clearance`` and ``first_contact`` count
+    a teammate closer than twice the UAV radius as contact, so the single-UAV planners avoid
+    them unchanged (sequential allocation: UAV k plans around UAVs 0..k-1).
+    """
+
+    teammates: tuple = field(default=())
+    teammate_positions: tuple = field(default=())
+
+    def _team_clearance(self, times: np.ndarray, pts: np.ndarray) -> np.ndarray:
+        r = self.world.uav_radius
+        out = np.full(len(times), np.inf)
+        for tr in self.teammates:
+            q = np.atleast_2d(tr.position(times))
+            out = np.minimum(out, np.linalg.norm(pts - q, axis=1) - r)
+        for p in self.teammate_positions:
+            out = np.minimum(out, np.linalg.norm(pts - np.asarray(p), axis=1) - r)
+        return out
+
+    def clearance(self, traj: Trajectory) -> np.ndarray:
+        times, pts = traj.sample(CONTACT_DT_S)
+        base = PlanningContext.clearance(self, traj)
+        return np.minimum(base, self._team_clearance(times, pts))
+
+    def first_contact(self, traj: Trajectory) -> float | None:
+        t = PlanningContext.first_contact(self, traj)
+        horizon = max([traj.duration] + [tr.duration for tr in self.teammates])
+        times = np.arange(0.0, horizon + CONTACT_DT_S, CONTACT_DT_S)
+        pts = np.atleast_2d(traj.position(times))
+        bad = self._team_clearance(times, pts) < self.world.uav_radius
+        if bad.any():
+            tb = float(times[int(np.argmax(bad))])
+            t = tb if t is None else min(t, tb)
+        return t
+
+
+class MultiSearchEnv(ParallelEnv):
+    """N UAVs, one shared belief (see the module docstring for time and contacts).
+
+    Version history:
+        v0: first release.
+
+    Args:
+        scenario: name, YAML path or config (default ``people_one_side``).
+        n_uavs: number of UAVs (default 2).
+        n_waypoints: waypoints per action, as in SearchEnv.
+        overrides: nested dict merged onto the scenario.
+        start_spacing_m: distance between the UAVs' starts along y [m].
+        max_cycles: optional step limit (every live UAV truncated after that many steps).
+        render_mode: ``"rgb_array"`` or None.
+
+    Agents ``uav_0 .. uav_{N-1}``. Per-agent spaces:
+        action — ``Box(-1, 1, (3·n_waypoints,))``, SearchEnv's waypoint mapping.
+        observation — ``Dict``: ``belief`` (the shared belief, uint8 (ny, nx, 3) as in
+        SearchEnv), ``pose`` (own, normalised), ``teammates`` (``Box(-1, 1, (N-1, 3))``: the
+        others' normalised positions in agent order, a terminated UAV's last position),
+        ``budget`` (remaining fraction).
+
+    Reward per UAV: 5.1 for its own shots, on the shared belief before the step (the
+    information of UAVs' overlapping looks is counted for each; ``info[agent]
+    ["reward_terms"]``), its own collision penalty, the step's flight time.
+    Terminated: that UAV touched something or a teammate. Truncated: the budget is spent
+    (for every UAV at once). ``infos[agent]`` carries the team's map metrics too.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "name": "multi_search_v0", "is_parallelizable": True,
+                "render_fps": 2}
+
+    def __init__(self, scenario: str | ScenarioConfig = "people_one_side", n_uavs: int = 2, n_waypoints: int = 2,
+                 overrides: dict | None = None, start_spacing_m: float = 3.0, max_cycles: int | None = None,
+                 render_mode: str | None = None) -> None:
+        if int(n_uavs) != n_uavs or n_uavs < 1:
+            raise ValueError(f"n_uavs must be a positive integer, got {n_uavs!r}")
+        if int(n_waypoints) != n_waypoints or n_waypoints < 1:
+            raise ValueError(f"n_waypoints must be a positive integer, got {n_waypoints!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        if max_cycles is not None and (int(max_cycles) != max_cycles or max_cycles < 1):
+            raise ValueError(f"max_cycles must be a positive integer or None, got {max_cycles!r}")
+        self.max_cycles = None if max_cycles is None else int(max_cycles)
+        self.n_uavs = int(n_uavs)
+        self.n_waypoints = int(n_waypoints)
+        self.start_spacing_m = float(start_spacing_m)
+        self.render_mode = render_mode
+        self.possible_agents = [f"uav_{i}" for i in range(self.n_uavs)]
+        self.agents: list[str] = []
+        # The single-UAV env is the reference implementation of scenario handling.
+        self._single = SearchEnv(scenario, n_waypoints=n_waypoints, overrides=overrides)
+        self._instance = self._single.instance
+        starts_for(self._instance, self.n_uavs, self.start_spacing_m)  # fail early if they don't fit
+        self._mapping = WaypointMapping.for_world(self._instance.world)
+        self._objective = Objective.from_config(self._instance.config.objective)
+        self._np_random, _ = seeding.np_random(None)
+        self._belief = None
+        ny, nx = self._instance.grid.shape
+        self._obs_space = spaces.Dict({
+            "belief": spaces.Box(0, 255, shape=(ny, nx, 3), dtype=np.uint8),
+            "pose": spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32),
+            "teammates": spaces.Box(-1.0, 1.0, shape=(self.n_uavs - 1, 3), dtype=np.float32),
+            "budget": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
+        })
+        self._act_spaces = {a: spaces.Box(-1.0, 1.0, shape=(3 * self.n_waypoints,), dtype=np.float32)
+                            for a in self.possible_agents}
+        for i, sp in enumerate(self._act_spaces.values()):
+            sp.seed(i)  # sampling random actions is reproducible too
+        self._act_space = self._act_spaces[self.possible_agents[0]]
+
+    # ------------------------------------------------------------------ spaces
+    def observation_space(self, agent: str):
+        return self._obs_space
+
+    def action_space(self, agent: str):
+        return self._act_spaces[agent]
+
+    # ------------------------------------------------------------------ API
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None or self._belief is None:
+            self._np_random, _ = seeding.np_random(seed)
+        # the same draws as SearchEnv.reset: the instance (random worlds) comes first
+        single = self._single
+        cfg = config_with_options(single._base_config, options)
+        inst = single._instance_for(cfg, self._np_random)
+        if inst.grid.shape != self._instance.grid.shape:
+            raise ValueError("reset options may not change the grid's shape (the observation space is fixed)")
+        self._instance = inst
+        self._mapping = WaypointMapping.for_world(inst.world)
+        self._objective = Objective.from_config(inst.config.objective)
+        b = inst.world.bounds
+        self._pose_lo = np.array([b.x_min, b.y_min, inst.world.min_height])
+        self._pose_hi = np.array([b.x_max, b.y_max, inst.world.max_height])
+        self._belief = inst.new_belief()
+        self._unc_scale = uncertainty_scale(self._belief)
+        starts = starts_for(inst, self.n_uavs, self.start_spacing_m)
+        self.agents = list(self.possible_agents)
+        self._states = {a: State(position=starts[i].copy()) for i, a in enumerate(self.possible_agents)}
+        self._phase = {a: 0.0 for a in self.possible_agents}
+        self._collisions = {a: 0 for a in self.possible_agents}
+        self._elapsed = 0.0
+        self._cycles = 0
+        self._paths = {a: [starts[i].copy()] for i, a in enumerate(self.possible_agents)}
+        self._shot_poses: dict[str, list] = {a: [] for a in self.possible_agents}
+        metrics = inst.metrics(self._belief)
+        self._metrics = metrics
+        infos = {a: {**metrics, "collisions": 0, "elapsed_s": 0.0, "remaining_s": inst.budget_s,
+                     "path": starts[i][None, :].copy(), "shot_poses": np.zeros((0, 3)), "action_clipped": False,
+                     "waypoints": np.zeros((0, 3)),
+                     "reward_terms": {"information": 0.0, "collision": 0.0, "flight_time": 0.0}}
+                 for i, a in enumerate(self.possible_agents)}
+        return {a: self._observe(a) for a in self.agents}, infos
+
+    def _validate(self, agent: str, action) -> tuple[np.ndarray, bool]:
+        try:
+            arr = np.asarray(action, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"action of {agent} must be a numeric array of shape {self._act_space.shape}") from exc
+        if arr.shape != self._act_space.shape:
+            raise ValueError(f"action of {agent} must have shape {self._act_space.shape}, got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"action of {agent} must be finite, got {arr.tolist()}")
+        return np.clip(arr, -1.0, 1.0), bool(np.any(arr < -1.0) or np.any(arr > 1.0))
+
+    def step(self, actions: dict):
+        if self._belief is None or not self.agents:
+            raise RuntimeError("call reset() before step() (or the episode has ended)")
+        missing = [a for a in self.agents if a not in actions]
+        extra = [a for a in actions if a not in self.agents]
+        if missing or extra:
+            raise ValueError(f"actions must be given for exactly the live agents {self.agents}; "
+                             f"missing {missing}, unknown or done {extra}")
+        checked = {a: self._validate(a, actions[a]) for a in self.agents}
+        inst = self._instance
+        world = inst.world
+        r = world.uav_radius
+        remaining = inst.budget_s - self._elapsed
+        live = list(self.agents)
+
+        plans, waypoints = {}, {}
+        for a in live:
+            waypoints[a] = self._mapping.to_waypoints(checked[a][0])
+            plans[a] = Trajectory.through(self._states[a], waypoints[a], inst.config.flight.speed_mps,
+                                          inst.config.flight.accel_mps2)
+        horizon = min(max(p.duration for p in plans.values()), remaining)
+        truncated_all = max(p.duration for p in plans.values()) >= remaining - 1e-9
+        flown = {a: plans[a].truncated(min(plans[a].duration, horizon)) for a in live}
+
+        # first contact of each kind; the earliest ends the step for everyone
+        events: dict[str, float] = {}
+        for a in live:
+            tc = first_contact(flown[a], world.signed_distance, r, CONTACT_DT_S,
+                               z_min=world.min_height, z_max=world.max_height)
+            if tc is not None:
+                events[a] = tc
+        t_pair, pair = _first_separation_loss(flown, live, horizon, 2 * r)
+        t_stop_event = min(list(events.values()) + ([t_pair] if t_pair is not None else []), default=None)
+        hit: set[str] = set()
+        if t_stop_event is not None:
+            hit = {a for a, t in events.items() if t <= t_stop_event + 1e-12}
+            if t_pair is not None and t_pair <= t_stop_event + 1e-12:
+                hit |= set(pair)
+            t_stop = max(t_stop_event - 1e-3, 0.0)
+        else:
+            t_stop = horizon
+
+        # shots of every UAV over [0, t_stop] (hovering after its plan), fused in time order
+        shots: dict[str, list[Shot]] = {a: [] for a in live}
+        poses: dict[str, np.ndarray] = {}
+        timeline = []
+        next_phase = {}
+        for i, a in enumerate(live):
+            times, next_phase[a] = measurement_times(t_stop, inst.sensor.frequency_hz, self._phase[a])
+            poses[a] = np.atleast_2d(flown[a].position(times)) if times.size else np.zeros((0, 3))
+            for t, p in zip(times, poses[a]):
+                shot = inst.sensor.shot(p, inst.grid, world, inst.obstacle_mask)
+                shots[a].append(shot)
+                timeline.append((float(t), i, a, shot))
+        timeline.sort(key=lambda e: (e[0], e[1]))
+        objective = self._objective
+        info_gain = {a: (0.0 if objective.kind == "variance" else objective.information(self._belief, shots[a]))
+                     for a in live}
+        for _, _, a, shot in timeline:
+            before = self._belief.total_uncertainty() if objective.kind == "variance" else 0.0
+            self._belief.update(inst.sensor.measure(shot, inst.truth, self._np_random))
+            if objective.kind == "variance":
+                info_gain[a] += before - self._belief.total_uncertainty()
+
+        rewards, terminations, truncations, infos = {}, {}, {}, {}
+        self._elapsed += t_stop
+        self._metrics = inst.metrics(self._belief)
+        for a in live:
+            t_own = min(flown[a].duration, t_stop)
+            if a in events and a in hit:
+                tc = events[a]
+                _, samples = flown[a].sample(CONTACT_DT_S)
+                clearance = world.signed_distance(samples[: max(2, int(np.ceil(tc / CONTACT_DT_S)) + 1)])
+            else:
+                clearance = world.signed_distance(flown[a].truncated(t_own).sample(CONTACT_DT_S)[1])
+            collision = objective.collision(clearance, r)
+            if a in hit:
+                if a in events and events[a] <= t_stop_event + 1e-12:
+                    # an obstacle contact: as SearchEnv (hard: -1; logistic: of the samples)
+                    collision = min(collision, -1.0) if objective.penalty == "hard" else collision
+                else:
+                    # touching a teammate: the penalty at zero clearance
+                    collision = min(collision, objective.collision(np.array([0.0]), r))
+                self._collisions[a] += 1
+            reward = objective.combine(info_gain[a], collision, max(t_stop, MIN_CHARGED_TIME_S))
+            end_pos = flown[a].position(t_stop)
+            if flown[a].duration <= t_stop + 1e-12 or a in hit:
+                self._states[a] = State(position=end_pos)
+            else:
+                self._states[a] = flown[a].state(t_stop)
+            self._phase[a] = next_phase[a]
+            step_times = np.unique(np.concatenate([np.arange(0.0, t_stop, 0.5), [t_stop]]))
+            step_path = np.atleast_2d(flown[a].position(step_times))
+            self._paths[a].extend(step_path[1:])
+            self._shot_poses[a].extend(poses[a])
+            rewards[a] = float(reward)
+            terminations[a] = a in hit
+            truncations[a] = bool(truncated_all and not hit and t_stop_event is None)
+            infos[a] = {**self._metrics, "collisions": self._collisions[a], "elapsed_s": self._elapsed,
+                        "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": step_path,
+                        "shot_poses": poses[a], "action_clipped": checked[a][1], "waypoints": waypoints[a],
+                        "reward_terms": {"information": float(info_gain[a]), "collision": float(collision),
+                                         "flight_time": float(t_own if self.n_uavs == 1 else t_stop)}}
+        self._cycles += 1
+        if self._elapsed >= inst.budget_s - 1e-9 or (self.max_cycles is not None and self._cycles >= self.max_cycles):
+            for a in live:
+                if not terminations[a]:
+                    truncations[a] = True
+        self.agents = [a for a in live if not (terminations[a] or truncations[a])]
+        obs = {a: self._observe(a) for a in live}
+        return obs, rewards, terminations, truncations, infos
+
+    # ------------------------------------------------------------------ views
+    def _observe(self, agent: str) -> dict:
+        inst = self._instance
+        own = self._states[agent].position
+        others = [normalise_pose(self._states[b].position, self._pose_lo, self._pose_hi)
+                  for b in self.possible_agents if b != agent]
+        budget = np.clip((inst.budget_s - self._elapsed) / inst.budget_s, 0.0, 1.0)
+        return {
+            "belief": belief_image(self._belief, inst, self._unc_scale),
+            "pose": normalise_pose(own, self._pose_lo, self._pose_hi),
+            "teammates": np.array(others, dtype=np.float32).reshape(self.n_uavs - 1, 3),
+            "budget": np.array([budget], dtype=np.float32),
+        }
+
+    def observe(self, agent: str) -> dict:
+        return self._observe(agent)
+
+    def planning_context(self, agent: str, teammates: tuple = (), teammate_positions: tuple | None = None
+                         ) -> TeamPlanningContext:
+        """The planning context of ``agent``: the shared belief (a copy), its own state, and
+        what it must keep clear of: teammates' planned trajectories this step (``teammates``)
+        and fixed positions (``teammate_positions``, e.g. the current positions of teammates
+        that plan later). Terminated UAVs are gone and count for nothing."""
+        if self._belief is None:
+            raise RuntimeError("call reset() before planning_context()")
+        inst = self._instance
+        if teammate_positions is None:
+            teammate_positions = ()
+        return TeamPlanningContext(
+            world=inst.world, grid=inst.grid, sensor=inst.sensor, objective=self._objective,
+            belief=self._belief.copy(), state=self._states[agent],
+            remaining_s=max(inst.budget_s - self._elapsed, 0.0), elapsed_s=self._elapsed,
+            sensor_phase_s=self._phase[agent], n_waypoints=self.n_waypoints,
+            speed_mps=inst.config.flight.speed_mps, accel_mps2=inst.config.flight.accel_mps2,
+            mapping=self._mapping, obstacle_mask=inst.obstacle_mask,
+            teammates=tuple(teammates), teammate_positions=tuple(teammate_positions),
+        )
+
+    @property
+    def instance(self) -> Instance:
+        return self._instance
+
+    @property
+    def live_agents(self) -> list[str]:
+        return list(self.agents)
+
+    def render(self):
+        if self.render_mode != "rgb_array":
+            return None
+        if self._belief is None:
+            raise RuntimeError("call reset() before render()")
+        from ipp_gym.render import figure_to_rgb, search_figure
+
+        paths = [np.array(self._paths[a]) for a in self.possible_agents]
+        shots = np.concatenate([np.array(self._shot_poses[a]).reshape(-1, 3) for a in self.possible_agents])
+        fig = search_figure(self._instance, self._belief, paths[0], shots, title=(
+            f"{self._instance.config.name}: {self.n_uavs} UAVs, t = {self._elapsed:.1f} s, RSE {self._metrics['rse']:.2f}"),
+            extra_paths=paths[1:])
+        return figure_to_rgb(fig)
+
+    def close(self) -> None:
+        pass
+
+
+def _first_separation_loss(flown: dict, agents: list, horizon: float, min_dist: float):
+    """Earliest time two UAVs come closer than ``min_dist`` (each hovering after its plan)."""
+    if len(agents) < 2 or horizon <= 0:
+        return None, None
+    times = np.arange(0.0, horizon + CONTACT_DT_S, CONTACT_DT_S)
+    times[-1] = min(times[-1], horizon)
+    pos = {a: np.atleast_2d(flown[a].position(times)) for a in agents}
+    best_t, best_pair = None, None
+    for i, a in enumerate(agents):
+        for b in agents[i + 1:]:
+            d = np.linalg.norm(pos[a] - pos[b], axis=1)
+            bad = d < min_dist
+            if bad.any():
+                k = int(np.argmax(bad))
+                if k == 0:
+                    t = 0.0
+                else:
+                    lo, hi = float(times[k - 1]), float(times[k])
+                    while hi - lo > 1e-3:
+                        mid = 0.5 * (lo + hi)
+                        if np.linalg.norm(flown[a].position(mid) - flown[b].position(mid)) < min_dist:
+                            hi = mid
+                        else:
+                            lo = mid
+                    t = hi
+                if best_t is None or t < best_t:
+                    best_t, best_pair = t, (a, b)
+    return best_t, best_pair
