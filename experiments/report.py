@@ -33,6 +33,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -237,6 +238,9 @@ def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str,
             return test, None, None, "no trials"
         r = stats.mannwhitneyu(a, b, alternative="less" if lower else "greater", method="auto")
         detail = f"median {np.median(a):.4g} vs {np.median(b):.4g}, mean {a.mean():.4g} vs {b.mean():.4g}"
+        floor = 1.0 / math.comb(len(a) + len(b), len(a))  # the exact test's smallest p (complete separation)
+        if floor >= claim.alpha:
+            detail += f"; with {len(a)} vs {len(b)} trials p cannot go below {floor:.3g}: too few to support it"
         return test, float(r.statistic), float(r.pvalue), detail
     test = "one-sided Brown–Forsythe (Levene about the median)"
     if len(a) < 2 or len(b) < 2:
@@ -245,7 +249,9 @@ def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str,
     detail = f"std {a.std(ddof=1):.4g} vs {b.std(ddof=1):.4g}"
     if np.all(np.concatenate([za, zb]) == np.concatenate([za, zb])[0]):
         return test, None, None, detail + "; no spread to compare"
-    r = stats.ttest_ind(za, zb, equal_var=True, alternative="less")
+    with warnings.catch_warnings():  # nearly equal deviations: scipy warns of precision loss, p is still defined
+        warnings.simplefilter("ignore", RuntimeWarning)
+        r = stats.ttest_ind(za, zb, equal_var=True, alternative="less")
     return test, float(r.statistic), float(r.pvalue), detail
 
 

@@ -141,7 +141,9 @@ def test_report_on_partial_results_says_so(tmp_path):
     assert {p.suffix for p in rep["plots"]} == {".png", ".svg"}
     summary = json.loads((folder / "report" / "summary.json").read_text())
     assert summary["complete"] == 6 and len(summary["claims"]) == 2
-    # with 3 vs 3 the spread test still runs; an empty group cannot be tested
+    # 3 vs 3: the exact Mann–Whitney p cannot go below 1 / C(6, 3) = 0.05, and the report says so
+    assert "p cannot go below 0.05: too few to support it" in md
+    # with 3 vs 3 the spread test still runs
     assert all(c["status"] in ("supported", "not supported") for c in summary["claims"])
 
 
