@@ -358,6 +358,8 @@ class CoveragePlanner(BaseAgent):
                                  description="extra visits for cells the tracks' footprint misses (0: none)")
         repair_step_m: float = Field(0.5, gt=0.05, le=10.0,
                                      description="[m] lattice step of the repair visits' candidates")
+        region_x_m: tuple[float, float] | None = Field(
+            None, description="[m] cover only this x range of the field (a team divides the field in strips)")
 
     def __init__(self, params: Params | None = None) -> None:
         super().__init__()
@@ -418,9 +420,11 @@ class CoveragePlanner(BaseAgent):
         # tracks along y, spaced by the footprint width
         hx, hy = cam.half_extent(h)
         s = 2.0 * hx * (1.0 - p.overlap)
-        width = grid.x_max - grid.x_min
+        x0, x1 = (grid.x_min, grid.x_max) if p.region_x_m is None else (
+            max(grid.x_min, min(p.region_x_m)), min(grid.x_max, max(p.region_x_m)))
+        width = x1 - x0
         n_tracks = max(1, math.ceil((width - s / 2 - hx) / s + 1 - 1e-9))
-        xs = np.clip(grid.x_min + s / 2 + s * np.arange(n_tracks), lo[0], hi[0])
+        xs = np.clip(x0 + s / 2 + s * np.arange(n_tracks), lo[0], hi[0])
         y_a, y_b = grid.y_min + hy, grid.y_max - hy
         if y_a > y_b:
             y_a = y_b = (grid.y_min + grid.y_max) / 2
@@ -486,6 +490,8 @@ class CoveragePlanner(BaseAgent):
         """
         p = self.params
         cells = context.grid.centers[~np.asarray(context.obstacle_mask, dtype=bool)]
+        if p.region_x_m is not None:
+            cells = cells[(cells[:, 0] >= min(p.region_x_m)) & (cells[:, 0] <= max(p.region_x_m))]
         seen = _footprint_union(cells, _samples(np.array(coverage_route)), hx, hy)
         if seen.all():
             return []
@@ -583,6 +589,11 @@ class CoveragePlanner(BaseAgent):
                 return action
             if settle:
                 self.n_settles += 1
+                return hover_action(context)
+            if getattr(context, "teammates", ()) and context.world.points_visible_from(
+                    context.position, np.asarray(target, dtype=float)[None])[0]:
+                # clear of the world but not of a teammate's flight: wait for it to pass
+                self.n_unsafe += 1
                 return hover_action(context)
             self.n_unsafe += 1
             self._k += 1

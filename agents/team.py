@@ -1,0 +1,93 @@
+"""Teams of UAVs for the multi-UAV env: one single-UAV agent per UAV, sequential allocation.
+
+``TeamAgent(spec, n_uavs, **params)`` keeps one agent of ``spec`` per UAV. Each decision
+the UAVs plan in turn: UAV k sees the shared belief *after the predicted measurements* of
+UAVs 0..k-1's chosen plans (covariance-only for a GP, most-probable readings for an OG)
+and a :class:`~ipp_gym.envs.multi.TeamPlanningContext` that counts their planned flights,
+and the current positions of the UAVs that plan after it, as things to keep twice the UAV
+radius from. So the single-UAV planners — the IPP planner, random sampling, coverage —
+fly as a team unchanged. Coverage divides the field into ``n_uavs`` strips along x, one
+per UAV.
+
+The team agent's interface mirrors the single one: ``reset(env, seed)`` and
+``act(observations, env) -> {agent: action}`` where ``env`` is the multi-UAV env (only its
+``planning_context(agent, ...)`` and ``agents`` are read).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from agents.registry import make_agent
+
+__all__ = ["TeamAgent", "run_team_episode"]
+
+
+class TeamAgent:
+    """``n_uavs`` agents of one kind with sequential allocation (see the module docstring)."""
+
+    def __init__(self, spec: str, n_uavs: int, name: str | None = None, **params: Any) -> None:
+        self.spec = spec
+        self.n_uavs = int(n_uavs)
+        self.params = params
+        self.name = name or f"{spec}_x{n_uavs}"
+        self.members: dict[str, Any] = {}
+
+    def reset(self, env, seed: int | None = None) -> None:
+        agents = list(env.possible_agents)
+        base = 0 if seed is None else int(seed)
+        self.members = {}
+        grid = env.instance.grid
+        for i, a in enumerate(agents):
+            params = dict(self.params)
+            if self.spec == "coverage" and "region_x_m" not in params:
+                edges = np.linspace(grid.x_min, grid.x_max, len(agents) + 1)
+                params["region_x_m"] = (float(edges[i]), float(edges[i + 1]))
+            agent = make_agent(self.spec, **params)
+            agent.reset(env.planning_context(a), base * 1000 + i)
+            self.members[a] = agent
+
+    def act(self, observations: dict, env) -> dict:
+        live = [a for a in env.agents if a in observations]
+        planned, shots, actions = [], [], {}
+        for k, a in enumerate(live):
+            later = tuple(np.asarray(env.planning_context(b).position) for b in live[k + 1:])
+            ctx = env.planning_context(a, teammates=tuple(planned), teammate_positions=later)
+            if shots:
+                object.__setattr__(ctx, "belief", ctx.belief.predicted(shots))
+            action = self.members[a].act(observations[a], ctx)
+            traj = ctx.plan(ctx.mapping.to_waypoints(action))
+            flown = traj.truncated(min(traj.duration, ctx.remaining_s))
+            planned.append(flown)
+            shots.extend(ctx.shots(flown))
+            actions[a] = action
+        return actions
+
+
+def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -> dict:
+    """One multi-UAV episode: the team's metric curve against (shared) flight time, the
+    closest approach of any two UAVs, and whether anything collided."""
+    obs, infos = env.reset(seed=seed)
+    team.reset(env, seed)
+    first = next(iter(infos.values()))
+    curve = [{"t_s": 0.0, "rse": first["rse"], "targets_found": first["targets_found"]}]
+    min_sep = np.inf
+    collided = False
+    steps = 0
+    while env.agents and steps < max_steps:
+        actions = team.act(obs, env)
+        obs, rewards, terms, truncs, infos = env.step(actions)
+        steps += 1
+        collided |= any(terms.values())
+        paths = [infos[a]["path"] for a in infos]
+        if len(paths) > 1:
+            n = min(len(p) for p in paths)
+            for i in range(len(paths)):
+                for j in range(i + 1, len(paths)):
+                    d = np.linalg.norm(paths[i][:n] - paths[j][:n], axis=1).min()
+                    min_sep = min(min_sep, float(d))
+        any_info = next(iter(infos.values()))
+        curve.append({"t_s": any_info["elapsed_s"], "rse": any_info["rse"], "targets_found": any_info["targets_found"]})
+    return {"curve": curve, "collided": collided, "min_separation_m": min_sep, "steps": steps}
