@@ -25,6 +25,17 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   ``replan_wall_s_median``, ``replan_flight_s_median`` — one replan of the default IPP
   planner (``configs/agents/ipp.yaml``) on ``people_one_side`` against the flight time of
   the plan it returns (cut at the budget).
+* ``camera_fps`` — frames rendered (pybullet TinyRenderer), detected (OpenCV) and projected
+  into cells per second by the camera sensor of ``green_blobs_camera`` at its default
+  resolution (240 × 320), random poses in the flight band, scene built beforehand;
+  ``camera_cells_per_s`` — cells updated (past the pixel consensus) per second of that;
+  ``camera_render_ms`` — the ``getCameraImage`` call alone; ``camera_scene_build_ms`` —
+  the scene (textured ground + obstacles) from scratch; ``camera_shot_ms`` and
+  ``sensor_shot_ms`` — a predicted look (no rendering) of the camera sensor and of the
+  simulated sensor of ``people_one_side_camera`` from the same poses (its building in the
+  way); ``los_raytest_ms_1600`` and
+  ``los_distance_field_ms_1600`` — line of sight to all 1600 cell centres by pybullet rays
+  and by the World's distance field on ``random_tall_15`` (medians over poses).
 * ``harness_parallel_efficiency_2w`` — the experiment harness's parallel efficiency at 2
   worker processes against 1, t1 / (2·t2), on the same batch of 8 short trials (the default
   IPP planner on ``people_one_side``, 8 seeds, 40 s budget: ~2 s each; worker start-up, file
@@ -224,6 +235,71 @@ def bench_planner() -> dict:
         "replan_flight_s_median": float(np.median(flights)),
         "replan_to_flight_time_ratio": float(np.median(walls / np.maximum(flights, 1e-6))),
         "replan_to_flight_time_ratio_max": float(np.max(walls / np.maximum(flights, 1e-6))),
+    }
+
+
+@benchmark("camera")
+def bench_camera() -> dict:
+    """The rendering camera (ipp_gym.sim): frames and cells per second, predicted looks, rays."""
+    from ipp_gym.scenario import build
+    from ipp_gym.sensors import Sensor
+    from ipp_gym.sim.scene import Scene
+
+    inst = build("green_blobs_camera", 0)
+    cam, grid, world = inst.sensor, inst.grid, inst.world
+    rng = np.random.default_rng(0)
+    lo = [grid.x_min + 1, grid.y_min + 1, world.min_height]
+    hi = [grid.x_max - 1, grid.y_max - 1, world.max_height]
+    poses = rng.uniform(lo, hi, (40, 3))
+    cam.frame(poses[0], grid, world, inst.truth)  # imports, builds and caches the scene
+    t0 = time.perf_counter()
+    Scene(world, grid, inst.truth, style=cam.style, texels_per_cell=cam.texels_per_cell).close()
+    build_ms = 1e3 * (time.perf_counter() - t0)
+    cells = 0
+    t0 = time.perf_counter()
+    for p in poses:
+        cells += len(cam.frame(p, grid, world, inst.truth, exclude=inst.obstacle_mask).cells)
+    dt = time.perf_counter() - t0
+    scene = cam.scene(world, grid, inst.truth)
+    w, h = cam.pinhole.resolution_px
+    render = []
+    for p in poses[:10]:
+        view, proj, _ = cam.pinhole.matrices(p)
+        t1 = time.perf_counter()
+        scene.render(view, proj, w, h)
+        render.append(time.perf_counter() - t1)
+    # predicted looks where line of sight matters: the Fig. 5.10 world and its camera
+    people = build("people_one_side_camera", 0)
+    pc = people.sensor
+    sim = Sensor(camera=pc.camera, noise=pc.noise, classifier=pc.classifier, measurement=pc.measurement,
+                 frequency_hz=pc.frequency_hz)  # the simulated sensor of the same scenario
+    free = poses[people.world.signed_distance(poses) > people.world.uav_radius]
+    args = (people.grid, people.world, people.obstacle_mask)
+    shot_ms = _best_ms(lambda: [pc.shot(p, *args) for p in free], repeats=3) / len(free)
+    sim_ms = _best_ms(lambda: [sim.shot(p, *args) for p in free], repeats=3) / len(free)
+
+    tall = build("random_tall_15", 0)
+    ray_ms, df_ms = [], []
+    with Scene(tall.world) as sight:
+        for p in rng.uniform(lo, hi, (20, 3)):
+            if tall.world.signed_distance(p[None])[0] < tall.world.uav_radius:
+                continue
+            t1 = time.perf_counter()
+            sight.line_of_sight(p, tall.grid.centers3d)
+            t2 = time.perf_counter()
+            tall.world.line_of_sight(p, tall.grid.centers3d)
+            t3 = time.perf_counter()
+            ray_ms.append(t2 - t1)
+            df_ms.append(t3 - t2)
+    return {
+        "camera_fps": len(poses) / dt,
+        "camera_cells_per_s": cells / dt,
+        "camera_render_ms": 1e3 * float(np.median(render)),
+        "camera_scene_build_ms": build_ms,
+        "camera_shot_ms": shot_ms,
+        "sensor_shot_ms": sim_ms,
+        "los_raytest_ms_1600": 1e3 * float(np.median(ray_ms)),
+        "los_distance_field_ms_1600": 1e3 * float(np.median(df_ms)),
     }
 
 

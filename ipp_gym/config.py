@@ -44,9 +44,11 @@ from ipp_gym import geometry, sensors
 __all__ = [
     "CONFIG_KINDS",
     "BoxObstacle",
+    "CameraConfig",
     "ClassifierModel",
     "ConfigError",
     "CylinderObstacle",
+    "DetectorConfig",
     "FieldConfig",
     "FlightConfig",
     "GPParams",
@@ -423,19 +425,89 @@ class ClassifierModel(_Model):
         return sensors.InverseSensorModel(self.p_max, self.p_min, self.h_opt_m, self.sigma_m, self.h_sat_m)
 
 
-class SensorConfig(_Model):
-    """Camera footprint and measurement model (thesis 3.4, 4.1)."""
+Hue = Annotated[int, Field(ge=0, le=179)]
+Byte = Annotated[int, Field(ge=0, le=255)]
+#: An OpenCV HSV colour: hue 0-179, saturation and value 0-255.
+HSV = tuple[Hue, Byte, Byte]
 
+
+class DetectorConfig(_Model):
+    """The camera's OpenCV detector (``sensor.type: camera``; ``ipp_gym.sim.camera.Detector``)."""
+
+    type: Literal["green", "people"] | None = Field(
+        None,
+        description="green: HSV threshold, reading = fraction of green pixels per cell "
+                    "(continuous, needs sensor.measurement gaussian); people: marker colour "
+                    "threshold + morphological opening, reading 1 when min_fraction of the "
+                    "cell's pixels detect (binary, needs detections); null: from sensor.measurement",
+    )
+    hsv_lower: HSV | None = Field(None, description="inclusive lower HSV bound; null: the type's default")
+    hsv_upper: HSV | None = Field(None, description="inclusive upper HSV bound; null: the type's default")
+    opening_px: int | None = Field(
+        None, ge=0, le=31, description="opening kernel size in pixels (0: none); null: the type's default")
+    min_fraction: float = Field(0.3, gt=0, le=1, description="people: share of a cell's pixels that must detect")
+
+
+class CameraConfig(_Model):
+    """The rendering camera of ``sensor.type: camera`` (pybullet + OpenCV, the ``sim`` extra)."""
+
+    resolution_px: tuple[Annotated[int, Field(ge=8, le=4096)], Annotated[int, Field(ge=8, le=4096)]] = Field(
+        (240, 320), description="image (columns along x, rows along y)")
+    texels_per_cell: int = Field(16, ge=1, le=64, description="ground-texture texels along a cell edge")
+    image_noise_std: float = Field(0.0, ge=0, description="Gaussian noise on the RGB values (0-255) before detection")
+    visibility: Literal["distance_field", "ray_test"] = Field(
+        "distance_field", description="line of sight of the predicted shots: the World's distance field "
+                                      "or pybullet ray tests")
+    detector: DetectorConfig = DetectorConfig()
+
+
+class SensorConfig(_Model):
+    """Camera footprint and measurement model (thesis 3.4, 4.1).
+
+    ``type: simulated`` draws readings from the models (``ipp_gym.sensors.Sensor``);
+    ``type: camera`` renders the scene and detects targets in the image
+    (``ipp_gym.sim.camera.CameraSensor``, settings in ``camera``), updating a cell only when
+    ``pixel_consensus`` of its pixels are on the visible ground.
+    """
+
+    type: Literal["simulated", "camera"] = Field(
+        "simulated", description="simulated: readings drawn from the models; camera: rendered images")
     fov_deg: tuple[FovAngle, FovAngle] = Field((45.0, 60.0), description="full FoV angles")
     frequency_hz: PositiveFloat = Field(0.15, description="measurement frequency")
     measurement: Literal["detections", "gaussian"] = Field(
         "detections",
-        description="detections: binary classifier draws from the forward rates; "
-                    "gaussian: truth + N(0, sigma^2(h))",
+        description="detections: binary readings (classifier draws, or the camera's people "
+                    "detector); gaussian: continuous readings (truth + N(0, sigma^2(h)), or the "
+                    "camera's green fraction)",
     )
     noise: NoiseModel = NoiseModel()
     classifier: ClassifierModel = ClassifierModel()
-    pixel_consensus: int = Field(1, ge=1, description="pixels that must agree per cell (camera)")
+    pixel_consensus: int = Field(1, ge=1, description="ground pixels a cell needs to be updated (camera, 4.1)")
+    camera: CameraConfig = CameraConfig()
+
+    @model_validator(mode="after")
+    def _camera_consistent(self) -> SensorConfig:
+        if self.type != "camera":
+            return self
+        errors = []
+        det = self.camera.detector
+        want = {"green": "gaussian", "people": "detections"}
+        if det.type is not None and want[det.type] != self.measurement:
+            errors.append((("camera", "detector", "type"),
+                           f"the {det.type} detector gives {'continuous' if det.type == 'green' else 'binary'} "
+                           f"readings: needs sensor.measurement {want[det.type]!r} (got {self.measurement!r})",
+                           det.type))
+        kind = det.type or ("green" if self.measurement == "gaussian" else "people")
+        from ipp_gym.sim.camera import DETECTOR_DEFAULTS  # numbers only: no pybullet or OpenCV
+
+        lo = det.hsv_lower or DETECTOR_DEFAULTS[kind]["hsv_lower"]
+        hi = det.hsv_upper or DETECTOR_DEFAULTS[kind]["hsv_upper"]
+        if any(a > b for a, b in zip(lo, hi)):
+            errors.append((("camera", "detector", "hsv_upper"),
+                           f"must be >= hsv_lower {_fmt(tuple(lo))} in every channel (got {_fmt(tuple(hi))})",
+                           list(hi)))
+        _raise(errors)
+        return self
 
 
 # --------------------------------------------------------------------------- map

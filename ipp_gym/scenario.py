@@ -63,14 +63,28 @@ class Instance:
 
 
 def make_sensor(cfg: ScenarioConfig) -> Sensor:
+    """The scenario's sensor: ``sensor.type`` simulated → :class:`~ipp_gym.sensors.Sensor`,
+    camera → :class:`ipp_gym.sim.camera.CameraSensor` (renders when it measures; the
+    ``sim`` extra is needed then, not here)."""
     s = cfg.sensor
-    return Sensor(
+    common = dict(
         camera=Camera(tuple(float(a) for a in s.fov_deg)),
         noise=s.noise.to_model(),
         classifier=s.classifier.to_model(),
         measurement=s.measurement,
         frequency_hz=s.frequency_hz,
     )
+    if s.type == "camera":
+        from ipp_gym.sim.camera import CameraSensor, Detector
+
+        c, d = s.camera, s.camera.detector
+        detector = Detector(kind=d.type or ("green" if s.measurement == "gaussian" else "people"),
+                            hsv_lower=d.hsv_lower, hsv_upper=d.hsv_upper, opening_px=d.opening_px,
+                            min_fraction=d.min_fraction)
+        return CameraSensor(**common, resolution_px=tuple(c.resolution_px), pixel_consensus=s.pixel_consensus,
+                            detector=detector, texels_per_cell=c.texels_per_cell,
+                            image_noise_std=c.image_noise_std, visibility=c.visibility)
+    return Sensor(**common)
 
 
 def rect_cells(grid: Grid, lo_xy, hi_xy) -> np.ndarray:

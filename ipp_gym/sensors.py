@@ -45,10 +45,15 @@ __all__ = [
 
 @dataclass(frozen=True)
 class Shot:
-    """A predicted look: which cells a picture would cover and from what height [m]."""
+    """A predicted look: which cells a picture would cover and from what height [m].
+
+    ``pose`` is the (3,) camera position it was taken from, when known (``Sensor.shot``
+    sets it; a rendering camera needs it to take the real picture).
+    """
 
     cells: np.ndarray
     height: float
+    pose: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -231,7 +236,7 @@ class Sensor:
     def shot(self, pose: np.ndarray, grid: Grid, world: World | None = None,
              exclude: np.ndarray | None = None) -> Shot:
         p = np.asarray(pose, dtype=float).reshape(3)
-        return Shot(self.camera.footprint(p, grid, world, exclude), float(p[2]))
+        return Shot(self.camera.footprint(p, grid, world, exclude), float(p[2]), pose=p.copy())
 
     def measure(self, shot: Shot, truth: np.ndarray, rng: np.random.Generator) -> Measurement:
         """Simulate the readings of ``shot`` against the ground truth (n,) in [0, 1]."""
