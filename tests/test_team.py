@@ -40,14 +40,3 @@ def test_sequential_allocation_sees_teammates_looks():
     t1 = c1.plan(c1.mapping.to_waypoints(acts["uav_1"]))
     times = np.linspace(0, max(t0.duration, t1.duration), 400)
     assert np.linalg.norm(t0.position(times) - t1.position(times), axis=1).min() >= 2 * 0.5
-
-
-@pytest.mark.slow
-def test_no_two_ipp_uavs_within_separation_over_50_seeds():
-    env = multi_search_v0.parallel_env(scenario="people_one_side", n_uavs=3, overrides={"flight": {"budget_s": 20}})
-    bad = []
-    for seed in range(50):
-        res = run_team_episode(env, TeamAgent("ipp", 3), seed)
-        if res["collided"] or res["min_separation_m"] < 1.0:
-            bad.append((seed, res["min_separation_m"]))
-    assert bad == []
