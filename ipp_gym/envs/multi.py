@@ -38,6 +38,7 @@ from ipp_gym.envs.search import (
     config_with_options,
     normalise_pose,
     uncertainty_scale,
+    validate_action,
 )
 from ipp_gym.objectives import Objective
 from ipp_gym.scenario import Instance
@@ -231,15 +232,7 @@ class MultiSearchEnv(ParallelEnv):
         return {a: self._observe(a) for a in self.agents}, infos
 
     def _validate(self, agent: str, action) -> tuple[np.ndarray, bool]:
-        try:
-            arr = np.asarray(action, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action of {agent} must be a numeric array of shape {self._act_space.shape}") from exc
-        if arr.shape != self._act_space.shape:
-            raise ValueError(f"action of {agent} must have shape {self._act_space.shape}, got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
-            raise ValueError(f"action of {agent} must be finite, got {arr.tolist()}")
-        return np.clip(arr, -1.0, 1.0), bool(np.any(arr < -1.0) or np.any(arr > 1.0))
+        return validate_action(action, self._act_space.shape, who=f"action of {agent}")
 
     def step(self, actions: dict):
         if self._belief is None or not self.agents:

@@ -136,6 +136,20 @@ class PlanningContext:
         return np.minimum(d, band)
 
 
+def validate_action(action, shape: tuple, who: str = "action") -> tuple[np.ndarray, bool]:
+    """The action clipped to [-1, 1] and whether it had to be; ValueError (naming ``who``)
+    for a non-numeric, wrongly shaped, NaN or infinite action."""
+    try:
+        a = np.asarray(action, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{who} must be a numeric array of shape {shape}, got {action!r}") from exc
+    if a.shape != tuple(shape):
+        raise ValueError(f"{who} must have shape {tuple(shape)}, got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{who} must be finite, got {a.tolist()}")
+    return np.clip(a, -1.0, 1.0), bool(np.any(a < -1.0) or np.any(a > 1.0))
+
+
 def config_with_options(base: ScenarioConfig, options: dict | None) -> ScenarioConfig:
     """The episode's scenario: ``options["scenario"]`` (a name, path or config) replaces the
     base, ``options["overrides"]`` and any top-level scenario section (``flight``, ``map``,
@@ -344,16 +358,7 @@ class SearchEnv(gym.Env):
         return self._observe(), info
 
     def _validate(self, action) -> tuple[np.ndarray, bool]:
-        try:
-            a = np.asarray(action, dtype=float)
-        except (TypeError, ValueError) as exc:
-            raise ValueError(f"action must be a numeric array of shape {self.action_space.shape}, got {action!r}") from exc
-        if a.shape != self.action_space.shape:
-            raise ValueError(f"action must have shape {self.action_space.shape}, got {a.shape}")
-        if not np.all(np.isfinite(a)):
-            raise ValueError(f"action must be finite, got {a.tolist()}")
-        clipped = bool(np.any(a < -1.0) or np.any(a > 1.0))
-        return np.clip(a, -1.0, 1.0), clipped
+        return validate_action(action, self.action_space.shape)
 
     def step(self, action):
         if self._belief is None:
