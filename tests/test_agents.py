@@ -127,3 +127,20 @@ def test_ipp_never_collides_in_100_random_tall_worlds():
             if term or trunc:
                 break
     assert collided == []
+
+
+@pytest.mark.slow
+def test_adaptive_ipp_beats_coverage_and_random_over_10_seeds():
+    """Issue 4's check: people_one_side (Fig. 5.10), GP map, 150 s, 10 seeds each."""
+    env = SearchEnv("people_one_side")
+    finals = {}
+    for spec in ("ipp", "coverage", "random"):
+        finals[spec] = []
+        for seed in range(10):
+            res = run_episode(env, make_agent(spec), seed)
+            assert not res["terminated"] and res["curve"][-1]["collisions"] == 0, (spec, seed)
+            assert res["curve"][-1]["t_s"] == pytest.approx(150.0)
+            finals[spec].append(res["curve"][-1]["rse"])
+    means = {k: float(np.mean(v)) for k, v in finals.items()}
+    print("final RSE means:", means)
+    assert means["ipp"] < means["coverage"] and means["ipp"] < means["random"]
