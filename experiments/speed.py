@@ -40,9 +40,12 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   worker processes against 1, t1 / (2·t2), on the same batch of 8 short trials (the default
   IPP planner on ``people_one_side``, 8 seeds, 40 s budget: ~2 s each; worker start-up, file
   writes and the parent's bookkeeping included); ``harness_batch_s_1w``, ``harness_batch_s_2w``
-  the two wall times (best of two interleaved runs each); ``harness_load_avg_before`` the
-  1-minute load average when it started: other load on the machine shows here first, read
-  the figure on a quiet machine.
+  the two wall times (best of two interleaved runs each); ``harness_worker_busy_2w`` the
+  share of the two workers' time spent inside trials (the trials' own wall times over
+  2·t2: what start-up, bookkeeping and the tail leave idle); ``harness_load_avg_before``
+  the 1-minute load average when it started. Other load on the machine shows in the
+  efficiency first (where sessions share the cores, 2 workers get no more CPU than 1):
+  read it on a quiet machine.
 """
 
 from __future__ import annotations
@@ -315,6 +318,7 @@ def bench_harness() -> dict:
                                            "agents": ["ipp"], "trials": 8, "budget_s": 40})
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     times: dict[int, list[float]] = {1: [], 2: []}
+    busy: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(2):  # interleaved, the best of two each: other load on the machine shifts both
             for workers in (1, 2):
@@ -323,9 +327,12 @@ def bench_harness() -> dict:
                                          log=lambda _: None)
                 times[workers].append(time.perf_counter() - t0)
                 assert summary.ran == 8 and not summary.failed, summary
+                if workers == 2:  # the trials' own wall times, from their sidecars
+                    walls = [json.loads(p.read_text())["wall_s"] for p in summary.folder.rglob("seed_*.json")]
+                    busy.append(sum(walls) / (2 * times[2][-1]))
     t1, t2 = min(times[1]), min(times[2])
     return {"harness_batch_s_1w": t1, "harness_batch_s_2w": t2, "harness_parallel_efficiency_2w": t1 / (2 * t2),
-            "harness_load_avg_before": load}
+            "harness_worker_busy_2w": max(busy), "harness_load_avg_before": load}
 
 
 TARGETS = {
