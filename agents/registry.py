@@ -28,6 +28,10 @@ AGENT_TYPES: dict[str, str] = {
     "greedy": "baselines.greedy:GreedyNBV",
     "coverage": "baselines.coverage:CoveragePlanner",
     "random": "baselines.random_sampling:RandomSampling",
+    "ppo": "agents.rl:PPOAgent",
+    "sac": "agents.rl:SACAgent",
+    "a2c": "agents.rl:A2CAgent",
+    "td3": "agents.rl:TD3Agent",
 }
 
 

@@ -46,6 +46,14 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   the 1-minute load average when it started. Other load on the machine shows in the
   efficiency first (where sessions share the cores, 2 workers get no more CPU than 1):
   read it on a quiet machine.
+* ``train_steps_per_s_1w``, ``train_steps_per_s_2w`` — env steps per second of training
+  (``agents.rl_train``: PPO with the belief CNN on ``ipp_gym/Search-v0``, one-waypoint
+  actions, 128 steps and one update, starting from the shipped policy so that episodes are
+  whole flights) with 1 and 2 ``SubprocVecEnv`` worker processes (one BLAS/torch thread
+  each; start-up excluded); ``train_parallel_speedup_2w`` their ratio;
+  ``train_cpu_parallel_ratio_2p`` two busy-loop processes against one in the same run (2 on
+  an idle 2-core machine, ~1 when other load holds the cores: read the speedup against it).
+  Needs the rl extra (the group is empty without it).
 """
 
 from __future__ import annotations
@@ -333,6 +341,41 @@ def bench_harness() -> dict:
     t1, t2 = min(times[1]), min(times[2])
     return {"harness_batch_s_1w": t1, "harness_batch_s_2w": t2, "harness_parallel_efficiency_2w": t1 / (2 * t2),
             "harness_worker_busy_2w": max(busy), "harness_load_avg_before": load}
+
+
+@benchmark("train")
+def bench_train() -> dict:
+    """Training env steps per second of a short PPO run (``agents.rl_train``) with 1 and 2
+    worker processes, side by side; empty without the rl extra."""
+    try:
+        from agents.rl_train import measure_train_steps_per_s
+    except ImportError:
+        return {}
+    one = measure_train_steps_per_s(1, steps=128)
+    two = measure_train_steps_per_s(2, steps=128)
+    return {"train_steps_per_s_1w": one, "train_steps_per_s_2w": two, "train_parallel_speedup_2w": two / one,
+            "train_cpu_parallel_ratio_2p": _cpu_parallel_ratio()}
+
+
+def _burn(seconds: float) -> int:
+    t0 = time.perf_counter()
+    n = 0
+    while time.perf_counter() - t0 < seconds:
+        n += 1
+    return n
+
+
+def _cpu_parallel_ratio(seconds: float = 1.5) -> float:
+    """Work done by two busy-loop processes over one in the same time: 2 on an idle 2-core
+    machine, ~1 where other load already holds the cores (the yardstick of the speedup)."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    with ctx.Pool(1) as pool:
+        one = sum(pool.map(_burn, [seconds]))
+    with ctx.Pool(2) as pool:
+        two = sum(pool.map(_burn, [seconds, seconds]))
+    return two / one
 
 
 TARGETS = {

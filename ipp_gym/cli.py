@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -55,8 +56,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"ipp-gym run: {exc}", file=sys.stderr)
         return 2
     backend = "ray" if (args.ray or args.address) else "local"
-    n = len(exp.scenarios) * len(exp.agents) * len(exp.trial_seeds())
-    print(f"{exp.name}: {len(exp.scenarios)} scenario(s) x {len(exp.agents)} agent(s) x "
+    n = len(exp.scenarios) * len(exp.agent_labels()) * len(exp.trial_seeds())
+    teams = "" if tuple(exp.n_uavs) == (1,) else f" x {len(exp.n_uavs)} team size(s) {list(exp.n_uavs)}"
+    print(f"{exp.name}: {len(exp.scenarios)} scenario(s) x {len(exp.agents)} agent(s){teams} x "
           f"{len(exp.trial_seeds())} seeds = {n} trials, on {backend}"
           f"{' at ' + args.address if args.address else ''}", flush=True)
     try:
@@ -112,6 +114,26 @@ def _cmd_report(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_train(args: argparse.Namespace) -> int:
+    from ipp_gym.config import ConfigError
+
+    try:
+        from agents.rl_train import train
+    except ImportError as exc:
+        print(f"ipp-gym train: {exc}", file=sys.stderr)
+        return 2
+    try:
+        summary = train(args.config, output_dir=args.out, total_timesteps=args.total_timesteps,
+                        progress_bar=False if args.no_progress else None)
+    except (ConfigError, ImportError) as exc:
+        print(f"ipp-gym train: {exc}", file=sys.stderr)
+        return 2
+    print(f"model:      {summary['files']['last']}")
+    print(f"best model: {summary['files']['best']}")
+    print(f"summary:    {Path(summary['files']['last']).parent / 'train.json'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ipp-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -144,6 +166,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("results", help="a results folder (results/<experiment>) or an experiment name")
     p.add_argument("--out", default=None, help="output folder (default: RESULTS/report)")
     p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("train", help="train a learned policy (an agent config of type ppo/sac/a2c/td3; rl extra)",
+                       description="Train the policy of an agent config's params.train with stable-baselines3: "
+                                   "checkpoints, TensorBoard logs, held-out evaluation, train.json.")
+    p.add_argument("config", help="agent config name (configs/agents) or YAML path")
+    p.add_argument("--out", default=None, help="output folder (default: params.train.output_dir or out/train/<name>)")
+    p.add_argument("--total-timesteps", type=int, default=None, help="override params.train.total_timesteps")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_train)
     return parser
 
 

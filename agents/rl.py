@@ -1,0 +1,277 @@
+"""Learned policies (stable-baselines3) behind the one Agent interface.
+
+An RL agent is an agent config like any other (``configs/agents/ppo.yaml``)::
+
+    kind: agent
+    name: ppo
+    type: ppo                      # ppo | sac | a2c | td3 (agents.registry.AGENT_TYPES)
+    params:
+      checkpoint: models/ppo_people_one_side.zip   # what the agent loads and flies
+      train:                                        # what `ipp-gym train` does (TrainSettings)
+        env_id: ipp_gym/Search-v0
+        total_timesteps: 30000
+        ...
+
+``ipp-gym train CONFIG`` trains with ``params.train`` (:func:`agents.rl_train.train`); the
+harness builds the agent with ``params.checkpoint`` and flies it beside the planners. The
+agent acts deterministically (the policy's mean action) and never reads the planning
+context's belief, world or sensor: with the ``waypoint`` action (one target point per
+decision, the default) it uses only ``context.position``, ``context.mapping`` and
+``context.n_waypoints`` to express that point as the env's straight leg, exactly as the
+training wrapper (:class:`agents.rl_env.WaypointActions`) did (the action settings,
+``min_leg_m`` included, travel inside the checkpoint as ``model.ipp_gym_action``).
+
+This module imports neither torch nor SB3 at import time, so configs validate (and
+``agents.registry`` resolves ``type: ppo``) on a core install; building an agent or
+training needs the ``rl`` extra.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from agents.rl_env import leg_action
+
+__all__ = ["ALGORITHMS", "ON_POLICY", "OFF_POLICY", "PolicySettings", "RewardSettings", "TrainSettings",
+           "SB3Params", "SB3Agent", "PPOAgent", "SACAgent", "A2CAgent", "TD3Agent", "resolve_path",
+           "require_rl"]
+
+ON_POLICY = ("ppo", "a2c")
+OFF_POLICY = ("sac", "td3")
+ALGORITHMS = ON_POLICY + OFF_POLICY
+
+_REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def require_rl() -> None:
+    """Raise a clear ImportError when the ``rl`` extra (torch, SB3) is missing."""
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError as exc:
+        raise ImportError(
+            "learned policies need the rl extra: install torch==2.13.0 first, then "
+            "pip install -e '.[rl]' (or IPP_GYM_EXTRAS=dev,rl bash scripts/setup.sh)"
+        ) from exc
+
+
+def resolve_path(path: str | os.PathLike[str]) -> Path:
+    """A checkpoint path: absolute as is; relative against the working directory if it
+    exists there, else against the repository root (so ``models/...`` works from anywhere)."""
+    p = Path(path).expanduser()
+    if p.is_absolute() or p.exists():
+        return p
+    return _REPO_ROOT / p
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+
+class PolicySettings(_Model):
+    """The network: :class:`agents.rl_policy.BeliefExtractor`, then SB3's MLP heads."""
+
+    cnn_channels: tuple[int, ...] = Field((16, 32, 32), min_length=1, max_length=5,
+                                          description="channels of the 3x3 conv + 2x2 max-pool blocks")
+    cnn_features: int = Field(128, ge=1, le=4096, description="width of the linear layer after the CNN")
+    vector_features: int = Field(32, ge=0, le=1024, description="width of the MLP over pose+budget (0: raw)")
+    net_arch: tuple[int, ...] = Field((128, 128), description="hidden layers of the policy and value/Q heads")
+    activation: Literal["relu", "tanh"] = "relu"
+    share_features_extractor: bool | None = Field(
+        None, description="one extractor for actor and critic (default: SB3's, true on-policy, false off-policy)")
+    log_std_init: float | None = Field(None, ge=-5, le=2, description="initial log std of the Gaussian (ppo, a2c, sac)")
+
+
+class RewardSettings(_Model):
+    """The learner's reward (see :class:`agents.rl_env.TrainingReward`)."""
+
+    kind: Literal["env", "rse"] = Field("env", description="env: the env's 5.1 reward; rse: the step's RSE drop")
+    scale: float = Field(1.0, gt=0, description="multiplies the reward")
+    collision_penalty: float = Field(0.0, ge=0, description="(rse) subtracted when a step ends in contact")
+    budget_end: Literal["terminal", "truncated"] = Field(
+        "terminal", description="the spent budget as a terminal state (the budget is observed) or a time-limit cut")
+
+
+class TrainSettings(_Model):
+    """What ``ipp-gym train`` does. Seeds: the model's (``seed``), the training episodes'
+    (``train_seed_start + i + k·n_envs`` for worker ``i``'s ``k``-th episode) and the held-out
+    evaluation's (``eval_seeds``, all below ``train_seed_start``) are disjoint sets."""
+
+    algo: Literal["ppo", "sac", "a2c", "td3"] = Field(description="the SB3 algorithm (set by the agent type)")
+    env_id: str = Field("ipp_gym/Search-v0", min_length=1, description="a registered env id")
+    scenario: str | None = Field(None, description="scenario name or YAML path (default: the id's)")
+    n_waypoints: int | None = Field(None, ge=1, le=10, description="env waypoints per action (default: the id's)")
+    overrides: dict[str, Any] = Field(default_factory=dict, description="merged onto the scenario")
+    action: Literal["waypoint", "native"] = Field(
+        "waypoint", description="waypoint: one target point per action, flown straight; native: the env's action")
+    min_leg_m: float = Field(0.0, ge=0, le=50, description="(waypoint) [m] shortest leg: nearer targets are pushed out")
+    reward: RewardSettings = RewardSettings()
+    n_envs: int = Field(2, ge=1, le=64, description="parallel envs (worker processes with subproc)")
+    vec_env: Literal["subproc", "dummy"] = Field("subproc", description="subproc: one process per env")
+    total_timesteps: int = Field(ge=1, description="env steps in all")
+    seed: int = Field(0, ge=0, description="seeds torch, numpy and the model")
+    train_seed_start: int = Field(100_000, ge=0, description="first training episode seed")
+    eval_seeds: tuple[int, ...] = Field((1000, 1001, 1002, 1003, 1004), description="held-out evaluation seeds")
+    eval_freq: int = Field(4096, ge=0, description="env steps between evaluations (0: at the end only)")
+    checkpoint_freq: int = Field(4096, ge=0, description="env steps between checkpoints (0: none)")
+    output_dir: str | None = Field(None, description="where runs go (default out/train/<agent name>)")
+    learning_rate: float = Field(3e-4, gt=0, le=1)
+    gamma: float = Field(0.99, gt=0, le=1)
+    batch_size: int | None = Field(None, ge=1, description="minibatch (default: SB3's)")
+    n_steps: int | None = Field(None, ge=1, description="(ppo, a2c) steps per env per update")
+    n_epochs: int | None = Field(None, ge=1, description="(ppo) epochs per update")
+    gae_lambda: float | None = Field(None, ge=0, le=1, description="(ppo, a2c)")
+    ent_coef: float | str | None = Field(None, description="entropy coefficient ('auto' for sac)")
+    buffer_size: int | None = Field(None, ge=1, description="(sac, td3) replay buffer")
+    learning_starts: int | None = Field(None, ge=0, description="(sac, td3) random steps before learning")
+    train_freq: int | None = Field(None, ge=1, description="(sac, td3) steps per env between updates")
+    gradient_steps: int | None = Field(None, description="(sac, td3) gradient steps per update (-1: as many as steps)")
+    action_noise_std: float | None = Field(None, ge=0, description="(td3, sac) Gaussian exploration noise")
+    algo_kwargs: dict[str, Any] = Field(default_factory=dict, description="any other SB3 constructor argument")
+    policy: PolicySettings = PolicySettings()
+    torch_threads: int = Field(1, ge=1, le=64, description="torch/BLAS threads of the learner process")
+    progress_bar: bool = Field(True, description="SB3's progress bar (tqdm + rich)")
+    tensorboard: bool = Field(True, description="TensorBoard logs under <output_dir>/tb")
+
+    @model_validator(mode="after")
+    def _check(self) -> "TrainSettings":
+        algo_only = {"n_steps": ON_POLICY, "n_epochs": ("ppo",), "gae_lambda": ON_POLICY,
+                     "buffer_size": OFF_POLICY, "learning_starts": OFF_POLICY, "train_freq": OFF_POLICY,
+                     "gradient_steps": OFF_POLICY, "action_noise_std": OFF_POLICY}
+        for field, algos in algo_only.items():
+            if getattr(self, field) is not None and self.algo not in algos:
+                raise ValueError(f"{field} applies to {'/'.join(algos)}, not {self.algo}")
+        if self.policy.log_std_init is not None and self.algo == "td3":
+            raise ValueError("policy.log_std_init does not apply to td3 (a deterministic actor)")
+        if isinstance(self.ent_coef, str) and not (self.algo == "sac" and self.ent_coef.startswith("auto")):
+            raise ValueError(f"ent_coef {self.ent_coef!r}: a string ('auto') only for sac")
+        if self.ent_coef is not None and self.algo == "td3":
+            raise ValueError("ent_coef does not apply to td3")
+        if len(set(self.eval_seeds)) != len(self.eval_seeds):
+            raise ValueError("eval_seeds repeats a seed")
+        if self.eval_seeds and max(self.eval_seeds) >= self.train_seed_start:
+            raise ValueError(f"eval_seeds must lie below train_seed_start={self.train_seed_start} "
+                             "(the training episodes use train_seed_start, train_seed_start+1, ...)")
+        if self.algo == "ppo" and self.batch_size is not None:
+            n_steps = self.n_steps or 2048
+            if (n_steps * self.n_envs) % self.batch_size:
+                raise ValueError(f"batch_size {self.batch_size} must divide n_steps·n_envs = {n_steps * self.n_envs}")
+        return self
+
+    def env_kwargs(self) -> dict[str, Any]:
+        return {"scenario": self.scenario, "n_waypoints": self.n_waypoints, "overrides": dict(self.overrides) or None}
+
+
+class SB3Params(_Model):
+    """Parameters of every SB3 agent (``params`` of a ``type: ppo|sac|a2c|td3`` config)."""
+
+    ALGO: ClassVar[str | None] = None
+
+    checkpoint: str | None = Field(None, description="the policy to load (.zip of model.save), for acting")
+    deterministic: bool = Field(True, description="act with the policy's mean (true) or sample it")
+    torch_threads: int = Field(1, ge=1, le=64, description="torch threads when acting")
+    train: TrainSettings | None = Field(None, description="what `ipp-gym train` does with this config")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _algo_from_type(cls, data: Any) -> Any:
+        if cls.ALGO and isinstance(data, dict) and isinstance(data.get("train"), dict):
+            train = dict(data["train"])
+            train.setdefault("algo", cls.ALGO)
+            data = {**data, "train": train}
+        return data
+
+    @model_validator(mode="after")
+    def _algo_matches(self) -> "SB3Params":
+        if self.ALGO and self.train is not None and self.train.algo != self.ALGO:
+            raise ValueError(f"train.algo is {self.train.algo!r} but this agent type trains {self.ALGO!r}")
+        return self
+
+
+class SB3Agent:
+    """A trained SB3 policy as an agent: loads ``params.checkpoint`` and acts with it."""
+
+    name = "sb3"
+    ALGO: ClassVar[str] = ""
+    Params = SB3Params
+
+    def __init__(self, params: SB3Params | None = None) -> None:
+        self.params = params if params is not None else self.Params()
+        require_rl()
+        if not self.params.checkpoint:
+            raise ValueError(f"agent type {self.ALGO!r} needs params.checkpoint (a .zip written by `ipp-gym train`)")
+        self.path = resolve_path(self.params.checkpoint)
+        if not self.path.is_file():
+            raise FileNotFoundError(f"checkpoint {self.params.checkpoint!r} not found (looked at {self.path})")
+        self.name = self.ALGO
+        self.model = load_model(self.ALGO, self.path, torch_threads=self.params.torch_threads)
+        self._act_dim = int(np.prod(self.model.action_space.shape))
+        # how the policy's action becomes the env's, saved in the checkpoint by training
+        self.action_settings = dict(getattr(self.model, "ipp_gym_action", None) or {"action": "waypoint", "min_leg_m": 0.0})
+
+    def reset(self, context: Any, seed: int | None = None) -> None:
+        if not self.params.deterministic and seed is not None:
+            import torch
+
+            torch.manual_seed(int(seed))
+
+    def act(self, observation: Any, context: Any) -> np.ndarray:
+        action, _ = self.model.predict(observation, deterministic=self.params.deterministic)
+        action = np.asarray(action, dtype=np.float32).reshape(-1)
+        if context is None:
+            return action
+        k = int(context.n_waypoints)
+        if self._act_dim == 3 and self.action_settings.get("action", "waypoint") == "waypoint":
+            # one target point: the straight leg with the env's waypoints, as in training
+            return leg_action(context.position, action, context.mapping.low, context.mapping.high, k,
+                              float(self.action_settings.get("min_leg_m", 0.0)))
+        if self._act_dim != 3 * k:
+            raise ValueError(f"policy {self.path.name} acts with {self._act_dim // 3} waypoints, the env takes {k}")
+        return action
+
+
+def load_model(algo: str, path: str | os.PathLike[str], torch_threads: int | None = 1):
+    """An SB3 model from ``path`` on the CPU, for acting (schedules replaced by constants, so
+    a checkpoint loads across SB3 versions that pickle them differently)."""
+    require_rl()
+    import torch
+    from stable_baselines3 import A2C, PPO, SAC, TD3
+
+    if torch_threads:
+        torch.set_num_threads(int(torch_threads))
+    cls = {"ppo": PPO, "sac": SAC, "a2c": A2C, "td3": TD3}[algo]
+    custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
+    return cls.load(str(path), device="cpu", custom_objects=custom)
+
+
+class PPOAgent(SB3Agent):
+    ALGO = "ppo"
+
+    class Params(SB3Params):
+        ALGO: ClassVar[str | None] = "ppo"
+
+
+class SACAgent(SB3Agent):
+    ALGO = "sac"
+
+    class Params(SB3Params):
+        ALGO: ClassVar[str | None] = "sac"
+
+
+class A2CAgent(SB3Agent):
+    ALGO = "a2c"
+
+    class Params(SB3Params):
+        ALGO: ClassVar[str | None] = "a2c"
+
+
+class TD3Agent(SB3Agent):
+    ALGO = "td3"
+
+    class Params(SB3Params):
+        ALGO: ClassVar[str | None] = "td3"

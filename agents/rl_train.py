@@ -1,0 +1,359 @@
+"""Training learned policies: ``ipp-gym train CONFIG`` (stable-baselines3; needs the rl extra).
+
+:func:`train` reads an agent config's ``params.train`` (:class:`agents.rl.TrainSettings`) and
+
+* builds ``n_envs`` training envs (:func:`agents.rl_env.make_training_env`) in worker
+  processes (``SubprocVecEnv``; one BLAS and one torch thread each, set before they start),
+  every episode reset with a seed of its own from ``train_seed_start`` on;
+* trains PPO, SAC, A2C or TD3 with ``MultiInputPolicy`` and the belief CNN
+  (:class:`agents.rl_policy.BeliefExtractor`), SB3 transposing the image channels-first;
+* saves checkpoints every ``checkpoint_freq`` steps (``CheckpointCallback``), logs to
+  TensorBoard (``<out>/tb``), shows SB3's progress bar;
+* evaluates the deterministic policy on the held-out ``eval_seeds`` every ``eval_freq`` steps
+  and at the start and the end (:class:`HeldOutEval`: mean final RSE, return, contacts),
+  keeping the best by mean final RSE as ``best_model.zip``;
+* writes ``model.zip`` (the last), ``best_model.zip``, ``train.json`` (the resolved config,
+  seeds, versions, git commit, wall time, steps per second, the evaluation history).
+
+Everything random is seeded (``set_random_seed(seed)``, the model's seed, the episode
+seeds), and every process computes on one thread, so the same command gives the same
+parameters, bit for bit, on the same machine and versions.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from functools import partial
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from agents.rl import ALGORITHMS, ON_POLICY, SB3Params, TrainSettings, require_rl
+from agents.rl_env import make_training_env, set_worker_threads
+
+__all__ = ["train", "load_train_settings", "HeldOutEval", "evaluate_policy_rse", "measure_train_steps_per_s",
+           "THREAD_ENV"]
+
+THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
+                               "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")}
+
+
+def load_train_settings(config: str | os.PathLike[str] | Any) -> tuple[Any, SB3Params, TrainSettings]:
+    """(agent config, validated params, train settings) of an agent config name, path or object."""
+    from agents.config import AgentConfig, load_agent_config
+    from agents.registry import resolve_agent_class
+    from ipp_gym.config import ConfigError
+
+    cfg = config if isinstance(config, AgentConfig) else load_agent_config(config)
+    cls = resolve_agent_class(cfg.type)
+    model = getattr(cls, "Params", None)
+    if model is None or not issubclass(model, SB3Params):
+        raise ConfigError([f"type: {cfg.type!r} is not a learned policy (one of {', '.join(ALGORITHMS)})"])
+    params = model(**cfg.params)
+    if params.train is None:
+        raise ConfigError([f"{cfg.name}: params.train is missing (what `ipp-gym train` should do)"])
+    return cfg, params, params.train
+
+
+def _versions() -> dict:
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for mod in ("ipp_gym", "torch", "stable_baselines3", "gymnasium", "numpy", "scipy"):
+        try:
+            out[mod] = getattr(__import__(mod), "__version__", None)
+        except Exception:  # pragma: no cover
+            out[mod] = None
+    return out
+
+
+def _git() -> dict:
+    root = Path(__file__).resolve().parents[1]
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5)
+        return {"commit": head.stdout.strip() or None, "dirty_files": dirty.stdout.split("\n")[:50] if dirty.stdout.strip() else []}
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty_files": None}
+
+
+def _policy_kwargs(ts: TrainSettings) -> dict:
+    from torch import nn
+
+    from agents.rl_policy import BeliefExtractor
+
+    p = ts.policy
+    kw: dict[str, Any] = {
+        "features_extractor_class": BeliefExtractor,
+        "features_extractor_kwargs": {"channels": tuple(p.cnn_channels), "cnn_features": p.cnn_features,
+                                      "vector_features": p.vector_features},
+        "activation_fn": {"relu": nn.ReLU, "tanh": nn.Tanh}[p.activation],
+        "normalize_images": True,
+    }
+    arch = list(p.net_arch)
+    kw["net_arch"] = dict(pi=arch, vf=arch) if ts.algo in ON_POLICY else dict(pi=arch, qf=arch)
+    if p.share_features_extractor is not None:
+        kw["share_features_extractor"] = p.share_features_extractor
+    if p.log_std_init is not None:
+        kw["log_std_init"] = p.log_std_init
+    return kw
+
+
+def _algo_kwargs(ts: TrainSettings, action_dim: int) -> dict:
+    kw: dict[str, Any] = {"learning_rate": ts.learning_rate, "gamma": ts.gamma}
+    for field in ("batch_size", "n_steps", "n_epochs", "gae_lambda", "ent_coef", "buffer_size", "learning_starts",
+                  "gradient_steps"):
+        v = getattr(ts, field)
+        if v is not None:
+            kw[field] = v
+    if ts.train_freq is not None:
+        kw["train_freq"] = (ts.train_freq, "step")
+    if ts.action_noise_std:
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        kw["action_noise"] = NormalActionNoise(np.zeros(action_dim), ts.action_noise_std * np.ones(action_dim))
+    kw.update(ts.algo_kwargs)
+    return kw
+
+
+def evaluate_policy_rse(model, env, seeds, deterministic: bool = True) -> list[dict]:
+    """Fly ``model`` in ``env`` (a training env, not vectorised) once per seed; per episode:
+    final RSE, learner's and env's return, contact, steps."""
+    out = []
+    for s in seeds:
+        obs, info = env.reset(seed=int(s))
+        rse0 = float(info["rse"])
+        ret = env_ret = 0.0
+        steps = 0
+        done = False
+        while not done:
+            action, _ = model.predict(obs, deterministic=deterministic)
+            obs, r, terminated, truncated, info = env.step(action)
+            ret += float(r)
+            env_ret += float(info.get("env_reward", r))
+            steps += 1
+            done = terminated or truncated
+        out.append({"seed": int(s), "rse0": rse0, "rse": float(info["rse"]), "return": ret, "env_return": env_ret,
+                    "collided": bool(info.get("collisions", 0)), "steps": steps,
+                    "targets_found": info.get("targets_found")})
+    return out
+
+
+def _callbacks():
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class HeldOutEval(BaseCallback):
+        """Evaluate on held-out seeds every ``every`` env steps; keep the best by final RSE."""
+
+        def __init__(self, make_env: Callable[[], Any], seeds, every: int, out_dir: Path, log: Callable[[str], None]):
+            super().__init__(verbose=0)
+            self.make_env = make_env
+            self.seeds = tuple(seeds)
+            self.every = int(every)
+            self.out_dir = Path(out_dir)
+            self.say = log
+            self.history: list[dict] = []
+            self.best: dict | None = None
+            self._env = None
+            self._next = 0
+
+        def _on_training_start(self) -> None:
+            if self.seeds:
+                self._env = self.make_env()
+                self.evaluate()
+                self._next = self.every if self.every > 0 else float("inf")
+
+        def _on_step(self) -> bool:
+            if self._env is not None and self.num_timesteps >= self._next:
+                self.evaluate()
+                while self._next <= self.num_timesteps:
+                    self._next += self.every
+            return True
+
+        def evaluate(self) -> dict:
+            t0 = time.perf_counter()
+            eps = evaluate_policy_rse(self.model, self._env, self.seeds)
+            rse = np.array([e["rse"] for e in eps])
+            row = {"timesteps": int(self.num_timesteps), "rse_mean": float(rse.mean()), "rse_std": float(rse.std()),
+                   "return_mean": float(np.mean([e["return"] for e in eps])),
+                   "env_return_mean": float(np.mean([e["env_return"] for e in eps])),
+                   "collisions": int(sum(e["collided"] for e in eps)),
+                   "steps_mean": float(np.mean([e["steps"] for e in eps])),
+                   "wall_s": time.perf_counter() - t0, "episodes": eps}
+            self.history.append(row)
+            for key in ("rse_mean", "rse_std", "return_mean", "env_return_mean", "collisions", "steps_mean"):
+                self.logger.record(f"eval/{key}", row[key])
+            self.logger.dump(self.num_timesteps)
+            if self.best is None or row["rse_mean"] < self.best["rse_mean"]:
+                self.best = {k: v for k, v in row.items() if k != "episodes"}
+                self.model.save(self.out_dir / "best_model.zip")
+            self.say(f"eval @ {row['timesteps']:>7d} steps: final RSE {row['rse_mean']:.3f} ± {row['rse_std']:.3f} "
+                     f"(seeds {self.seeds[0]}..{self.seeds[-1]}), return {row['return_mean']:.2f}, "
+                     f"contacts {row['collisions']}/{len(eps)}, {row['steps_mean']:.1f} steps, "
+                     f"{row['wall_s']:.0f} s")
+            return row
+
+        def close(self) -> None:
+            if self._env is not None:
+                self._env.close()
+
+    return HeldOutEval
+
+
+def HeldOutEval(*args, **kwargs):  # noqa: N802 - the class is built on first use (SB3 import)
+    return _callbacks()(*args, **kwargs)
+
+
+def _vec_env(ts: TrainSettings, n_envs: int, vec_env: str | None = None, seed_start: int | None = None):
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    reward = ts.reward.model_dump()
+    start = ts.train_seed_start if seed_start is None else seed_start
+    fns = [partial(make_training_env, ts.env_id, ts.env_kwargs(), ts.action, reward,
+                   seed_start=start + i, seed_stride=n_envs, threads=1, min_leg_m=ts.min_leg_m) for i in range(n_envs)]
+    kind = vec_env or ts.vec_env
+    saved = {k: os.environ.get(k) for k in THREAD_ENV}
+    os.environ.update(THREAD_ENV)  # inherited by the workers before they import numpy/torch
+    try:
+        venv = SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+    return VecMonitor(venv)
+
+
+def _build_model(ts: TrainSettings, venv, out: Path | None, seed: int):
+    from stable_baselines3 import A2C, PPO, SAC, TD3
+
+    cls = {"ppo": PPO, "sac": SAC, "a2c": A2C, "td3": TD3}[ts.algo]
+    action_dim = int(np.prod(venv.action_space.shape))
+    model = cls("MultiInputPolicy", venv, policy_kwargs=_policy_kwargs(ts), seed=seed, device="cpu", verbose=0,
+                tensorboard_log=str(out / "tb") if (ts.tensorboard and out is not None) else None,
+                **_algo_kwargs(ts, action_dim))
+    # saved with the model (SB3 saves the instance's attributes): the agent maps actions alike
+    model.ipp_gym_action = {"action": ts.action, "min_leg_m": ts.min_leg_m, "env_id": ts.env_id}
+    return model
+
+
+def train(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[str] | None = None,
+          total_timesteps: int | None = None, progress_bar: bool | None = None,
+          log: Callable[[str], None] | None = None) -> dict:
+    """Train the policy of agent config ``config`` (name, path or AgentConfig).
+
+    Args:
+        output_dir: where to write (default ``params.train.output_dir`` or ``out/train/<name>``).
+        total_timesteps: override of ``params.train.total_timesteps`` (a shorter run is the
+            same run's prefix: the same seeds, the same updates).
+        progress_bar: override of ``params.train.progress_bar``.
+
+    Returns:
+        The summary written to ``<out>/train.json``.
+    """
+    require_rl()
+    import stable_baselines3
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+    from stable_baselines3.common.utils import set_random_seed
+
+    say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    cfg, params, ts = load_train_settings(config)
+    steps = int(total_timesteps or ts.total_timesteps)
+    out = Path(output_dir or ts.output_dir or Path("out") / "train" / cfg.name)
+    out.mkdir(parents=True, exist_ok=True)
+    bar = ts.progress_bar if progress_bar is None else progress_bar
+
+    set_worker_threads(ts.torch_threads)
+    torch.set_num_threads(ts.torch_threads)
+    set_random_seed(ts.seed)
+    say(f"train {cfg.name}: {ts.algo.upper()} on {ts.env_id} ({ts.scenario or 'its scenario'}), {steps} steps, "
+        f"{ts.n_envs} {ts.vec_env} env(s), seed {ts.seed}, reward {ts.reward.kind}; writing {out}")
+    venv = _vec_env(ts, ts.n_envs)
+    try:
+        model = _build_model(ts, venv, out, ts.seed)
+        callbacks = []
+        if ts.checkpoint_freq > 0:
+            callbacks.append(CheckpointCallback(save_freq=max(ts.checkpoint_freq // ts.n_envs, 1),
+                                                save_path=str(out / "checkpoints"), name_prefix="model"))
+        reward = ts.reward.model_dump()
+        evaluator = HeldOutEval(partial(make_training_env, ts.env_id, ts.env_kwargs(), ts.action, reward, threads=None,
+                                        min_leg_m=ts.min_leg_m),
+                                ts.eval_seeds, ts.eval_freq, out, say)
+        callbacks.append(evaluator)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=steps, callback=CallbackList(callbacks), progress_bar=bar, tb_log_name=cfg.name)
+        learn_s = time.perf_counter() - t0
+        model.save(out / "model.zip")
+        if evaluator._env is not None and (not evaluator.history or evaluator.history[-1]["timesteps"] != model.num_timesteps):
+            evaluator.evaluate()
+        evaluator.close()
+    finally:
+        venv.close()
+    eval_s = sum(r["wall_s"] for r in evaluator.history)
+    summary = {
+        "agent": cfg.name, "type": cfg.type, "algo": ts.algo,
+        "command": " ".join(["ipp-gym", "train", *sys.argv[2:]]) if sys.argv and "train" in sys.argv[1:2] else None,
+        "config": cfg.model_dump(mode="json"),
+        "train": ts.model_dump(mode="json"),
+        "total_timesteps": int(model.num_timesteps),
+        "learn_wall_s": learn_s, "eval_wall_s": eval_s,
+        "steps_per_s": model.num_timesteps / learn_s if learn_s > 0 else None,
+        "seeds": {"model": ts.seed, "train_episodes_from": ts.train_seed_start,
+                  "train_episodes_stride": ts.n_envs, "eval": list(ts.eval_seeds)},
+        "best": evaluator.best,
+        "eval_history": evaluator.history,
+        "files": {"last": str(out / "model.zip"), "best": str(out / "best_model.zip") if evaluator.best else None,
+                  "checkpoints": str(out / "checkpoints"), "tensorboard": str(out / "tb") if ts.tensorboard else None},
+        "versions": {**_versions(), "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__},
+        "git": _git(),
+    }
+    (out / "train.json").write_text(json.dumps(summary, indent=1) + "\n")
+    best = evaluator.best
+    say(f"train {cfg.name}: {model.num_timesteps} steps in {learn_s:.0f} s ({summary['steps_per_s']:.1f} steps/s, "
+        f"evaluation {eval_s:.0f} s of it)" + (f"; best held-out final RSE {best['rse_mean']:.3f} ± {best['rse_std']:.3f} "
+                                              f"at {best['timesteps']} steps" if best else ""))
+    return summary
+
+
+def measure_train_steps_per_s(n_workers: int, steps: int = 128, env_id: str = "ipp_gym/Search-v0",
+                              policy: str | os.PathLike[str] | None = "models/ppo_people_one_side.zip") -> float:
+    """Training env steps per second of a short PPO run with ``n_workers`` worker processes:
+    ``steps`` env steps and one update (worker start-up and loading excluded).
+
+    ``policy``: start from this PPO checkpoint (default: the shipped one, so the episodes
+    are whole 150 s flights with their shots, as in training once the policy stops flying
+    into the building); None or a missing file: a fresh policy (its episodes mostly end at
+    the first contact, so the figure is then mostly overhead)."""
+    require_rl()
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.rl import resolve_path
+
+    n_steps = max(steps // n_workers, 2)
+    ts = TrainSettings(algo="ppo", env_id=env_id, total_timesteps=steps, n_envs=n_workers, min_leg_m=4.0,
+                       n_steps=n_steps, batch_size=n_steps * n_workers // 2, n_epochs=1, eval_seeds=(), eval_freq=0,
+                       checkpoint_freq=0, tensorboard=False, progress_bar=False)
+    torch.set_num_threads(1)
+    venv = _vec_env(ts, n_workers, seed_start=200_000)
+    try:
+        path = resolve_path(policy) if policy else None
+        if path is not None and path.is_file():
+            model = PPO.load(str(path), env=venv, device="cpu", n_steps=n_steps, batch_size=ts.batch_size, n_epochs=1,
+                             tensorboard_log=None, custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0,
+                                                                   "clip_range": lambda _: 0.2})
+        else:
+            model = _build_model(ts, venv, None, 0)
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=n_steps * n_workers)
+        dt = time.perf_counter() - t0
+        return model.num_timesteps / dt
+    finally:
+        venv.close()
