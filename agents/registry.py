@@ -32,6 +32,7 @@ AGENT_TYPES: dict[str, str] = {
     "sac": "agents.rl:SACAgent",
     "a2c": "agents.rl:A2CAgent",
     "td3": "agents.rl:TD3Agent",
+    "ppo_team": "agents.rl_team:TeamPPOAgent",
 }
 
 

@@ -38,6 +38,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from agents.rl_env import leg_action
 
 __all__ = ["ALGORITHMS", "ON_POLICY", "OFF_POLICY", "PolicySettings", "RewardSettings", "TrainSettings",
+           "TeamTrainSettings",
            "SB3Params", "SB3Agent", "PPOAgent", "SACAgent", "A2CAgent", "TD3Agent", "resolve_path",
            "require_rl"]
 
@@ -165,6 +166,28 @@ class TrainSettings(_Model):
 
     def env_kwargs(self) -> dict[str, Any]:
         return {"scenario": self.scenario, "n_waypoints": self.n_waypoints, "overrides": dict(self.overrides) or None}
+
+
+class TeamTrainSettings(TrainSettings):
+    """What ``ipp-gym train`` does for a team policy (``type: ppo_team``, :mod:`agents.rl_team`):
+    one PPO policy shared by every UAV of the multi-UAV env, trained through SuperSuit
+    (each UAV is one of SB3's envs: ``n_envs`` copies of the team env × ``n_uavs`` UAVs)."""
+
+    algo: Literal["ppo"] = "ppo"
+    n_uavs: int = Field(2, ge=2, le=8, description="UAVs of the training team")
+    start_spacing_m: float = Field(3.0, gt=0, le=50, description="distance between the UAVs' starts [m]")
+    init_from: str | None = Field(None, description="a single-UAV PPO checkpoint to start from (warm start)")
+    reward: RewardSettings = RewardSettings(kind="rse", collision_penalty=1.0)
+
+    @model_validator(mode="after")
+    def _team(self) -> "TeamTrainSettings":
+        if self.reward.kind != "rse":
+            raise ValueError("reward.kind: a team policy learns from the team map's RSE drop ('rse')")
+        if self.action != "waypoint":
+            raise ValueError("action: a team policy picks one waypoint per decision ('waypoint')")
+        if self.reward.budget_end != "terminal":
+            raise ValueError("reward.budget_end: the team env ends the episode at the budget ('terminal')")
+        return self
 
 
 class SB3Params(_Model):

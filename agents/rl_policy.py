@@ -33,9 +33,12 @@ class BeliefExtractor(BaseFeaturesExtractor):
                  cnn_features: int = 128, vector_features: int = 32) -> None:
         img_space = observation_space["belief"]
         c, h, w = img_space.shape
-        vec_dim = sum(int(observation_space[k].shape[0]) for k in ("pose", "budget"))
+        # the team policy's observation adds its nearest teammate (agents.rl_team), last
+        vec_keys = tuple(k for k in ("pose", "budget", "nearest") if k in observation_space.spaces)
+        vec_dim = sum(int(observation_space[k].shape[0]) for k in vec_keys)
         out_vec = vector_features if vector_features > 0 else vec_dim
         super().__init__(observation_space, features_dim=cnn_features + out_vec)
+        self.vec_keys = vec_keys
         layers: list[nn.Module] = []
         prev = c
         for ch in channels:
@@ -50,5 +53,5 @@ class BeliefExtractor(BaseFeaturesExtractor):
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
         img = self.cnn_head(self.cnn(observations["belief"]))
-        vec = self.vec(torch.cat([observations["pose"], observations["budget"]], dim=1))
+        vec = self.vec(torch.cat([observations[k] for k in self.vec_keys], dim=1))
         return torch.cat([img, vec], dim=1)

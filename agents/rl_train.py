@@ -34,7 +34,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from agents.rl import ALGORITHMS, ON_POLICY, SB3Params, TrainSettings, require_rl
+from agents.rl import ALGORITHMS, ON_POLICY, SB3Params, TeamTrainSettings, TrainSettings, require_rl
 from agents.rl_env import make_training_env, set_worker_threads
 
 __all__ = ["train", "load_train_settings", "HeldOutEval", "evaluate_policy_rse", "measure_train_steps_per_s",
@@ -150,8 +150,10 @@ def _callbacks():
     class HeldOutEval(BaseCallback):
         """Evaluate on held-out seeds every ``every`` env steps; keep the best by final RSE."""
 
-        def __init__(self, make_env: Callable[[], Any], seeds, every: int, out_dir: Path, log: Callable[[str], None]):
+        def __init__(self, make_env: Callable[[], Any], seeds, every: int, out_dir: Path, log: Callable[[str], None],
+                     evaluate_fn: Callable[..., list[dict]] | None = None):
             super().__init__(verbose=0)
+            self.evaluate_fn = evaluate_fn or evaluate_policy_rse
             self.make_env = make_env
             self.seeds = tuple(seeds)
             self.every = int(every)
@@ -177,7 +179,7 @@ def _callbacks():
 
         def evaluate(self) -> dict:
             t0 = time.perf_counter()
-            eps = evaluate_policy_rse(self.model, self._env, self.seeds)
+            eps = self.evaluate_fn(self.model, self._env, self.seeds)
             rse = np.array([e["rse"] for e in eps])
             row = {"timesteps": int(self.num_timesteps), "rse_mean": float(rse.mean()), "rse_std": float(rse.std()),
                    "return_mean": float(np.mean([e["return"] for e in eps])),
@@ -265,6 +267,10 @@ def train(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[st
 
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     cfg, params, ts = load_train_settings(config)
+    if isinstance(ts, TeamTrainSettings):  # a team policy: SuperSuit on the multi-UAV env
+        from agents.rl_team import train_team
+
+        return train_team(cfg, output_dir, total_timesteps, progress_bar, log)
     steps = int(total_timesteps or ts.total_timesteps)
     out = Path(output_dir or ts.output_dir or Path("out") / "train" / cfg.name)
     out.mkdir(parents=True, exist_ok=True)

@@ -67,27 +67,54 @@ class TeamAgent:
 
 
 def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -> dict:
-    """One multi-UAV episode: the team's metric curve against (shared) flight time, the
-    closest approach of any two UAVs, and whether anything collided."""
+    """One multi-UAV episode, recorded as :func:`agents.rollout.run_episode` records one UAV's.
+
+    Returns:
+        ``curve`` (rows against the shared flight time ``t_s``: the team's map metrics of
+        :data:`agents.rollout.METRIC_KEYS`, ``collisions`` summed over the UAVs, ``reward``
+        summed over them, ``plan_s`` the team's wall time for the decision), ``paths``
+        (agent -> (N, 3)), ``min_separation_m`` (the closest approach of any two UAVs over
+        the flight, from the env's ``info["min_separation_m"]``, sampled every 0.05 s; inf for one UAV),
+        ``collided``, ``terminated`` (a UAV touched something), ``truncated``, ``steps``,
+        ``return`` (summed over UAVs), ``plan_s_total``.
+    """
+    import time
+
+    from agents.rollout import METRIC_KEYS
+
     obs, infos = env.reset(seed=seed)
     team.reset(env, seed)
     first = next(iter(infos.values()))
-    curve = [{"t_s": 0.0, "rse": first["rse"], "targets_found": first["targets_found"]}]
+    curve = [{"t_s": 0.0, **{k: first.get(k) for k in METRIC_KEYS}, "reward": 0.0, "plan_s": 0.0}]
+    coll = {a: 0 for a in infos}
+    paths = {a: [np.asarray(infos[a]["path"], dtype=float).reshape(-1, 3)] for a in infos}
     min_sep = np.inf
     collided = False
     steps = 0
+    total = 0.0
+    plan_total = 0.0
+    truncated = False
     while env.agents and steps < max_steps:
+        t0 = time.perf_counter()
         actions = team.act(obs, env)
+        plan_s = time.perf_counter() - t0
+        plan_total += plan_s
         obs, rewards, terms, truncs, infos = env.step(actions)
         steps += 1
         collided |= any(terms.values())
-        paths = [infos[a]["path"] for a in infos]
-        if len(paths) > 1:
-            n = min(len(p) for p in paths)
-            for i in range(len(paths)):
-                for j in range(i + 1, len(paths)):
-                    d = np.linalg.norm(paths[i][:n] - paths[j][:n], axis=1).min()
-                    min_sep = min(min_sep, float(d))
+        truncated = any(truncs.values())
+        for a in infos:
+            paths[a].append(np.asarray(infos[a]["path"], dtype=float).reshape(-1, 3)[1:])
+        min_sep = min([min_sep] + [float(infos[a].get("min_separation_m", np.inf)) for a in infos])
+        r = float(sum(rewards.values()))
+        total += r
         any_info = next(iter(infos.values()))
-        curve.append({"t_s": any_info["elapsed_s"], "rse": any_info["rse"], "targets_found": any_info["targets_found"]})
-    return {"curve": curve, "collided": collided, "min_separation_m": min_sep, "steps": steps}
+        row = {"t_s": float(any_info["elapsed_s"]), **{k: any_info.get(k) for k in METRIC_KEYS},
+               "reward": r, "plan_s": plan_s}
+        for a in infos:  # a terminated UAV's count stays in ``coll`` after it leaves
+            coll[a] = int(infos[a]["collisions"])
+        row["collisions"] = sum(coll.values())
+        curve.append(row)
+    return {"curve": curve, "paths": {a: np.concatenate(p) for a, p in paths.items()}, "collided": collided,
+            "min_separation_m": min_sep, "terminated": collided, "truncated": truncated and not collided,
+            "steps": steps, "return": total, "plan_s_total": plan_total}

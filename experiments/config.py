@@ -22,6 +22,13 @@ claims to test::
       - {lower_std: ipp, than: random, metric: rse, at: auc}
     quick: {trials: 4, budget_s: 150}     # `ipp-gym run fig6_11 --quick`
 
+Teams: ``n_uavs: [1, 2, 4]`` flies every agent as a team of each size (the multi-UAV env,
+:class:`agents.team.TeamAgent`: one agent per UAV with sequential allocation; a team of one
+is the single-UAV env itself). The results and the claims then name each agent per team
+size, ``<agent>_x<N>`` (``ipp_x4``); with the default ``n_uavs: [1]`` the names stay as they
+are. ``faster: ipp_x4, than: ipp_x1, ratio: 0.5`` claims that A reaches B's final value of
+the metric in less than ``ratio`` of B's flight time.
+
 The quick variant is the same file run with ``--quick``: :meth:`ExperimentConfig.quick_variant`
 applies the block and names the result ``<name>_quick`` (its own results folder).
 
@@ -102,11 +109,18 @@ class Claim(_Model):
     Brown–Forsythe (Levene's test about the median). ``at``: ``final`` (the value at the end of
     the flight), ``auc`` (the time average of the curve over the budget), or a flight time in
     seconds. A name is an agent (compared within each scenario, or only ``scenario``) or
-    ``scenario/agent`` to compare across scenarios.
+    ``scenario/agent`` to compare across scenarios. ``faster: A, than: B, ratio: r`` — A's
+    curve reaches B's final value in less than ``r`` × B's flight time: per seed (A and B
+    paired by seed) the ratio t_A / T_B, where t_A is the first flight time at which A's
+    metric is at least as good as B's final value (infinite if never) and T_B is B's flight
+    time; a one-sided Wilcoxon signed-rank test of the ratios against ``r``. ``at`` does not
+    apply.
     """
 
     better: str | None = None
     lower_std: str | None = None
+    faster: str | None = None
+    ratio: float = Field(0.5, gt=0, le=1, description="(faster) the fraction of the other's flight time")
     than: tuple[str, ...] = Field(min_length=1)
     metric: MetricName | None = Field(None, description="default: the experiment's first metric")
     at: Literal["final", "auc"] | float = "final"
@@ -129,17 +143,19 @@ class Claim(_Model):
 
     @model_validator(mode="after")
     def _one_kind(self) -> "Claim":
-        if (self.better is None) == (self.lower_std is None):
-            _raise([((), "a claim needs exactly one of 'better' or 'lower_std'", None)])
+        given = [k for k in ("better", "lower_std", "faster") if getattr(self, k) is not None]
+        if len(given) != 1:
+            _raise([((), "a claim needs exactly one of 'better', 'lower_std' or 'faster'"
+                     + (f" (got {', '.join(given)})" if given else ""), None)])
         return self
 
     @property
     def kind(self) -> str:
-        return "better" if self.better is not None else "lower_std"
+        return "better" if self.better is not None else "lower_std" if self.lower_std is not None else "faster"
 
     @property
     def subject(self) -> str:
-        return self.better if self.better is not None else self.lower_std  # type: ignore[return-value]
+        return getattr(self, self.kind)
 
 
 class QuickConfig(_Model):
@@ -148,6 +164,7 @@ class QuickConfig(_Model):
     trials: int | None = Field(None, ge=1)
     budget_s: float | None = Field(None, gt=0)
     seeds: tuple[int, ...] | None = None
+    n_uavs: tuple[int, ...] | None = None
 
 
 class ExperimentConfig(_Model):
@@ -167,6 +184,8 @@ class ExperimentConfig(_Model):
     metrics: tuple[MetricName, ...] = Field(("rse",), min_length=1)
     claims: tuple[Claim, ...] = ()
     quick: QuickConfig | None = None
+    n_uavs: tuple[int, ...] = Field((1,), min_length=1, description="team sizes: every agent flies as a team of each")
+    start_spacing_m: float = Field(3.0, gt=0, le=50, description="(teams) distance between the UAVs' starts [m]")
 
     @model_validator(mode="before")
     @classmethod
@@ -235,6 +254,11 @@ class ExperimentConfig(_Model):
             errors.append((("seeds",), f"lists {len(self.seeds)} seeds for {self.trials} trials", list(self.seeds)))
         if self.seeds is not None and len(set(self.seeds)) != len(self.seeds):
             errors.append((("seeds",), "repeats a seed", list(self.seeds)))
+        for i, n in enumerate(self.n_uavs):
+            if int(n) < 1 or int(n) > 16:
+                errors.append((("n_uavs", i), "a team has 1 to 16 UAVs", n))
+            elif n in self.n_uavs[:i]:
+                errors.append((("n_uavs", i), "repeats a team size", n))
         names = [a.name for a in self.agents]
         for i, n in enumerate(names):
             if n in names[:i]:
@@ -264,7 +288,7 @@ class ExperimentConfig(_Model):
         return self
 
     def _ref_problem(self, ref: str) -> str | None:
-        agents = [a.name for a in self.agents]
+        agents = self.agent_labels()
         labels = [s.key for s in self.scenarios]
         if "/" in ref:
             scen, _, agent = ref.partition("/")
@@ -276,6 +300,17 @@ class ExperimentConfig(_Model):
         return None
 
     # ------------------------------------------------------------------ derived
+    def teams(self) -> list[tuple[str, AgentConfig, int]]:
+        """(label, agent, team size) of every agent and team size, in results order: the
+        agent's name alone when the experiment flies single UAVs only, else ``<name>_x<N>``."""
+        if tuple(self.n_uavs) == (1,):
+            return [(a.name, a, 1) for a in self.agents]
+        return [(f"{a.name}_x{n}", a, int(n)) for n in self.n_uavs for a in self.agents]
+
+    def agent_labels(self) -> list[str]:
+        """The agents' names in results, tables and claims (see :meth:`teams`)."""
+        return [label for label, _, _ in self.teams()]
+
     def scenario_config(self, i: int) -> ScenarioConfig:
         """Scenario ``i`` with the experiment's and its own overrides and the budget merged in."""
         return self._apply_overrides(i, _config.load_scenario(self.scenarios[i].name))
@@ -307,6 +342,18 @@ class ExperimentConfig(_Model):
             data["trials"], data["seeds"] = q.trials, None
         if q.budget_s is not None:
             data["budget_s"] = q.budget_s
+        if q.n_uavs is not None:
+            data["n_uavs"] = list(q.n_uavs)
+            # claims about team sizes the quick run does not fly drop out
+            labels = {f"{a.name}_x{n}" for a in self.agents for n in q.n_uavs}
+            if tuple(q.n_uavs) == (1,):
+                labels = {a.name for a in self.agents}
+
+            def known(ref: str) -> bool:
+                return ref.partition("/")[2] in labels if "/" in ref else ref in labels
+
+            data["claims"] = [c for c, cl in zip(data["claims"], self.claims)
+                              if known(cl.subject) and all(known(t) for t in cl.than)]
         return ExperimentConfig.model_validate(data)
 
     def metric_for(self, claim: Claim) -> str:

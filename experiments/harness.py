@@ -58,6 +58,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Iterator
 
+import numpy as np
+
 from experiments.config import ExperimentConfig
 
 __all__ = [
@@ -103,6 +105,8 @@ class Trial:
     scenario_config: dict = field(repr=False, compare=False)
     agent_config: dict = field(repr=False, compare=False)
     n_waypoints: int = 2
+    n_uavs: int = 1
+    start_spacing_m: float = 3.0
 
     @property
     def stem(self) -> Path:
@@ -110,14 +114,17 @@ class Trial:
 
     @property
     def fingerprint(self) -> str:
-        blob = json.dumps({"scenario": self.scenario_config, "agent": self.agent_config, "seed": self.seed,
-                           "n_waypoints": self.n_waypoints, "schema": SCHEMA_VERSION}, sort_keys=True)
+        data = {"scenario": self.scenario_config, "agent": self.agent_config, "seed": self.seed,
+                "n_waypoints": self.n_waypoints, "schema": SCHEMA_VERSION}
+        if self.n_uavs != 1:  # a single UAV's fingerprint is what it was before teams
+            data.update(n_uavs=self.n_uavs, start_spacing_m=self.start_spacing_m)
+        blob = json.dumps(data, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()
 
     def payload(self) -> dict:
         return {"experiment": self.experiment, "scenario": self.scenario, "agent": self.agent, "seed": self.seed,
                 "scenario_config": self.scenario_config, "agent_config": self.agent_config,
-                "n_waypoints": self.n_waypoints}
+                "n_waypoints": self.n_waypoints, "n_uavs": self.n_uavs, "start_spacing_m": self.start_spacing_m}
 
     def __str__(self) -> str:
         return f"{self.scenario}/{self.agent}/seed {self.seed}"
@@ -129,9 +136,9 @@ def plan_trials(exp: ExperimentConfig) -> list[Trial]:
     for i, ref in enumerate(exp.scenarios):
         cfg = exp.scenario_config(i)
         scen.append((ref.key, cfg.model_dump(mode="json"), cfg.flight.control_points - 1))
-    agents = [(a.name, a.model_dump(mode="json")) for a in exp.agents]
-    return [Trial(exp.name, label, name, int(seed), scfg, acfg, nwp)
-            for seed in exp.trial_seeds() for (label, scfg, nwp) in scen for (name, acfg) in agents]
+    agents = [(label, a.model_dump(mode="json"), n) for label, a, n in exp.teams()]
+    return [Trial(exp.name, label, name, int(seed), scfg, acfg, nwp, n, float(exp.start_spacing_m))
+            for seed in exp.trial_seeds() for (label, scfg, nwp) in scen for (name, acfg, n) in agents]
 
 
 def _versions() -> dict:
@@ -158,10 +165,22 @@ def run_trial(payload: dict) -> dict:
 
         cfg = ScenarioConfig.model_validate(payload["scenario_config"], context={"base_dir": Path.cwd()})
         acfg = payload["agent_config"]
-        env = SearchEnv(cfg, n_waypoints=payload["n_waypoints"])
-        agent = make_agent(acfg["type"], name=acfg["name"], **acfg.get("params", {}))
-        with threadpool_limits(limits=1):
-            res = run_episode(env, agent, seed=int(payload["seed"]))
+        n_uavs = int(payload.get("n_uavs", 1))
+        if n_uavs == 1:
+            env = SearchEnv(cfg, n_waypoints=payload["n_waypoints"])
+            agent = make_agent(acfg["type"], name=acfg["name"], **acfg.get("params", {}))
+            with threadpool_limits(limits=1):
+                res = run_episode(env, agent, seed=int(payload["seed"]))
+        else:
+            from agents.team import TeamAgent, run_team_episode
+            from ipp_gym.envs.multi import MultiSearchEnv
+
+            env = MultiSearchEnv(cfg, n_uavs=n_uavs, n_waypoints=payload["n_waypoints"],
+                                 start_spacing_m=float(payload.get("start_spacing_m", 3.0)))
+            team = TeamAgent(acfg["type"], n_uavs, name=payload["agent"], **acfg.get("params", {}))
+            with threadpool_limits(limits=1):
+                res = run_team_episode(env, team, seed=int(payload["seed"]))
+            out.update(n_uavs=n_uavs, min_separation_m=float(res["min_separation_m"]))
         rows = []
         for i, r in enumerate(res["curve"]):
             rows.append({"step": i, **{k: r.get(k) for k in COLUMNS if k != "step"}})
@@ -280,6 +299,10 @@ def _write_trial(folder: Path, trial: Trial, result: dict, extra: dict) -> None:
         meta.update(curve_file=csv.name, curve_sha256=hashlib.sha256(data).hexdigest(), rows=len(result["curve"]),
                     steps=result["steps"], terminated=result["terminated"], truncated=result["truncated"],
                     episode_return=result["episode_return"], plan_s_total=result["plan_s_total"])
+        if "n_uavs" in result:
+            sep = result.get("min_separation_m")
+            meta.update(n_uavs=result["n_uavs"],
+                        min_separation_m=None if sep is None or not np.isfinite(sep) else float(sep))
     else:
         with contextlib.suppress(FileNotFoundError):
             csv.unlink()
@@ -308,6 +331,7 @@ def _write_experiment(folder: Path, exp: ExperimentConfig, trials: list[Trial]) 
         scen.setdefault(t.scenario, t.scenario_config)
     data = {"schema": SCHEMA_VERSION, "name": exp.name, "config": exp.model_dump(mode="json"),
             "scenarios": scen, "agents": {a.name: a.model_dump(mode="json") for a in exp.agents},
+            "teams": {label: n for label, _, n in exp.teams()},
             "seeds": list(exp.trial_seeds()),
             "written_at": datetime.now(timezone.utc).isoformat(timespec="seconds")}
     atomic_write(folder / "experiment.json", (json.dumps(data, indent=1) + "\n").encode())

@@ -77,7 +77,7 @@ class Results:
 
     @property
     def expected(self) -> int:
-        return len(self.experiment.scenarios) * len(self.experiment.agents) * len(self.experiment.trial_seeds())
+        return len(self.experiment.scenarios) * len(self.experiment.agent_labels()) * len(self.experiment.trial_seeds())
 
     @property
     def complete(self) -> int:
@@ -88,7 +88,7 @@ class Results:
         return bool(self.errored or self.missing)
 
     def groups(self) -> list[tuple[str, str]]:
-        return [(s.key, a.name) for s in self.experiment.scenarios for a in self.experiment.agents]
+        return [(s.key, a) for s in self.experiment.scenarios for a in self.experiment.agent_labels()]
 
 
 def load_results(folder: str | os.PathLike[str]) -> Results:
@@ -103,7 +103,7 @@ def load_results(folder: str | os.PathLike[str]) -> Results:
     cfg.pop("kind", None)
     exp = ExperimentConfig.model_validate(cfg)
     budgets = {k: float(v["flight"]["budget_s"]) for k, v in meta["scenarios"].items()}
-    res = Results(folder, exp, budgets, {g: [] for g in [(s.key, a.name) for s in exp.scenarios for a in exp.agents]})
+    res = Results(folder, exp, budgets, {(s.key, a): [] for s in exp.scenarios for a in exp.agent_labels()})
     for scen, agent in res.groups():
         for seed in meta["seeds"]:
             stem = folder / scen / agent / f"seed_{int(seed):04d}"
@@ -199,15 +199,19 @@ class ClaimResult:
         if c.kind == "better":
             lower = (c.direction or ("lower" if LOWER_IS_BETTER[self.metric] else "higher")) == "lower"
             what = f"{sa} has {'lower' if lower else 'higher'} {self.metric} than {sb} {at}{where}"
+        elif c.kind == "faster":
+            what = (f"{sa} reaches {sb}'s final {self.metric} in less than {c.ratio:g} of {sb}'s flight time"
+                    f"{where}")
         else:
             what = f"{sa} spreads less in {self.metric} than {sb} {at}{where}"
         words = f" (thesis: \"{c.text}\")" if c.text else ""
         if self.p is not None and self.statistic is not None:
-            sym = "U" if c.kind == "better" else "t"
+            sym = {"better": "U", "faster": "W"}.get(c.kind, "t")
             stats = f"{self.test}, {sym} = {self.statistic:.4g}, p = {self.p:.3g}, "
         else:
             stats = f"{self.test}, "
-        return (f"**{self.status.upper()}** — {what}{words}: {stats}n = {self.n[0]} vs {self.n[1]}"
+        n = f"n = {self.n[0]} paired seeds" if c.kind == "faster" else f"n = {self.n[0]} vs {self.n[1]}"
+        return (f"**{self.status.upper()}** — {what}{words}: {stats}{n}"
                 f"{'; ' + self.detail if self.detail else ''}")
 
 
@@ -255,12 +259,83 @@ def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str,
     return test, float(r.statistic), float(r.pvalue), detail
 
 
+def time_to_reach(t: np.ndarray, v: np.ndarray, target: float, lower: bool = True) -> float:
+    """The first flight time at which the step curve (t, v) is at least as good as
+    ``target`` (at or below it when lower is better); inf if it never is."""
+    ok = np.asarray(v, dtype=float) <= target if lower else np.asarray(v, dtype=float) >= target
+    idx = np.nonzero(ok)[0]
+    return float(np.asarray(t, dtype=float)[idx[0]]) if idx.size else float("inf")
+
+
+def reach_ratios(a: list[TrialData], b: list[TrialData], metric: str, lower: bool = True) -> dict[int, float]:
+    """Per seed both groups have: A's time to reach B's final value over B's flight time."""
+    by_seed = {tr.seed: tr for tr in b}
+    out = {}
+    for tr in a:
+        other = by_seed.get(tr.seed)
+        if other is None:
+            continue
+        flight = float(other.curve["t_s"][-1])
+        target = float(other.curve[metric][-1])
+        if flight <= 0 or not np.isfinite(target):
+            continue
+        out[tr.seed] = time_to_reach(tr.curve["t_s"], tr.curve[metric], target, lower) / flight
+    return out
+
+
+def mean_curve_ratio(res: Results, ga: tuple[str, str], gb: tuple[str, str], metric: str, lower: bool = True) -> float:
+    """The same ratio on the mean curves (what a plot of the means shows): the time A's mean
+    curve reaches B's mean final value, over B's budget."""
+    trs_a, trs_b = res.trials.get(ga, []), res.trials.get(gb, [])
+    if not trs_a or not trs_b:
+        return float("nan")
+    end = max(res.budgets.get(ga[0], 1.0), res.budgets.get(gb[0], 1.0))
+    grid = np.linspace(0.0, end, 4 * GRID_POINTS)
+    mean_a = np.mean([step_values(tr.curve["t_s"], tr.curve[metric], grid) for tr in trs_a], axis=0)
+    target = float(np.mean([tr.curve[metric][-1] for tr in trs_b]))
+    flight = float(np.mean([tr.curve["t_s"][-1] for tr in trs_b]))
+    return time_to_reach(grid, mean_a, target, lower) / flight
+
+
+def _test_faster(claim: Claim, ratios: np.ndarray) -> tuple[str, float | None, float | None, str]:
+    from scipy import stats
+
+    test = f"one-sided Wilcoxon signed-rank of the per-seed ratios against {claim.ratio:g}"
+    if ratios.size < 1:
+        return test, None, None, "no seeds in common"
+    capped = np.minimum(ratios, 10.0)  # never reached: a ratio above any that counts
+    finite = ratios[np.isfinite(ratios)]
+    detail = (f"per-seed ratio median {np.median(capped):.3g}"
+              + (f", mean {finite.mean():.3g}" if finite.size else "")
+              + (f"; {int((~np.isfinite(ratios)).sum())} seed(s) never reached it" if finite.size < ratios.size else ""))
+    diff = capped - claim.ratio
+    if np.all(diff == 0):
+        return test, None, None, detail + "; every ratio equals the bound"
+    r = stats.wilcoxon(diff, alternative="less", zero_method="wilcox")
+    floor = 0.5 ** int(np.count_nonzero(diff))
+    if floor >= claim.alpha:
+        detail += f"; with {np.count_nonzero(diff)} seeds p cannot go below {floor:.3g}: too few to support it"
+    return test, float(r.statistic), float(r.pvalue), detail
+
+
 def claim_lines(res: Results) -> list[ClaimResult]:
     """Every claim of the experiment tested on ``res``, one result per compared pair."""
     out = []
     for claim in res.experiment.claims:
         metric = res.experiment.metric_for(claim)
         for ga, gb in _resolve_groups(res, claim):
+            if claim.kind == "faster":
+                lower = (claim.direction or ("lower" if LOWER_IS_BETTER[metric] else "higher")) == "lower"
+                ratios = np.array(list(reach_ratios(res.trials.get(ga, []), res.trials.get(gb, []), metric,
+                                                    lower).values()))
+                test, stat, p, detail = _test_faster(claim, ratios)
+                mc = mean_curve_ratio(res, ga, gb, metric, lower)
+                detail = f"mean-curve ratio {mc:.3g}; " + detail
+                status = "cannot test" if p is None or not math.isfinite(p) else (
+                    "supported" if p < claim.alpha else "not supported")
+                out.append(ClaimResult(claim, ga, gb, metric, status, test, p, stat, (len(ratios), len(ratios)),
+                                       detail))
+                continue
             vals = []
             for g in (ga, gb):
                 budget = res.budgets.get(g[0], 1.0)
@@ -301,6 +376,10 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
     for m in exp.metrics:
         head += [f"final {m}", f"AUC {m}"]
     head += ["all targets found at [s]", "found all", "plan s / decision"]
+    teams = any(n > 1 for _, _, n in exp.teams())
+    if teams:
+        head += ["UAVs", "closest UAVs [m]"]
+    sizes = {label: n for label, _, n in exp.teams()}
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     rows = []
     for g in res.groups():
@@ -320,6 +399,11 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
         plan = np.concatenate([tr.curve["plan_s"][1:] for tr in trs]) if trs else np.zeros(0)
         cells.append(f"{plan.mean():.3g}" if plan.size else "–")
         row.update(all_found_s=hit, found_all=len(hit), plan_s_per_decision=float(plan.mean()) if plan.size else None)
+        if teams:
+            seps = [tr.meta.get("min_separation_m") for tr in trs]
+            seps = [float(x) for x in seps if x is not None]
+            cells += [str(sizes.get(g[1], 1)), f"{min(seps):.3g}" if seps else "–"]
+            row.update(n_uavs=sizes.get(g[1], 1), min_separation_m=min(seps) if seps else None)
         rows.append(row)
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines), rows
@@ -328,7 +412,7 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
 def _label(g: tuple[str, str], exp: ExperimentConfig) -> str:
     if len(exp.scenarios) == 1:
         return g[1]
-    if len(exp.agents) == 1:
+    if len(exp.agent_labels()) == 1:
         return g[0]
     return f"{g[0]} / {g[1]}"
 
@@ -343,15 +427,26 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
     end = max(res.budgets.values())
     grid = np.linspace(0.0, end, GRID_POINTS)
     fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
+    # teams: one colour per agent (and scenario), one line style per team size
+    teams = {label: (a.name, n) for label, a, n in exp.teams()}
+    sizes = sorted({n for _, n in teams.values()})
+    styles = ["-", "--", ":", "-."]
+    base_keys: list = []
     for i, g in enumerate(res.groups()):
         trs = res.trials[g]
+        base, n = teams.get(g[1], (g[1], 1))
+        key = (g[0], base)
+        if key not in base_keys:
+            base_keys.append(key)
         if not trs:
             continue
         ys = np.array([step_values(tr.curve["t_s"], tr.curve[metric], grid) for tr in trs])
         mean = np.nanmean(ys, axis=0)
         std = np.nanstd(ys, axis=0, ddof=1) if len(trs) > 1 else np.zeros_like(mean)
-        colour = f"C{i % 10}"
-        ax.plot(grid, mean, color=colour, lw=1.8, label=f"{_label(g, exp)} (n = {len(trs)})", drawstyle="steps-post")
+        colour = f"C{base_keys.index(key) % 10}"
+        style = styles[sizes.index(n) % len(styles)] if len(sizes) > 1 else "-"
+        ax.plot(grid, mean, color=colour, lw=1.8, ls=style, label=f"{_label(g, exp)} (n = {len(trs)})",
+                drawstyle="steps-post")
         ax.fill_between(grid, mean - std, mean + std, color=colour, alpha=0.18, step="post", lw=0)
     ax.set_xlabel("Flight time (s)")
     ax.set_ylabel(METRIC_LABELS.get(metric, metric))
@@ -374,6 +469,32 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
         out.append(p)
     plt.close(fig)
     return out
+
+
+def separation_lines(res: Results) -> list[str]:
+    """For team experiments: per scenario and team, whether any two UAVs ever came closer
+    than twice the UAV radius (the env's separation), from the trials' ``min_separation_m``."""
+    exp = res.experiment
+    sizes = {label: n for label, _, n in exp.teams()}
+    if not any(n > 1 for n in sizes.values()):
+        return []
+    radii = {}
+    for i, ref in enumerate(exp.scenarios):
+        radii[ref.key] = float(exp.scenario_config(i).flight.uav_radius_m)
+    lines = ["## UAV separation", ""]
+    for g in res.groups():
+        if sizes.get(g[1], 1) < 2 or not res.trials[g]:
+            continue
+        seps = np.array([float(tr.meta["min_separation_m"]) for tr in res.trials[g]
+                         if tr.meta.get("min_separation_m") is not None])
+        limit = 2 * radii[g[0]]
+        bad = int((seps < limit).sum())
+        where = f"{g[0]}/{g[1]}" if len(exp.scenarios) > 1 else g[1]
+        verdict = "**kept**" if bad == 0 else f"**violated** in {bad} trial(s)"
+        lines.append(f"- {where}: separation {verdict} over {len(seps)} trials — the closest two UAVs came was "
+                     f"{seps.min():.3g} m (median over trials of each trial's closest {np.median(seps):.3g} m; "
+                     f"the separation is 2 × radius = {limit:g} m)")
+    return lines + [""]
 
 
 def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> dict[str, Any]:
@@ -409,6 +530,7 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     md += [table, ""]
     md += ["Final and AUC: mean ± one standard deviation over trials; AUC is the area under the metric's step "
            "curve from 0 to the budget (metric × seconds). \"All targets found at\": mean over the trials that found every target.", ""]
+    md += separation_lines(res)
     if claim_text:
         md += ["## Claims", ""] + [f"- {c}" for c in claim_text] + [""]
     if res.errored:

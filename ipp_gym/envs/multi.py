@@ -143,7 +143,8 @@ class MultiSearchEnv(ParallelEnv):
     information of UAVs' overlapping looks is counted for each; ``info[agent]
     ["reward_terms"]``), its own collision penalty, the step's flight time.
     Terminated: that UAV touched something or a teammate. Truncated: the budget is spent
-    (for every UAV at once). ``infos[agent]`` carries the team's map metrics too.
+    (for every UAV at once). ``infos[agent]`` carries the team's map metrics too, and
+    ``min_separation_m``: the closest any two live UAVs came during the step (every 0.05 s).
     """
 
     metadata = {"render_modes": ["rgb_array"], "name": "multi_search_v0", "is_parallelizable": True,
@@ -226,7 +227,7 @@ class MultiSearchEnv(ParallelEnv):
         self._metrics = metrics
         infos = {a: {**metrics, "collisions": 0, "elapsed_s": 0.0, "remaining_s": inst.budget_s,
                      "path": starts[i][None, :].copy(), "shot_poses": np.zeros((0, 3)), "action_clipped": False,
-                     "waypoints": np.zeros((0, 3)),
+                     "waypoints": np.zeros((0, 3)), "min_separation_m": _start_separation(starts),
                      "reward_terms": {"information": 0.0, "collision": 0.0, "flight_time": 0.0}}
                  for i, a in enumerate(self.possible_agents)}
         return {a: self._observe(a) for a in self.agents}, infos
@@ -298,6 +299,7 @@ class MultiSearchEnv(ParallelEnv):
             if objective.kind == "variance":
                 info_gain[a] += before - self._belief.total_uncertainty()
 
+        closest = _closest_approach(flown, live, t_stop)
         rewards, terminations, truncations, infos = {}, {}, {}, {}
         self._elapsed += t_stop
         self._metrics = inst.metrics(self._belief)
@@ -335,6 +337,7 @@ class MultiSearchEnv(ParallelEnv):
             infos[a] = {**self._metrics, "collisions": self._collisions[a], "elapsed_s": self._elapsed,
                         "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": step_path,
                         "shot_poses": poses[a], "action_clipped": checked[a][1], "waypoints": waypoints[a],
+                        "min_separation_m": closest,
                         "reward_terms": {"information": float(info_gain[a]), "collision": float(collision),
                                          "flight_time": float(t_own if self.n_uavs == 1 else t_stop)}}
         self._cycles += 1
@@ -384,6 +387,15 @@ class MultiSearchEnv(ParallelEnv):
             teammates=tuple(teammates), teammate_positions=tuple(teammate_positions),
         )
 
+    def position(self, agent: str) -> np.ndarray:
+        """The UAV's current position [m] (a copy; cheaper than a planning context)."""
+        return np.array(self._states[agent].position, dtype=float)
+
+    @property
+    def mapping(self) -> WaypointMapping:
+        """The action ↔ waypoint map of the current instance."""
+        return self._mapping
+
     @property
     def instance(self) -> Instance:
         return self._instance
@@ -408,6 +420,28 @@ class MultiSearchEnv(ParallelEnv):
 
     def close(self) -> None:
         pass
+
+
+def _start_separation(starts: np.ndarray) -> float:
+    if len(starts) < 2:
+        return float("inf")
+    d = np.linalg.norm(starts[:, None, :] - starts[None, :, :], axis=2)
+    return float(d[np.triu_indices(len(starts), 1)].min())
+
+
+def _closest_approach(flown: dict, agents: list, t_end: float) -> float:
+    """The smallest distance between any two UAVs over ``[0, t_end]`` of the step, sampled
+    every ``CONTACT_DT_S`` (each hovering after its plan); inf for fewer than two UAVs."""
+    if len(agents) < 2:
+        return float("inf")
+    times = np.append(np.arange(0.0, t_end, CONTACT_DT_S), t_end)
+    pos = np.stack([np.atleast_2d(flown[a].position(times)) for a in agents])  # (n, T, 3)
+    best = np.inf
+    for i in range(len(agents)):
+        d = np.linalg.norm(pos[i + 1:] - pos[i][None], axis=2)
+        if d.size:
+            best = min(best, float(d.min()))
+    return best
 
 
 def _first_separation_loss(flown: dict, agents: list, horizon: float, min_dist: float):

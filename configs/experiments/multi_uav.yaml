@@ -1,0 +1,24 @@
+# Multi-UAV search (issue 7; the thesis's future work, ch. 8): RSE against flight time for
+# teams of 1, 2 and 4 UAVs under each planner, on the two thesis worlds with people. A team
+# shares one belief and one clock (the multi-UAV env's synchronised segments); the budget is
+# per UAV, so every team flies the scenario's budget. Each planner flies as a team through
+# agents.team.TeamAgent: the IPP planner with sequential allocation (each UAV plans on the
+# belief after its teammates' predicted looks, keeping twice its radius from their flights),
+# coverage with the field cut into one strip per UAV, random sampling per UAV.
+# The names in the results are <agent>_x<N>; ipp_x1 is the single-UAV planner itself.
+kind: experiment
+name: multi_uav
+description: "Teams of 1, 2 and 4 UAVs: IPP with sequential allocation, coverage strips, random; GP maps"
+thesis: "ch. 8 (future work)"
+scenarios: [scattered_people, people_one_side]
+agents: [ipp, coverage, random]
+n_uavs: [1, 2, 4]
+start_spacing_m: 3.0
+trials: 10
+metrics: [rse, targets_found, collisions]
+claims:
+  - {faster: ipp_x4, than: ipp_x1, ratio: 0.5, metric: rse, scenario: scattered_people,
+     text: "4 UAVs reach the single UAV's final RSE in less than half its flight time (issue 7)"}
+  - {better: ipp_x2, than: ipp_x1, metric: rse, at: final}
+  - {better: ipp_x4, than: ipp_x2, metric: rse, at: final}
+quick: {trials: 2, n_uavs: [1, 4]}   # the claims about ipp_x2 drop out
