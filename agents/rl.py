@@ -177,6 +177,8 @@ class TeamTrainSettings(TrainSettings):
     n_uavs: int = Field(2, ge=2, le=8, description="UAVs of the training team")
     start_spacing_m: float = Field(3.0, gt=0, le=50, description="distance between the UAVs' starts [m]")
     init_from: str | None = Field(None, description="a single-UAV PPO checkpoint to start from (warm start)")
+    shield: bool = Field(True, description="replace legs that would touch something or a teammate "
+                                           "(agents.rl_team.shielded_action)")
     reward: RewardSettings = RewardSettings(kind="rse", collision_penalty=1.0)
 
     @model_validator(mode="after")

@@ -31,16 +31,15 @@ This module imports neither torch nor SB3 at import time.
 
 from __future__ import annotations
 
-import json
 import os
 import sys
-import time
 from functools import partial
 from pathlib import Path
 from typing import Any, Callable, ClassVar
 
 import numpy as np
 from gymnasium import spaces
+from pydantic import Field
 
 from agents.rl import PPOAgent, SB3Params, TeamTrainSettings, require_rl, resolve_path
 from agents.rl_env import leg_action, set_worker_threads
@@ -73,6 +72,42 @@ def nearest_teammate(pose: np.ndarray, teammates: np.ndarray | None) -> np.ndarr
     return out
 
 
+#: the shield's candidate legs: the policy's leg turned by these angles [deg] in the
+#: horizontal plane, at full and then half length
+SHIELD_TURNS_DEG = (0, 30, -30, 60, -60, 90, -90, 135, -135, 180)
+SHIELD_SCALES = (1.0, 0.5)
+
+
+def shielded_action(ctx, target: np.ndarray, min_leg_m: float = 0.0) -> tuple[np.ndarray, bool]:
+    """The policy's target point as the env's straight leg (:func:`agents.rl_env.leg_action`),
+    made safe: if the flown leg touches an obstacle, leaves the band or comes within twice
+    the radius of a teammate's planned flight (``ctx.first_contact``: a
+    :class:`~ipp_gym.envs.multi.TeamPlanningContext` in a team, the obstacles alone for one
+    UAV), the first safe leg among the same leg turned by :data:`SHIELD_TURNS_DEG` and
+    shortened by :data:`SHIELD_SCALES` replaces it. Returns the action and whether it was
+    replaced; with no safe candidate the policy's own leg stands (the env then ends it)."""
+    m = ctx.mapping
+    k = int(ctx.n_waypoints)
+    pos = np.asarray(ctx.position, dtype=float)
+    first = leg_action(pos, target, m.low, m.high, k, min_leg_m)
+    end = m.to_waypoints(first).reshape(-1, 3)[-1]
+    d = end - pos
+    for scale in SHIELD_SCALES:
+        for turn in SHIELD_TURNS_DEG:
+            if scale == 1.0 and turn == 0:
+                action = first
+            else:
+                c, s = np.cos(np.radians(turn)), np.sin(np.radians(turn))
+                dd = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]]) * scale
+                cand = np.clip(pos + dd, m.low, m.high)
+                action = leg_action(pos, m.to_action(cand[None]).reshape(3), m.low, m.high, k, min_leg_m)
+            traj = ctx.plan(m.to_waypoints(action))
+            flown = traj.truncated(min(traj.duration, ctx.remaining_s))
+            if ctx.first_contact(flown) is None:
+                return action, not (scale == 1.0 and turn == 0)
+    return first, False
+
+
 def team_observation(obs: dict) -> dict:
     """The team policy's observation from a SearchEnv or MultiSearchEnv observation."""
     return {"belief": obs["belief"], "pose": np.asarray(obs["pose"], dtype=np.float32),
@@ -93,7 +128,7 @@ class TeamTrainingEnv(ParallelEnv):
     def __init__(self, scenario: str | None = None, n_uavs: int = 2, n_waypoints: int | None = None,
                  overrides: dict | None = None, start_spacing_m: float = 3.0, min_leg_m: float = 4.0,
                  reward_scale: float = 1.0, collision_penalty: float = 1.0, seed_start: int | None = None,
-                 seed_stride: int = 1, index: int = 0, threads: int | None = 1) -> None:
+                 seed_stride: int = 1, index: int = 0, threads: int | None = 1, shield: bool = True) -> None:
         from ipp_gym.envs.multi import MultiSearchEnv
 
         if threads is not None:
@@ -113,6 +148,8 @@ class TeamTrainingEnv(ParallelEnv):
         self.seed_start = seed_start
         self.seed_stride = int(seed_stride)
         self.index = int(index)
+        self.shield = bool(shield)
+        self.shielded = 0
         self.episode = 0
         self.last_seed: int | None = None
         self._obs_space = team_observation_space(self.env.observation_space(self.possible_agents[0]))
@@ -139,7 +176,19 @@ class TeamTrainingEnv(ParallelEnv):
         env = self.env
         k = env.n_waypoints
         m = env.mapping
-        native = {a: leg_action(env.position(a), actions[a], m.low, m.high, k, self.min_leg_m) for a in env.agents}
+        if self.shield:  # sequential, as the team agent plans: each UAV around the earlier ones' flights
+            native, planned = {}, []
+            live = list(env.agents)
+            for i, a in enumerate(live):
+                ctx = env.planning_context(a, teammates=tuple(planned),
+                                           teammate_positions=tuple(env.position(b) for b in live[i + 1:]),
+                                           copy_belief=False)
+                native[a], replaced = shielded_action(ctx, actions[a], self.min_leg_m)
+                self.shielded += int(replaced)
+                traj = ctx.plan(m.to_waypoints(native[a]))
+                planned.append(traj.truncated(min(traj.duration, ctx.remaining_s)))
+        else:
+            native = {a: leg_action(env.position(a), actions[a], m.low, m.high, k, self.min_leg_m) for a in env.agents}
         obs, _, terms, truncs, infos = env.step(native)
         rse = float(next(iter(infos.values()))["rse"])
         shared = self.reward_scale * (self._rse - rse)
@@ -171,6 +220,8 @@ class TeamTrainingEnv(ParallelEnv):
 class TeamPPOParams(SB3Params):
     ALGO: ClassVar[str | None] = "ppo"
     train: TeamTrainSettings | None = None
+    shield: bool = Field(True, description="replace a leg that would touch something or a teammate "
+                                           "(shielded_action), as in training")
 
 
 class TeamPPOAgent(PPOAgent):
@@ -184,7 +235,12 @@ class TeamPPOAgent(PPOAgent):
         self.name = "ppo_team"
 
     def act(self, observation: Any, context: Any) -> np.ndarray:
-        return super().act(team_observation(observation), context)
+        if context is None or not self.params.shield:
+            return super().act(team_observation(observation), context)
+        target, _ = self.model.predict(team_observation(observation), deterministic=self.params.deterministic)
+        action, _ = shielded_action(context, np.asarray(target, dtype=np.float32).reshape(-1),
+                                    float(self.action_settings.get("min_leg_m", 0.0)))
+        return action
 
 
 # --------------------------------------------------------------------------- training
@@ -248,7 +304,7 @@ def _make_markov(ts: TeamTrainSettings, seed_start: int | None, index: int, thre
 
     env = TeamTrainingEnv(ts.scenario, ts.n_uavs, ts.n_waypoints, dict(ts.overrides) or None, ts.start_spacing_m,
                           ts.min_leg_m, ts.reward.scale, ts.reward.collision_penalty, seed_start=seed_start,
-                          seed_stride=ts.n_envs, index=index, threads=threads)
+                          seed_stride=ts.n_envs, index=index, threads=threads, shield=ts.shield)
     return MarkovVectorEnv(env)
 
 
@@ -260,23 +316,15 @@ def make_team_vec_env(ts: TeamTrainSettings, seed_start: int | None = None):
     from supersuit.vector import MakeCPUAsyncConstructor
     from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
 
-    from agents.rl_train import THREAD_ENV
+    from ipp_gym.parallel import single_threaded_workers
 
     start = ts.train_seed_start if seed_start is None else seed_start
     fns = [partial(_make_markov, ts, start, i) for i in range(ts.n_envs)]
     cpus = ts.n_envs if ts.vec_env == "subproc" else 0
-    saved = {k: os.environ.get(k) for k in THREAD_ENV}
-    os.environ.update(THREAD_ENV)
-    try:
+    with single_threaded_workers():
         probe = fns[0]()
         vec = MakeCPUAsyncConstructor(cpus)(fns, probe.observation_space, probe.action_space)
         probe.close()
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     class _SeededBySchedule(SB3VecEnvWrapper):
         """SuperSuit's SB3 wrapper; ``seed`` is a no-op: every episode's seed is fixed by
         :class:`TeamTrainingEnv`'s schedule (SuperSuit's vector envs have no ``seed``)."""
@@ -297,12 +345,10 @@ def train_team(config: Any, output_dir: str | os.PathLike[str] | None = None, to
     """Train a ``ppo_team`` config's shared policy (see the module docstring). Steps count
     UAV decisions (SB3's env steps: each UAV is one env). Returns ``train.json``'s summary."""
     require_rl()
-    import stable_baselines3
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.utils import set_random_seed
 
-    from agents.rl_train import HeldOutEval, _build_model, _git, _versions, load_train_settings
+    from agents.rl_train import _build_model, load_train_settings, run_training
 
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     cfg, params, ts = load_train_settings(config)
@@ -321,48 +367,17 @@ def train_team(config: Any, output_dir: str | os.PathLike[str] | None = None, to
     try:
         model = _build_model(ts, venv, out, ts.seed)
         model.ipp_gym_action = {"action": "waypoint", "min_leg_m": ts.min_leg_m, "env_id": "multi_search_v0",
-                                "observation": "team"}
+                                "observation": "team", "shield": ts.shield}
         warm = warm_start(model, ts.init_from) if ts.init_from else None
-        if warm is not None:
-            say(f"warm start from {ts.init_from}: {len(warm['copied'])} tensors copied, padded {warm['padded']}, "
-                f"kept {warm['kept']}")
-        callbacks = []
-        if ts.checkpoint_freq > 0:
-            callbacks.append(CheckpointCallback(save_freq=max(ts.checkpoint_freq // venv.num_envs, 1),
-                                                save_path=str(out / "checkpoints"), name_prefix="model"))
-        make_eval = partial(TeamTrainingEnv, ts.scenario, ts.n_uavs, ts.n_waypoints, dict(ts.overrides) or None,
-                            ts.start_spacing_m, ts.min_leg_m, ts.reward.scale, ts.reward.collision_penalty,
-                            threads=None)
-        evaluator = HeldOutEval(make_eval, ts.eval_seeds, ts.eval_freq, out, say, evaluate_fn=evaluate_team_rse)
-        callbacks.append(evaluator)
-        t0 = time.perf_counter()
-        model.learn(total_timesteps=steps, callback=CallbackList(callbacks), progress_bar=bar, tb_log_name=cfg.name)
-        learn_s = time.perf_counter() - t0
-        model.save(out / "model.zip")
-        if evaluator._env is not None and (not evaluator.history or evaluator.history[-1]["timesteps"] != model.num_timesteps):
-            evaluator.evaluate()
-        evaluator.close()
-    finally:
+    except BaseException:
         venv.close()
-    eval_s = sum(r["wall_s"] for r in evaluator.history)
-    summary = {
-        "agent": cfg.name, "type": cfg.type, "algo": "ppo", "team": True, "n_uavs": ts.n_uavs,
-        "command": " ".join(["ipp-gym", "train", *sys.argv[2:]]) if sys.argv and "train" in sys.argv[1:2] else None,
-        "config": cfg.model_dump(mode="json"), "train": ts.model_dump(mode="json"),
-        "total_timesteps": int(model.num_timesteps), "learn_wall_s": learn_s, "eval_wall_s": eval_s,
-        "steps_per_s": model.num_timesteps / learn_s if learn_s > 0 else None,
-        "warm_start": {"from": ts.init_from, **warm} if warm else None,
-        "seeds": {"model": ts.seed, "train_episodes_from": ts.train_seed_start,
-                  "train_episodes_stride": ts.n_envs, "eval": list(ts.eval_seeds)},
-        "best": evaluator.best, "eval_history": evaluator.history,
-        "files": {"last": str(out / "model.zip"), "best": str(out / "best_model.zip") if evaluator.best else None,
-                  "checkpoints": str(out / "checkpoints"), "tensorboard": str(out / "tb") if ts.tensorboard else None},
-        "versions": {**_versions(), "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__},
-        "git": _git(),
-    }
-    (out / "train.json").write_text(json.dumps(summary, indent=1) + "\n")
-    best = evaluator.best
-    say(f"train {cfg.name}: {model.num_timesteps} UAV steps in {learn_s:.0f} s"
-        + (f"; best held-out final RSE {best['rse_mean']:.3f} ± {best['rse_std']:.3f} at {best['timesteps']} steps"
-           if best else ""))
-    return summary
+        raise
+    if warm is not None:
+        say(f"warm start from {ts.init_from}: {len(warm['copied'])} tensors copied, padded {warm['padded']}, "
+            f"kept {warm['kept']}")
+    make_eval = partial(TeamTrainingEnv, ts.scenario, ts.n_uavs, ts.n_waypoints, dict(ts.overrides) or None,
+                        ts.start_spacing_m, ts.min_leg_m, ts.reward.scale, ts.reward.collision_penalty,
+                        threads=None, shield=ts.shield)
+    extra = {"team": True, "n_uavs": ts.n_uavs, "warm_start": {"from": ts.init_from, **warm} if warm else None}
+    return run_training(model, venv, cfg, ts, out, steps, bar, say, make_eval, evaluate_fn=evaluate_team_rse,
+                        extra=extra, unit="UAV steps")

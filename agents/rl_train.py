@@ -36,12 +36,11 @@ import numpy as np
 
 from agents.rl import ALGORITHMS, ON_POLICY, SB3Params, TeamTrainSettings, TrainSettings, require_rl
 from agents.rl_env import make_training_env, set_worker_threads
+from ipp_gym.parallel import THREAD_ENV, single_threaded_workers
 
-__all__ = ["train", "load_train_settings", "HeldOutEval", "evaluate_policy_rse", "measure_train_steps_per_s",
+__all__ = ["train", "run_training", "load_train_settings", "HeldOutEval", "evaluate_policy_rse", "measure_train_steps_per_s",
            "THREAD_ENV"]
 
-THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                               "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")}
 
 
 def load_train_settings(config: str | os.PathLike[str] | Any) -> tuple[Any, SB3Params, TrainSettings]:
@@ -219,16 +218,8 @@ def _vec_env(ts: TrainSettings, n_envs: int, vec_env: str | None = None, seed_st
     fns = [partial(make_training_env, ts.env_id, ts.env_kwargs(), ts.action, reward,
                    seed_start=start + i, seed_stride=n_envs, threads=1, min_leg_m=ts.min_leg_m) for i in range(n_envs)]
     kind = vec_env or ts.vec_env
-    saved = {k: os.environ.get(k) for k in THREAD_ENV}
-    os.environ.update(THREAD_ENV)  # inherited by the workers before they import numpy/torch
-    try:
+    with single_threaded_workers():  # inherited by the workers before they import numpy/torch
         venv = SubprocVecEnv(fns) if kind == "subproc" else DummyVecEnv(fns)
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
     return VecMonitor(venv)
 
 
@@ -260,9 +251,7 @@ def train(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[st
         The summary written to ``<out>/train.json``.
     """
     require_rl()
-    import stable_baselines3
     import torch
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
     from stable_baselines3.common.utils import set_random_seed
 
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
@@ -284,17 +273,34 @@ def train(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[st
     venv = _vec_env(ts, ts.n_envs)
     try:
         model = _build_model(ts, venv, out, ts.seed)
+    except BaseException:
+        venv.close()
+        raise
+    make_eval = partial(make_training_env, ts.env_id, ts.env_kwargs(), ts.action, ts.reward.model_dump(),
+                        threads=None, min_leg_m=ts.min_leg_m)
+    return run_training(model, venv, cfg, ts, out, steps, bar, say, make_eval)
+
+
+def run_training(model, venv, cfg, ts: TrainSettings, out: Path, steps: int, progress_bar: bool,
+                 say: Callable[[str], None], make_eval_env: Callable[[], Any],
+                 evaluate_fn: Callable[..., list[dict]] | None = None, extra: dict | None = None,
+                 unit: str = "steps") -> dict:
+    """Learn ``steps`` with checkpoints and the held-out evaluation, save ``model.zip``, write
+    ``train.json`` (with ``extra`` merged in) and return it; closes ``venv``."""
+    import stable_baselines3
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+
+    try:
         callbacks = []
         if ts.checkpoint_freq > 0:
-            callbacks.append(CheckpointCallback(save_freq=max(ts.checkpoint_freq // ts.n_envs, 1),
+            callbacks.append(CheckpointCallback(save_freq=max(ts.checkpoint_freq // venv.num_envs, 1),
                                                 save_path=str(out / "checkpoints"), name_prefix="model"))
-        reward = ts.reward.model_dump()
-        evaluator = HeldOutEval(partial(make_training_env, ts.env_id, ts.env_kwargs(), ts.action, reward, threads=None,
-                                        min_leg_m=ts.min_leg_m),
-                                ts.eval_seeds, ts.eval_freq, out, say)
+        evaluator = HeldOutEval(make_eval_env, ts.eval_seeds, ts.eval_freq, out, say, evaluate_fn=evaluate_fn)
         callbacks.append(evaluator)
         t0 = time.perf_counter()
-        model.learn(total_timesteps=steps, callback=CallbackList(callbacks), progress_bar=bar, tb_log_name=cfg.name)
+        model.learn(total_timesteps=steps, callback=CallbackList(callbacks), progress_bar=progress_bar,
+                    tb_log_name=cfg.name)
         learn_s = time.perf_counter() - t0
         model.save(out / "model.zip")
         if evaluator._env is not None and (not evaluator.history or evaluator.history[-1]["timesteps"] != model.num_timesteps):
@@ -319,12 +325,13 @@ def train(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[st
                   "checkpoints": str(out / "checkpoints"), "tensorboard": str(out / "tb") if ts.tensorboard else None},
         "versions": {**_versions(), "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__},
         "git": _git(),
+        **(extra or {}),
     }
     (out / "train.json").write_text(json.dumps(summary, indent=1) + "\n")
     best = evaluator.best
-    say(f"train {cfg.name}: {model.num_timesteps} steps in {learn_s:.0f} s ({summary['steps_per_s']:.1f} steps/s, "
+    say(f"train {cfg.name}: {model.num_timesteps} {unit} in {learn_s:.0f} s ({summary['steps_per_s']:.1f} {unit}/s, "
         f"evaluation {eval_s:.0f} s of it)" + (f"; best held-out final RSE {best['rse_mean']:.3f} ± {best['rse_std']:.3f} "
-                                              f"at {best['timesteps']} steps" if best else ""))
+                                              f"at {best['timesteps']} {unit}" if best else ""))
     return summary
 
 

@@ -61,6 +61,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from experiments.config import ExperimentConfig
+from ipp_gym.parallel import THREAD_ENV, single_threaded_workers
 
 __all__ = [
     "COLUMNS",
@@ -78,9 +79,6 @@ __all__ = [
 
 COLUMNS = ("step", "t_s", "rse", "trace", "entropy", "targets_found", "targets_total", "precision", "recall",
            "collisions", "plan_s", "reward")
-#: environment of every worker: one BLAS/OpenMP thread (set before numpy loads there)
-THREAD_ENV = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS",
-                               "BLIS_NUM_THREADS", "VECLIB_MAXIMUM_THREADS", "NUMEXPR_NUM_THREADS")}
 SCHEMA_VERSION = 1
 
 
@@ -353,26 +351,11 @@ def _worker_init(parent_pid: int) -> None:
         os._exit(1)
 
 
-@contextlib.contextmanager
-def _thread_env() -> Iterator[None]:
-    """THREAD_ENV in os.environ while workers start (they inherit it), restored after."""
-    saved = {k: os.environ.get(k) for k in THREAD_ENV}
-    os.environ.update(THREAD_ENV)
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
-
-
 def _iter_local(todo: list[Trial], workers: int) -> Iterator[tuple[Trial, dict]]:
     """Results as trials finish, on ``workers`` spawned processes (at most workers+1 queued)."""
     ctx = mp.get_context("spawn")
     pending = list(reversed(todo))
-    with _thread_env():
+    with single_threaded_workers():
         pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
                                       initargs=(os.getpid(),))
         running: dict[cf.Future, Trial] = {}

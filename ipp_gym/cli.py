@@ -70,7 +70,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"{exp.name}: {summary.ran} trial(s) run, {summary.skipped} skipped (already complete), "
           f"{len(summary.failed)} failed, in {summary.wall_s:.1f} s")
     if summary.interrupted:
-        print(f"interrupted: the finished trials are written; run the same command again to resume", file=sys.stderr)
+        print("interrupted: the finished trials are written; run the same command again to resume", file=sys.stderr)
     print(f"results: {summary.folder}")
     if not args.no_report:
         from experiments.report import write_report

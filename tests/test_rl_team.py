@@ -144,3 +144,39 @@ def test_team_training_writes_checkpoints_that_fly_a_team_and_a_single_uav(tmp_p
     agent = make_agent("ppo_team", checkpoint=str(run / "model.zip"))
     single = run_episode(SearchEnv("people_one_side", overrides={"flight": {"budget_s": 15}}), agent, seed=0)
     assert single["steps"] >= 1
+
+
+def test_the_shield_turns_legs_that_would_meet_a_teammate():
+    # crossing legs: uav_0 (y = 0) to y = +8.6, uav_1 (y = 3) to y = -8.6 meet on the way
+    acts = {"uav_0": np.array([-0.8, 0.6, 0.1], np.float32), "uav_1": np.array([-0.8, -0.6, 0.1], np.float32)}
+    bare = TeamTrainingEnv("green_blobs", 2, overrides={"flight": {"budget_s": 30}}, threads=None, shield=False)
+    bare.reset(seed=0)
+    _, rew, _, _, infos = bare.step(acts)
+    assert all(i["contact"] for i in infos.values()) and rew["uav_0"] < 0
+    safe = TeamTrainingEnv("green_blobs", 2, overrides={"flight": {"budget_s": 30}}, threads=None, shield=True)
+    safe.reset(seed=0)
+    _, _, _, _, infos = safe.step(acts)
+    assert not any(i["contact"] for i in infos.values()) and safe.shielded >= 1
+    assert infos["uav_0"]["min_separation_m"] >= 1.0
+
+
+def test_the_shield_keeps_a_safe_leg_and_avoids_the_building():
+    from agents.rl_team import shielded_action
+    from ipp_gym.envs import SearchEnv
+
+    env = SearchEnv("people_one_side")
+    env.reset(seed=0)
+    ctx = env.planning_context()
+    m = ctx.mapping
+    # away from the building (it stands at x = 0): kept as the plain straight leg
+    away = np.array([-0.9, -0.5, 0.0], np.float32)
+    action, replaced = shielded_action(ctx, away, 4.0)
+    assert not replaced
+    # straight through the building at flight height: replaced by a leg that does not touch it
+    through = m.to_action(np.array([[12.0, 0.0, 8.0]])).reshape(3)
+    action, replaced = shielded_action(ctx, through, 4.0)
+    assert replaced
+    traj = ctx.plan(m.to_waypoints(action))
+    assert ctx.first_contact(traj) is None
+    plain = ctx.plan(m.to_waypoints(np.clip(np.tile(through, ctx.n_waypoints), -1, 1)))
+    assert ctx.first_contact(plain) is not None

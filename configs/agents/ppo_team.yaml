@@ -24,12 +24,12 @@ params:
     reward: {kind: rse, scale: 1.0, collision_penalty: 1.0, budget_end: terminal}
     n_envs: 2
     vec_env: subproc
-    total_timesteps: 4096
+    total_timesteps: 8192
     seed: 0
     train_seed_start: 100000
     eval_seeds: [1000, 1001, 1002]
-    eval_freq: 1024
-    checkpoint_freq: 1024
+    eval_freq: 2048
+    checkpoint_freq: 2048
     learning_rate: 0.0001
     gamma: 0.99
     n_steps: 128

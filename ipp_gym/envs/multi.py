@@ -366,12 +366,14 @@ class MultiSearchEnv(ParallelEnv):
     def observe(self, agent: str) -> dict:
         return self._observe(agent)
 
-    def planning_context(self, agent: str, teammates: tuple = (), teammate_positions: tuple | None = None
-                         ) -> TeamPlanningContext:
+    def planning_context(self, agent: str, teammates: tuple = (), teammate_positions: tuple | None = None,
+                         copy_belief: bool = True) -> TeamPlanningContext:
         """The planning context of ``agent``: the shared belief (a copy), its own state, and
         what it must keep clear of: teammates' planned trajectories this step (``teammates``)
         and fixed positions (``teammate_positions``, e.g. the current positions of teammates
-        that plan later). Terminated UAVs are gone and count for nothing."""
+        that plan later). Terminated UAVs are gone and count for nothing.
+        ``copy_belief=False`` hands over the env's own belief, uncopied, for callers that
+        only plan and check flights and never touch the belief (it saves a covariance copy)."""
         if self._belief is None:
             raise RuntimeError("call reset() before planning_context()")
         inst = self._instance
@@ -379,7 +381,7 @@ class MultiSearchEnv(ParallelEnv):
             teammate_positions = ()
         return TeamPlanningContext(
             world=inst.world, grid=inst.grid, sensor=inst.sensor, objective=self._objective,
-            belief=self._belief.copy(), state=self._states[agent],
+            belief=self._belief.copy() if copy_belief else self._belief, state=self._states[agent],
             remaining_s=max(inst.budget_s - self._elapsed, 0.0), elapsed_s=self._elapsed,
             sensor_phase_s=self._phase[agent], n_waypoints=self.n_waypoints,
             speed_mps=inst.config.flight.speed_mps, accel_mps2=inst.config.flight.accel_mps2,
