@@ -34,7 +34,6 @@ from __future__ import annotations
 import os
 import sys
 from functools import partial
-from pathlib import Path
 from typing import Any, Callable, ClassVar
 
 import numpy as np
@@ -345,22 +344,13 @@ def train_team(config: Any, output_dir: str | os.PathLike[str] | None = None, to
     """Train a ``ppo_team`` config's shared policy (see the module docstring). Steps count
     UAV decisions (SB3's env steps: each UAV is one env). Returns ``train.json``'s summary."""
     require_rl()
-    import torch
-    from stable_baselines3.common.utils import set_random_seed
-
-    from agents.rl_train import _build_model, load_train_settings, run_training
+    from agents.rl_train import _build_model, load_train_settings, prepare_run, run_training
 
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     cfg, params, ts = load_train_settings(config)
     if not isinstance(ts, TeamTrainSettings):
         raise TypeError(f"{cfg.name}: not a team policy config (type ppo_team)")
-    steps = int(total_timesteps or ts.total_timesteps)
-    out = Path(output_dir or ts.output_dir or Path("out") / "train" / cfg.name)
-    out.mkdir(parents=True, exist_ok=True)
-    bar = ts.progress_bar if progress_bar is None else progress_bar
-    set_worker_threads(ts.torch_threads)
-    torch.set_num_threads(ts.torch_threads)
-    set_random_seed(ts.seed)
+    steps, out, bar = prepare_run(cfg, ts, output_dir, total_timesteps, progress_bar)
     say(f"train {cfg.name}: shared-parameter PPO for {ts.n_uavs} UAVs on {ts.scenario or 'the default scenario'}, "
         f"{steps} UAV steps, {ts.n_envs} team env(s) x {ts.n_uavs} UAVs, seed {ts.seed}; writing {out}")
     venv = make_team_vec_env(ts)

@@ -251,23 +251,13 @@ def train(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[st
         The summary written to ``<out>/train.json``.
     """
     require_rl()
-    import torch
-    from stable_baselines3.common.utils import set_random_seed
-
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     cfg, params, ts = load_train_settings(config)
     if isinstance(ts, TeamTrainSettings):  # a team policy: SuperSuit on the multi-UAV env
         from agents.rl_team import train_team
 
         return train_team(cfg, output_dir, total_timesteps, progress_bar, log)
-    steps = int(total_timesteps or ts.total_timesteps)
-    out = Path(output_dir or ts.output_dir or Path("out") / "train" / cfg.name)
-    out.mkdir(parents=True, exist_ok=True)
-    bar = ts.progress_bar if progress_bar is None else progress_bar
-
-    set_worker_threads(ts.torch_threads)
-    torch.set_num_threads(ts.torch_threads)
-    set_random_seed(ts.seed)
+    steps, out, bar = prepare_run(cfg, ts, output_dir, total_timesteps, progress_bar)
     say(f"train {cfg.name}: {ts.algo.upper()} on {ts.env_id} ({ts.scenario or 'its scenario'}), {steps} steps, "
         f"{ts.n_envs} {ts.vec_env} env(s), seed {ts.seed}, reward {ts.reward.kind}; writing {out}")
     venv = _vec_env(ts, ts.n_envs)
@@ -279,6 +269,22 @@ def train(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[st
     make_eval = partial(make_training_env, ts.env_id, ts.env_kwargs(), ts.action, ts.reward.model_dump(),
                         threads=None, min_leg_m=ts.min_leg_m)
     return run_training(model, venv, cfg, ts, out, steps, bar, say, make_eval)
+
+
+def prepare_run(cfg, ts: TrainSettings, output_dir, total_timesteps: int | None, progress_bar: bool | None
+                ) -> tuple[int, Path, bool]:
+    """(steps, output folder, progress bar) of a run, with the learner's threads and seeds set."""
+    import torch
+    from stable_baselines3.common.utils import set_random_seed
+
+    steps = int(total_timesteps or ts.total_timesteps)
+    out = Path(output_dir or ts.output_dir or Path("out") / "train" / cfg.name)
+    out.mkdir(parents=True, exist_ok=True)
+    bar = ts.progress_bar if progress_bar is None else progress_bar
+    set_worker_threads(ts.torch_threads)
+    torch.set_num_threads(ts.torch_threads)
+    set_random_seed(ts.seed)
+    return steps, out, bar
 
 
 def run_training(model, venv, cfg, ts: TrainSettings, out: Path, steps: int, progress_bar: bool,
