@@ -297,6 +297,7 @@ def run_training(model, venv, cfg, ts: TrainSettings, out: Path, steps: int, pro
     import torch
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
+    git = _git()  # the code as the run starts
     try:
         callbacks = []
         if ts.checkpoint_freq > 0:
@@ -330,7 +331,7 @@ def run_training(model, venv, cfg, ts: TrainSettings, out: Path, steps: int, pro
         "files": {"last": str(out / "model.zip"), "best": str(out / "best_model.zip") if evaluator.best else None,
                   "checkpoints": str(out / "checkpoints"), "tensorboard": str(out / "tb") if ts.tensorboard else None},
         "versions": {**_versions(), "stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__},
-        "git": _git(),
+        "git": git,
         **(extra or {}),
     }
     (out / "train.json").write_text(json.dumps(summary, indent=1) + "\n")

@@ -402,7 +402,7 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
         if teams:
             seps = [tr.meta.get("min_separation_m") for tr in trs]
             seps = [float(x) for x in seps if x is not None]
-            cells += [str(sizes.get(g[1], 1)), f"{min(seps):.3g}" if seps else "–"]
+            cells += [str(sizes.get(g[1], 1)), f"{min(seps):.3f}" if seps else "–"]
             row.update(n_uavs=sizes.get(g[1], 1), min_separation_m=min(seps) if seps else None)
         rows.append(row)
         lines.append("| " + " | ".join(cells) + " |")
@@ -418,46 +418,57 @@ def _label(g: tuple[str, str], exp: ExperimentConfig) -> str:
 
 
 def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
+    """One metric's mean ± std curves as PNG and SVG. A team experiment over several scenarios
+    gets one panel per scenario (colour: the agent, line style: the team size, each panel to
+    its scenario's budget); any other experiment one panel with every (scenario, agent)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
     exp = res.experiment
-    end = max(res.budgets.values())
-    grid = np.linspace(0.0, end, GRID_POINTS)
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=110)
-    # teams: one colour per agent (and scenario), one line style per team size
     teams = {label: (a.name, n) for label, a, n in exp.teams()}
     sizes = sorted({n for _, n in teams.values()})
     styles = ["-", "--", ":", "-."]
+    scen = [s.key for s in exp.scenarios]
+    panels = scen if (len(sizes) > 1 or sizes != [1]) and len(scen) > 1 else [None]
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 if len(panels) == 1 else 5.2 * len(panels), 4.2),
+                             dpi=110, squeeze=False, sharey=True)
     base_keys: list = []
-    for i, g in enumerate(res.groups()):
-        trs = res.trials[g]
-        base, n = teams.get(g[1], (g[1], 1))
-        key = (g[0], base)
-        if key not in base_keys:
-            base_keys.append(key)
-        if not trs:
-            continue
-        ys = np.array([step_values(tr.curve["t_s"], tr.curve[metric], grid) for tr in trs])
-        mean = np.nanmean(ys, axis=0)
-        std = np.nanstd(ys, axis=0, ddof=1) if len(trs) > 1 else np.zeros_like(mean)
-        colour = f"C{base_keys.index(key) % 10}"
-        style = styles[sizes.index(n) % len(styles)] if len(sizes) > 1 else "-"
-        ax.plot(grid, mean, color=colour, lw=1.8, ls=style, label=f"{_label(g, exp)} (n = {len(trs)})",
-                drawstyle="steps-post")
-        ax.fill_between(grid, mean - std, mean + std, color=colour, alpha=0.18, step="post", lw=0)
-    ax.set_xlabel("Flight time (s)")
-    ax.set_ylabel(METRIC_LABELS.get(metric, metric))
-    title = exp.name + (f" — thesis {exp.thesis}" if exp.thesis else "")
-    ax.set_title(title, fontsize=10)
-    ax.set_xlim(0, end)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, frameon=False)
-    if res.partial:
-        ax.text(0.99, 0.01, f"partial: {res.complete}/{res.expected} trials", transform=ax.transAxes,
-                ha="right", va="bottom", fontsize=7, color="0.4")
+    for pi, panel in enumerate(panels):
+        ax = axes[0][pi]
+        groups = [g for g in res.groups() if panel is None or g[0] == panel]
+        end = res.budgets.get(panel, 1.0) if panel is not None else max(res.budgets.values())
+        grid = np.linspace(0.0, end, GRID_POINTS)
+        for g in groups:
+            trs = res.trials[g]
+            base, n = teams.get(g[1], (g[1], 1))
+            key = base if panel is not None else (g[0], base)
+            if key not in base_keys:
+                base_keys.append(key)
+            if not trs:
+                continue
+            ys = np.array([step_values(tr.curve["t_s"], tr.curve[metric], grid) for tr in trs])
+            mean = np.nanmean(ys, axis=0)
+            std = np.nanstd(ys, axis=0, ddof=1) if len(trs) > 1 else np.zeros_like(mean)
+            colour = f"C{base_keys.index(key) % 10}"
+            style = styles[sizes.index(n) % len(styles)] if len(sizes) > 1 else "-"
+            label = g[1] if panel is not None else _label(g, exp)
+            ax.plot(grid, mean, color=colour, lw=1.8, ls=style, label=f"{label} (n = {len(trs)})",
+                    drawstyle="steps-post")
+            ax.fill_between(grid, mean - std, mean + std, color=colour, alpha=0.12 if panel else 0.18,
+                            step="post", lw=0)
+        ax.set_xlabel("Flight time (s)")
+        if pi == 0:
+            ax.set_ylabel(METRIC_LABELS.get(metric, metric))
+        title = exp.name + (f" — thesis {exp.thesis}" if exp.thesis else "")
+        ax.set_title(title if panel is None else f"{title}: {panel}", fontsize=10)
+        ax.set_xlim(0, end)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7 if panel else 8, frameon=False, ncol=1)
+        if res.partial and pi == len(panels) - 1:
+            ax.text(0.99, 0.01, f"partial: {res.complete}/{res.expected} trials", transform=ax.transAxes,
+                    ha="right", va="bottom", fontsize=7, color="0.4")
     fig.tight_layout()
     out = []
     for ext in (".png", ".svg"):
@@ -492,7 +503,7 @@ def separation_lines(res: Results) -> list[str]:
         where = f"{g[0]}/{g[1]}" if len(exp.scenarios) > 1 else g[1]
         verdict = "**kept**" if bad == 0 else f"**violated** in {bad} trial(s)"
         lines.append(f"- {where}: separation {verdict} over {len(seps)} trials — the closest two UAVs came was "
-                     f"{seps.min():.3g} m (median over trials of each trial's closest {np.median(seps):.3g} m; "
+                     f"{seps.min():.3f} m (median over trials of each trial's closest {np.median(seps):.3f} m; "
                      f"the separation is 2 × radius = {limit:g} m)")
     return lines + [""]
 

@@ -113,7 +113,7 @@ def test_faster_claim_is_a_wilcoxon_test_of_the_per_seed_ratios(tmp_path):
     assert second.p == pytest.approx(stats.wilcoxon(ratios - 0.2, alternative="less").pvalue)
     rep = write_report(folder)
     text = rep["markdown"]
-    assert "## UAV separation" in text and "**kept** over 6 trials" in text and "1.1 m" in text
+    assert "## UAV separation" in text and "**kept** over 6 trials" in text and "1.100 m" in text
     assert "| UAVs | closest UAVs [m] |" in rep["table"]
 
 
@@ -121,7 +121,7 @@ def test_separation_lines_report_a_violation(tmp_path):
     exp = _exp(trials=3)
     folder = _write_team_results(tmp_path, exp, [20.0, 30.0, 40.0], seps=[1.5, 0.8, 2.0])
     text = write_report(folder)["markdown"]
-    assert "**violated** in 1 trial(s)" in text and "0.8 m" in text
+    assert "**violated** in 1 trial(s)" in text and "0.800 m" in text
 
 
 def test_a_team_trial_runs_in_the_harness_and_is_reproducible():
