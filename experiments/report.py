@@ -432,7 +432,10 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
     styles = ["-", "--", ":", "-."]
     scen = [s.key for s in exp.scenarios]
     panels = scen if (len(sizes) > 1 or sizes != [1]) and len(scen) > 1 else [None]
-    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 if len(panels) == 1 else 5.2 * len(panels), 4.2),
+    per_panel = len(res.groups()) // max(len(scen), 1)
+    rows = math.ceil(per_panel / max(len(sizes), 1))
+    height = 4.2 if panels == [None] else 3.9 + 0.22 * rows
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.4 if len(panels) == 1 else 5.2 * len(panels), height),
                              dpi=110, squeeze=False, sharey=True)
     base_keys: list = []
     for pi, panel in enumerate(panels):
@@ -453,9 +456,8 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
             std = np.nanstd(ys, axis=0, ddof=1) if len(trs) > 1 else np.zeros_like(mean)
             colour = f"C{base_keys.index(key) % 10}"
             style = styles[sizes.index(n) % len(styles)] if len(sizes) > 1 else "-"
-            label = g[1] if panel is not None else _label(g, exp)
-            ax.plot(grid, mean, color=colour, lw=1.8, ls=style, label=f"{label} (n = {len(trs)})",
-                    drawstyle="steps-post")
+            label = g[1] if panel is not None else f"{_label(g, exp)} (n = {len(trs)})"
+            ax.plot(grid, mean, color=colour, lw=1.8, ls=style, label=label, drawstyle="steps-post")
             ax.fill_between(grid, mean - std, mean + std, color=colour, alpha=0.12 if panel else 0.18,
                             step="post", lw=0)
         ax.set_xlabel("Flight time (s)")
@@ -465,11 +467,19 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
         ax.set_title(title if panel is None else f"{title}: {panel}", fontsize=10)
         ax.set_xlim(0, end)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7 if panel else 8, frameon=False, ncol=1)
+        if panel is None:
+            ax.legend(fontsize=8, frameon=False)
         if res.partial and pi == len(panels) - 1:
             ax.text(0.99, 0.01, f"partial: {res.complete}/{res.expected} trials", transform=ax.transAxes,
                     ha="right", va="bottom", fontsize=7, color="0.4")
-    fig.tight_layout()
+    if panels != [None]:  # one legend under the panels: a column per team size
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="lower center", ncol=max(len(sizes), 1), fontsize=8, frameon=False)
+        n = max((len(v) for v in res.trials.values()), default=0)
+        fig.text(0.995, 0.005, f"n = {n} trials a line", ha="right", va="bottom", fontsize=7, color="0.4")
+        fig.tight_layout(rect=(0, 0.045 * rows + 0.03, 1, 1))
+    else:
+        fig.tight_layout()
     out = []
     for ext in (".png", ".svg"):
         p = path_stem.with_suffix(ext)

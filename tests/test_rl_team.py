@@ -180,3 +180,27 @@ def test_the_shield_keeps_a_safe_leg_and_avoids_the_building():
     assert ctx.first_contact(traj) is None
     plain = ctx.plan(m.to_waypoints(np.clip(np.tile(through, ctx.n_waypoints), -1, 1)))
     assert ctx.first_contact(plain) is not None
+
+
+def test_shipped_team_policy_is_small_documented_and_flies_a_team_without_contact():
+    import hashlib
+    import json
+    from pathlib import Path
+
+    from agents.config import load_agent_config
+    from agents.team import TeamAgent, run_team_episode
+    from ipp_gym import multi_search_v0
+
+    root = Path(__file__).resolve().parents[1]
+    shipped = root / "models" / "ppo_team_people_one_side.zip"
+    assert shipped.is_file() and shipped.stat().st_size < 5 * 2**20
+    meta = json.loads(shipped.with_suffix(".json").read_text())
+    assert meta["command"] == "ipp-gym train configs/agents/ppo_team.yaml" and meta["seed"] == 0
+    assert meta["sha256"] == hashlib.sha256(shipped.read_bytes()).hexdigest()
+    assert "ppo_team_people_one_side.zip" in (root / "models" / "README.md").read_text()
+    cfg = load_agent_config("ppo_team")
+    assert cfg.params["checkpoint"] == "models/ppo_team_people_one_side.zip"
+    env = multi_search_v0.parallel_env(scenario="people_one_side", n_uavs=2, overrides={"flight": {"budget_s": 60}})
+    res = run_team_episode(env, TeamAgent("ppo_team", 2, **cfg.params), seed=0)
+    assert not res["collided"] and res["min_separation_m"] >= 1.0
+    assert res["curve"][-1]["t_s"] == pytest.approx(60.0) and res["curve"][-1]["rse"] < res["curve"][0]["rse"]
