@@ -204,3 +204,20 @@ def test_shipped_team_policy_is_small_documented_and_flies_a_team_without_contac
     res = run_team_episode(env, TeamAgent("ppo_team", 2, **cfg.params), seed=0)
     assert not res["collided"] and res["min_separation_m"] >= 1.0
     assert res["curve"][-1]["t_s"] == pytest.approx(60.0) and res["curve"][-1]["rse"] < res["curve"][0]["rse"]
+
+
+def test_team_training_is_reproducible(tmp_path):
+    import torch
+
+    from agents.rl import load_model
+    from agents.rl_train import train
+
+    cfg = _tiny_config(tmp_path, steps=64)
+    a = train(cfg, output_dir=tmp_path / "a", progress_bar=False, log=lambda _: None)
+    b = train(cfg, output_dir=tmp_path / "b", progress_bar=False, log=lambda _: None)
+    pa = load_model("ppo", a["files"]["last"]).policy.state_dict()
+    pb = load_model("ppo", b["files"]["last"]).policy.state_dict()
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
+    # and training moved them away from the warm start
+    w = load_model("ppo", SHIPPED_SINGLE).policy.state_dict()
+    assert not all(torch.equal(pa[k], w[k]) for k in w if k in pa and pa[k].shape == w[k].shape)
