@@ -42,6 +42,7 @@ from pydantic import Field
 
 from agents.rl import PPOAgent, SB3Params, TeamTrainSettings, require_rl, resolve_path
 from agents.rl_env import leg_action, set_worker_threads
+from agents.team import plan_in_turn
 
 try:  # PettingZoo is the `multi` extra
     from pettingzoo import ParallelEnv
@@ -175,17 +176,13 @@ class TeamTrainingEnv(ParallelEnv):
         env = self.env
         k = env.n_waypoints
         m = env.mapping
-        if self.shield:  # sequential, as the team agent plans: each UAV around the earlier ones' flights
-            native, planned = {}, []
-            live = list(env.agents)
-            for i, a in enumerate(live):
-                ctx = env.planning_context(a, teammates=tuple(planned),
-                                           teammate_positions=tuple(env.position(b) for b in live[i + 1:]),
-                                           copy_belief=False)
-                native[a], replaced = shielded_action(ctx, actions[a], self.min_leg_m)
+        if self.shield:  # in turn, as the team agent plans: each UAV around the earlier ones' flights
+            def choose(a, ctx):
+                action, replaced = shielded_action(ctx, actions[a], self.min_leg_m)
                 self.shielded += int(replaced)
-                traj = ctx.plan(m.to_waypoints(native[a]))
-                planned.append(traj.truncated(min(traj.duration, ctx.remaining_s)))
+                return action
+
+            native = plan_in_turn(env, list(env.agents), choose, predict_looks=False, copy_belief=False)
         else:
             native = {a: leg_action(env.position(a), actions[a], m.low, m.high, k, self.min_leg_m) for a in env.agents}
         obs, _, terms, truncs, infos = env.step(native)

@@ -22,7 +22,7 @@ import numpy as np
 
 from agents.registry import make_agent
 
-__all__ = ["TeamAgent", "run_team_episode"]
+__all__ = ["TeamAgent", "plan_in_turn", "run_team_episode"]
 
 
 class TeamAgent:
@@ -51,19 +51,29 @@ class TeamAgent:
 
     def act(self, observations: dict, env) -> dict:
         live = [a for a in env.agents if a in observations]
-        planned, shots, actions = [], [], {}
-        for k, a in enumerate(live):
-            later = tuple(np.asarray(env.planning_context(b).position) for b in live[k + 1:])
-            ctx = env.planning_context(a, teammates=tuple(planned), teammate_positions=later)
-            if shots:
-                object.__setattr__(ctx, "belief", ctx.belief.predicted(shots))
-            action = self.members[a].act(observations[a], ctx)
-            traj = ctx.plan(ctx.mapping.to_waypoints(action))
-            flown = traj.truncated(min(traj.duration, ctx.remaining_s))
-            planned.append(flown)
+        return plan_in_turn(env, live, lambda a, ctx: self.members[a].act(observations[a], ctx))
+
+
+def plan_in_turn(env, agents: list, choose, predict_looks: bool = True, copy_belief: bool = True) -> dict:
+    """Sequential allocation: ``choose(agent, context) -> action`` for each of ``agents`` in
+    turn, each context keeping twice the radius from the earlier UAVs' chosen flights (cut at
+    the budget, hovering after) and the later UAVs' current positions; with
+    ``predict_looks`` its belief is the shared belief after the earlier UAVs' predicted looks
+    (``copy_belief=False``: the env's own belief, for callers that never read or change it)."""
+    planned, shots, actions = [], [], {}
+    for k, a in enumerate(agents):
+        later = tuple(env.position(b) for b in agents[k + 1:])
+        ctx = env.planning_context(a, teammates=tuple(planned), teammate_positions=later, copy_belief=copy_belief)
+        if predict_looks and shots:
+            object.__setattr__(ctx, "belief", ctx.belief.predicted(shots))
+        action = choose(a, ctx)
+        traj = ctx.plan(ctx.mapping.to_waypoints(action))
+        flown = traj.truncated(min(traj.duration, ctx.remaining_s))
+        planned.append(flown)
+        if predict_looks:
             shots.extend(ctx.shots(flown))
-            actions[a] = action
-        return actions
+        actions[a] = action
+    return actions
 
 
 def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -> dict:

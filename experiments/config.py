@@ -287,8 +287,10 @@ class ExperimentConfig(_Model):
         _raise(errors)
         return self
 
-    def _ref_problem(self, ref: str) -> str | None:
-        agents = self.agent_labels()
+    def _ref_problem(self, ref: str, agents: list[str] | None = None) -> str | None:
+        """What is wrong with a claim's agent reference (None: nothing), against ``agents``
+        (default: this experiment's labels)."""
+        agents = self.agent_labels() if agents is None else agents
         labels = [s.key for s in self.scenarios]
         if "/" in ref:
             scen, _, agent = ref.partition("/")
@@ -303,9 +305,7 @@ class ExperimentConfig(_Model):
     def teams(self) -> list[tuple[str, AgentConfig, int]]:
         """(label, agent, team size) of every agent and team size, in results order: the
         agent's name alone when the experiment flies single UAVs only, else ``<name>_x<N>``."""
-        if tuple(self.n_uavs) == (1,):
-            return [(a.name, a, 1) for a in self.agents]
-        return [(f"{a.name}_x{n}", a, int(n)) for n in self.n_uavs for a in self.agents]
+        return _teams(self.agents, self.n_uavs)
 
     def agent_labels(self) -> list[str]:
         """The agents' names in results, tables and claims (see :meth:`teams`)."""
@@ -345,19 +345,20 @@ class ExperimentConfig(_Model):
         if q.n_uavs is not None:
             data["n_uavs"] = list(q.n_uavs)
             # claims about team sizes the quick run does not fly drop out
-            labels = {f"{a.name}_x{n}" for a in self.agents for n in q.n_uavs}
-            if tuple(q.n_uavs) == (1,):
-                labels = {a.name for a in self.agents}
-
-            def known(ref: str) -> bool:
-                return ref.partition("/")[2] in labels if "/" in ref else ref in labels
-
+            labels = [label for label, _, _ in _teams(self.agents, q.n_uavs)]
             data["claims"] = [c for c, cl in zip(data["claims"], self.claims)
-                              if known(cl.subject) and all(known(t) for t in cl.than)]
+                              if all(self._ref_problem(r, labels) is None for r in (cl.subject, *cl.than))]
         return ExperimentConfig.model_validate(data)
 
     def metric_for(self, claim: Claim) -> str:
         return claim.metric or self.metrics[0]
+
+
+def _teams(agents, n_uavs) -> list[tuple[str, AgentConfig, int]]:
+    """See :meth:`ExperimentConfig.teams`."""
+    if tuple(n_uavs) == (1,):
+        return [(a.name, a, 1) for a in agents]
+    return [(f"{a.name}_x{n}", a, int(n)) for n in n_uavs for a in agents]
 
 
 _config.CONFIG_KINDS["experiment"] = ExperimentConfig

@@ -266,7 +266,8 @@ class MultiSearchEnv(ParallelEnv):
                                z_min=world.min_height, z_max=world.max_height)
             if tc is not None:
                 events[a] = tc
-        t_pair, pair = _first_separation_loss(flown, live, horizon, 2 * r)
+        sample_times, samples = _sample_positions(flown, live, horizon)
+        t_pair, pair = _first_separation_loss(flown, live, sample_times, samples, 2 * r)
         t_stop_event = min(list(events.values()) + ([t_pair] if t_pair is not None else []), default=None)
         hit: set[str] = set()
         if t_stop_event is not None:
@@ -299,7 +300,7 @@ class MultiSearchEnv(ParallelEnv):
             if objective.kind == "variance":
                 info_gain[a] += before - self._belief.total_uncertainty()
 
-        closest = _closest_approach(flown, live, t_stop)
+        closest = _closest_approach(flown, live, sample_times, samples, t_stop)
         rewards, terminations, truncations, infos = {}, {}, {}, {}
         self._elapsed += t_stop
         self._metrics = inst.metrics(self._belief)
@@ -431,28 +432,37 @@ def _start_separation(starts: np.ndarray) -> float:
     return float(d[np.triu_indices(len(starts), 1)].min())
 
 
-def _closest_approach(flown: dict, agents: list, t_end: float) -> float:
-    """The smallest distance between any two UAVs over ``[0, t_end]`` of the step, sampled
-    every ``CONTACT_DT_S`` (each hovering after its plan); inf for fewer than two UAVs."""
+def _sample_positions(flown: dict, agents: list, horizon: float) -> tuple[np.ndarray, dict]:
+    """Every UAV's position every ``CONTACT_DT_S`` over ``[0, horizon]`` (hovering after its
+    plan): the samples both the separation check and the closest approach read."""
+    if len(agents) < 2 or horizon <= 0:
+        return np.zeros(0), {}
+    times = np.arange(0.0, horizon + CONTACT_DT_S, CONTACT_DT_S)
+    times[-1] = min(times[-1], horizon)
+    return times, {a: np.atleast_2d(flown[a].position(times)) for a in agents}
+
+
+def _closest_approach(flown: dict, agents: list, times: np.ndarray, pos: dict, t_end: float) -> float:
+    """The smallest distance between any two UAVs over ``[0, t_end]`` of the step, from the
+    samples before ``t_end`` and the positions at ``t_end``; inf for fewer than two UAVs."""
     if len(agents) < 2:
         return float("inf")
-    times = np.append(np.arange(0.0, t_end, CONTACT_DT_S), t_end)
-    pos = np.stack([np.atleast_2d(flown[a].position(times)) for a in agents])  # (n, T, 3)
+    keep = times < t_end
     best = np.inf
-    for i in range(len(agents)):
-        d = np.linalg.norm(pos[i + 1:] - pos[i][None], axis=2)
-        if d.size:
-            best = min(best, float(d.min()))
+    ends = {a: np.atleast_2d(flown[a].position(np.array([t_end]))) for a in agents}
+    for i, a in enumerate(agents):
+        pa = np.concatenate([pos[a][keep], ends[a]]) if pos else ends[a]
+        for b in agents[i + 1:]:
+            pb = np.concatenate([pos[b][keep], ends[b]]) if pos else ends[b]
+            best = min(best, float(np.linalg.norm(pa - pb, axis=1).min()))
     return best
 
 
-def _first_separation_loss(flown: dict, agents: list, horizon: float, min_dist: float):
-    """Earliest time two UAVs come closer than ``min_dist`` (each hovering after its plan)."""
-    if len(agents) < 2 or horizon <= 0:
+def _first_separation_loss(flown: dict, agents: list, times: np.ndarray, pos: dict, min_dist: float):
+    """Earliest time two UAVs come closer than ``min_dist`` (each hovering after its plan),
+    from the samples of :func:`_sample_positions`, refined by bisection."""
+    if not pos:
         return None, None
-    times = np.arange(0.0, horizon + CONTACT_DT_S, CONTACT_DT_S)
-    times[-1] = min(times[-1], horizon)
-    pos = {a: np.atleast_2d(flown[a].position(times)) for a in agents}
     best_t, best_pair = None, None
     for i, a in enumerate(agents):
         for b in agents[i + 1:]:
