@@ -9,7 +9,8 @@ params: {optimizer: cmaes, max_evals: 15}
 
 Validating a config resolves ``type`` and checks ``params`` against the agent class's
 ``Params`` model, so a typo in a parameter fails with ``params.<field>`` in the message.
-Importing this module registers the kind with :data:`ipp_gym.config.CONFIG_KINDS`.
+The kind is declared as the entry point ``agent`` of the group ``ipp_gym.config_kinds``
+(pyproject.toml), so ``ipp_gym.config`` finds it without importing this module first.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from ipp_gym import config as _config
+from ipp_gym import configio
 
 __all__ = ["AgentConfig", "load_agent_config", "list_agent_configs", "agent_from_config"]
 
@@ -38,47 +39,35 @@ class AgentConfig(BaseModel):
 
     @model_validator(mode="after")
     def _check_params(self) -> "AgentConfig":
-        from agents.registry import AgentSpecError, resolve_agent_class
+        from ipp_gym.agents.registry import AgentSpecError, resolve_agent_class
 
         try:
             cls = resolve_agent_class(self.type)
         except AgentSpecError as exc:
-            _config._raise([(("type",), str(exc), self.type)])
+            configio.raise_errors([(("type",), str(exc), self.type)])
         model = getattr(cls, "Params", None)
         if model is not None:
             try:
                 model(**self.params)
             except ValidationError as exc:
-                _config._raise([(("params", *err["loc"]), err["msg"], err.get("input")) for err in exc.errors()])
+                configio.raise_errors([(("params", *err["loc"]), err["msg"], err.get("input")) for err in exc.errors()])
         return self
 
     def __hash__(self) -> int:  # params is a dict; hash its repr so configs can key caches
         return hash((self.name, self.type, repr(sorted(self.params.items()))))
 
 
-_config.CONFIG_KINDS["agent"] = AgentConfig
-
-
 def list_agent_configs() -> list[str]:
-    folder = _config.configs_root() / "agents"
-    return sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
+    """Names of the shipped agent configs."""
+    return configio.list_configs("agent")
 
 
 def load_agent_config(name_or_path: str | os.PathLike[str]) -> AgentConfig:
     """An agent config by name (``configs/agents/<name>.yaml``) or path; raises ConfigError."""
-    text = str(name_or_path)
-    if text.endswith((".yaml", ".yml")) or "/" in text or os.sep in text:
-        path = Path(text)
-    else:
-        path = _config.configs_root() / "agents" / f"{text}.yaml"
-        if not path.is_file():
-            raise _config.ConfigError([f"unknown agent config {text!r}; available: {', '.join(list_agent_configs())}"])
-    cfg = _config.load_config(path, kind="agent")
-    assert isinstance(cfg, AgentConfig)
-    return cfg
+    return configio.load_named("agent", name_or_path)  # type: ignore[return-value]
 
 
 def agent_from_config(cfg: AgentConfig):
-    from agents.registry import make_agent
+    from ipp_gym.agents.registry import make_agent
 
     return make_agent(cfg.type, name=cfg.name, **cfg.params)

@@ -29,13 +29,12 @@ Candidates on a GP are scored with the trace-only gain (P² once per decision).
 
 from __future__ import annotations
 
-from dataclasses import replace
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from agents.base import BaseAgent, straight_leg_action
+from ipp_gym.agents.base import BaseAgent, straight_leg_action
 from ipp_gym.objectives import Objective
 
 __all__ = ["IPPPlanner"]
@@ -57,6 +56,16 @@ class IPPParams(BaseModel):
     max_retries: int = Field(3, ge=0, description="searches repeated while the best plan collides (Alg. 3)")
     objective: dict[str, Any] | None = Field(
         None, description="fields of the scenario's objective to override, e.g. {type: variance}")
+
+    @field_validator("objective")
+    @classmethod
+    def _objective_fields(cls, v: dict[str, Any] | None) -> dict[str, Any] | None:
+        if v:
+            try:
+                Objective.model_validate(v)  # the fields and values the scenario's objective takes
+            except ValidationError as exc:
+                raise ValueError("; ".join(f"{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors())) from None
+        return v
 
 
 class IPPPlanner(BaseAgent):
@@ -80,24 +89,13 @@ class IPPPlanner(BaseAgent):
         self._objective_cache = None
 
     def objective_for(self, context) -> Objective:
+        """The scenario's objective with ``params.objective`` laid over it (validated as
+        the scenario's own objective section is; a given ``height_weight`` replaces the
+        scenario's whole)."""
         obj = context.objective
         over = self.params.objective
         if over:
-            from ipp_gym.config import ObjectiveConfig
-
-            fields = {"type": "kind"}
-            kw = {}
-            for k, v in over.items():
-                if k == "height_weight":
-                    if v is None:
-                        kw["height_center_m"] = kw["height_width_m"] = None
-                    else:
-                        hw = ObjectiveConfig(height_weight=v).height_weight
-                        kw["height_center_m"], kw["height_width_m"] = hw.center_m, hw.width_m
-                else:
-                    ObjectiveConfig(**{k: v})  # validates the value with the config's rules
-                    kw[fields.get(k, k)] = v
-            obj = replace(obj, **kw)
+            obj = Objective.model_validate({**obj.model_dump(), **over})
         return obj
 
     def act(self, observation: Any, context) -> np.ndarray:
@@ -240,23 +238,22 @@ class _Scorer:
         return self.obj.information(self.belief, shots)
 
     def value(self, waypoints: np.ndarray) -> float:
-        """The combined objective 5.1 of the plan through ``waypoints``."""
+        """The combined objective 5.1 of the plan through ``waypoints``: the context's flight
+        (:meth:`~ipp_gym.envs.search.PlanningContext.flight`) cut at the budget but flown on
+        through a contact (``stop_at_contact=False``: the whole plan's shots, time and
+        clearance, band exits included), scored by the objective without a contact override."""
         self.evaluations += 1
-        traj = self.ctx.plan(waypoints)
-        t_fly = min(traj.duration, self.ctx.remaining_s)
-        flown = traj.truncated(t_fly)
-        shots = self.ctx.shots(flown)
-        info = self.information(shots)
-        col = self.obj.collision(self.ctx.clearance(flown), self.ctx.world.uav_radius)
-        v = self.obj.combine(info, col, max(t_fly, 1.0))
-        if col == 0.0 and self.ctx.first_contact(flown) is None:
+        flight = self.ctx.flight(waypoints, stop_at_contact=False, band_clearance=True)
+        terms = self.obj.score(self.belief, flight.shots, flight.clearance, self.ctx.world.uav_radius, flight.t_flown,
+                               contact=flight.contact)
+        v = terms["total"]
+        if terms["collision"] == 0.0 and flight.t_contact is None:
             self._safe.append((v, np.array(waypoints, dtype=float)))
         return v
 
     def collision_free(self, waypoints: np.ndarray) -> bool:
-        traj = self.ctx.plan(waypoints)
-        flown = traj.truncated(min(traj.duration, self.ctx.remaining_s))
-        return self.ctx.first_contact(flown) is None
+        """Whether the env's flight through ``waypoints`` (cut at the budget) touches nothing."""
+        return not self.ctx.flight(waypoints).terminated
 
     def best_collision_free(self) -> np.ndarray | None:
         if not self._safe:

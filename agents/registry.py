@@ -24,15 +24,15 @@ ENTRY_POINT_GROUP = "ipp_gym.agents"
 
 #: built-in agents, by name -> "module:Class" (imported on first use)
 AGENT_TYPES: dict[str, str] = {
-    "ipp": "agents.ipp:IPPPlanner",
-    "greedy": "baselines.greedy:GreedyNBV",
-    "coverage": "baselines.coverage:CoveragePlanner",
-    "random": "baselines.random_sampling:RandomSampling",
-    "ppo": "agents.rl:PPOAgent",
-    "sac": "agents.rl:SACAgent",
-    "a2c": "agents.rl:A2CAgent",
-    "td3": "agents.rl:TD3Agent",
-    "ppo_team": "agents.rl_team:TeamPPOAgent",
+    "ipp": "ipp_gym.agents.ipp:IPPPlanner",
+    "greedy": "ipp_gym.baselines.greedy:GreedyNBV",
+    "coverage": "ipp_gym.baselines.coverage:CoveragePlanner",
+    "random": "ipp_gym.baselines.random_sampling:RandomSampling",
+    "ppo": "ipp_gym.agents.rl:PPOAgent",
+    "sac": "ipp_gym.agents.rl:SACAgent",
+    "a2c": "ipp_gym.agents.rl:A2CAgent",
+    "td3": "ipp_gym.agents.rl:TD3Agent",
+    "ppo_team": "ipp_gym.agents.rl_team:TeamPPOAgent",
 }
 
 

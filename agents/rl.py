@@ -4,7 +4,7 @@ An RL agent is an agent config like any other (``configs/agents/ppo.yaml``)::
 
     kind: agent
     name: ppo
-    type: ppo                      # ppo | sac | a2c | td3 (agents.registry.AGENT_TYPES)
+    type: ppo                      # ppo | sac | a2c | td3 (ipp_gym.agents.registry.AGENT_TYPES)
     params:
       checkpoint: models/ppo_people_one_side.zip   # what the agent loads and flies
       train:                                        # what `ipp-gym train` does (TrainSettings)
@@ -12,30 +12,34 @@ An RL agent is an agent config like any other (``configs/agents/ppo.yaml``)::
         total_timesteps: 30000
         ...
 
-``ipp-gym train CONFIG`` trains with ``params.train`` (:func:`agents.rl_train.train`); the
+``ipp-gym train CONFIG`` trains with ``params.train`` (:func:`ipp_gym.agents.rl_train.train`); the
 harness builds the agent with ``params.checkpoint`` and flies it beside the planners. The
 agent acts deterministically (the policy's mean action) and never reads the planning
 context's belief, world or sensor: with the ``waypoint`` action (one target point per
 decision, the default) it uses only ``context.position``, ``context.mapping`` and
 ``context.n_waypoints`` to express that point as the env's straight leg, exactly as the
-training wrapper (:class:`agents.rl_env.WaypointActions`) did (the action settings,
+training wrapper (:class:`ipp_gym.agents.rl_env.WaypointActions`) did (the action settings,
 ``min_leg_m`` included, travel inside the checkpoint as ``model.ipp_gym_action``).
 
 This module imports neither torch nor SB3 at import time, so configs validate (and
-``agents.registry`` resolves ``type: ppo``) on a core install; building an agent or
+``ipp_gym.agents.registry`` resolves ``type: ppo``) on a core install; building an agent or
 training needs the ``rl`` extra.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import sys
+import types
 from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from agents.rl_env import leg_action
+from ipp_gym.agents.rl_env import leg_action
+from ipp_gym.resources import shipped_model
 
 __all__ = ["ALGORITHMS", "ON_POLICY", "OFF_POLICY", "PolicySettings", "RewardSettings", "TrainSettings",
            "TeamTrainSettings",
@@ -45,8 +49,6 @@ __all__ = ["ALGORITHMS", "ON_POLICY", "OFF_POLICY", "PolicySettings", "RewardSet
 ON_POLICY = ("ppo", "a2c")
 OFF_POLICY = ("sac", "td3")
 ALGORITHMS = ON_POLICY + OFF_POLICY
-
-_REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 def require_rl() -> None:
@@ -63,11 +65,12 @@ def require_rl() -> None:
 
 def resolve_path(path: str | os.PathLike[str]) -> Path:
     """A checkpoint path: absolute as is; relative against the working directory if it
-    exists there, else against the repository root (so ``models/...`` works from anywhere)."""
+    exists there, else ``models/<file>`` as the shipped policy (package data, so the shipped
+    agent configs work from anywhere and from an installed wheel)."""
     p = Path(path).expanduser()
     if p.is_absolute() or p.exists():
         return p
-    return _REPO_ROOT / p
+    return shipped_model(p) or p
 
 
 class _Model(BaseModel):
@@ -75,7 +78,7 @@ class _Model(BaseModel):
 
 
 class PolicySettings(_Model):
-    """The network: :class:`agents.rl_policy.BeliefExtractor`, then SB3's MLP heads."""
+    """The network: :class:`ipp_gym.agents.rl_policy.BeliefExtractor`, then SB3's MLP heads."""
 
     cnn_channels: tuple[int, ...] = Field((16, 32, 32), min_length=1, max_length=5,
                                           description="channels of the 3x3 conv + 2x2 max-pool blocks")
@@ -89,7 +92,7 @@ class PolicySettings(_Model):
 
 
 class RewardSettings(_Model):
-    """The learner's reward (see :class:`agents.rl_env.TrainingReward`)."""
+    """The learner's reward (see :class:`ipp_gym.agents.rl_env.TrainingReward`)."""
 
     kind: Literal["env", "rse"] = Field("env", description="env: the env's 5.1 reward; rse: the step's RSE drop")
     scale: float = Field(1.0, gt=0, description="multiplies the reward")
@@ -169,7 +172,7 @@ class TrainSettings(_Model):
 
 
 class TeamTrainSettings(TrainSettings):
-    """What ``ipp-gym train`` does for a team policy (``type: ppo_team``, :mod:`agents.rl_team`):
+    """What ``ipp-gym train`` does for a team policy (``type: ppo_team``, :mod:`ipp_gym.agents.rl_team`):
     one PPO policy shared by every UAV of the multi-UAV env, trained through SuperSuit
     (each UAV is one of SB3's envs: ``n_envs`` copies of the team env × ``n_uavs`` UAVs)."""
 
@@ -178,7 +181,7 @@ class TeamTrainSettings(TrainSettings):
     start_spacing_m: float = Field(3.0, gt=0, le=50, description="distance between the UAVs' starts [m]")
     init_from: str | None = Field(None, description="a single-UAV PPO checkpoint to start from (warm start)")
     shield: bool = Field(True, description="replace legs that would touch something or a teammate "
-                                           "(agents.rl_team.shielded_action)")
+                                           "(ipp_gym.agents.rl_team.shielded_action)")
     reward: RewardSettings = RewardSettings(kind="rse", collision_penalty=1.0)
 
     @model_validator(mode="after")
@@ -224,6 +227,15 @@ class SB3Agent:
     name = "sb3"
     ALGO: ClassVar[str] = ""
     Params = SB3Params
+
+    def __init_subclass__(cls, **kw) -> None:
+        """A subclass that names its ``ALGO`` and no ``Params`` of its own gets the
+        parameters that check ``train.algo`` against it."""
+        super().__init_subclass__(**kw)
+        if cls.ALGO and "Params" not in cls.__dict__:
+            cls.Params = type(f"{cls.__name__}Params", (SB3Params,),
+                              {"__annotations__": {"ALGO": ClassVar[str | None]}, "ALGO": cls.ALGO,
+                               "__module__": cls.__module__})
 
     def __init__(self, params: SB3Params | None = None) -> None:
         self.params = params if params is not None else self.Params()
@@ -271,32 +283,44 @@ def load_model(algo: str, path: str | os.PathLike[str], torch_threads: int | Non
         torch.set_num_threads(int(torch_threads))
     cls = {"ppo": PPO, "sac": SAC, "a2c": A2C, "td3": TD3}[algo]
     custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
-    return cls.load(str(path), device="cpu", custom_objects=custom)
+    with _legacy_module_names():
+        return cls.load(str(path), device="cpu", custom_objects=custom)
+
+
+@contextlib.contextmanager
+def _legacy_module_names():
+    """Checkpoints saved before ipp-gym 0.2 (the shipped ones among them) pickle their
+    feature extractor as ``agents.rl_policy.BeliefExtractor``, from when ``agents`` was a
+    top-level package. While one loads, that name points at ``ipp_gym.agents.rl_policy``
+    (a stand-in ``agents`` parent only when no module of that name is imported: a user's own
+    ``agents`` package is left in place); everything is restored afterwards."""
+    from ipp_gym.agents import rl_policy
+
+    saved = {name: sys.modules.get(name) for name in ("agents", "agents.rl_policy")}
+    if saved["agents"] is None:
+        sys.modules["agents"] = types.ModuleType("agents")
+    sys.modules["agents.rl_policy"] = rl_policy
+    try:
+        yield
+    finally:
+        for name, mod in saved.items():
+            if mod is None:
+                sys.modules.pop(name, None)
+            else:
+                sys.modules[name] = mod
 
 
 class PPOAgent(SB3Agent):
     ALGO = "ppo"
 
-    class Params(SB3Params):
-        ALGO: ClassVar[str | None] = "ppo"
-
 
 class SACAgent(SB3Agent):
     ALGO = "sac"
-
-    class Params(SB3Params):
-        ALGO: ClassVar[str | None] = "sac"
 
 
 class A2CAgent(SB3Agent):
     ALGO = "a2c"
 
-    class Params(SB3Params):
-        ALGO: ClassVar[str | None] = "a2c"
-
 
 class TD3Agent(SB3Agent):
     ALGO = "td3"
-
-    class Params(SB3Params):
-        ALGO: ClassVar[str | None] = "td3"

@@ -1,14 +1,14 @@
 """The training env of the learned policies: SearchEnv and three wrappers (no torch here).
 
 SB3's worker processes build their env from :func:`make_training_env`, so this module keeps
-to numpy and Gymnasium (the policy and the training loop live in ``agents.rl_policy`` and
-``agents.rl_train``). Training is the one place under ``agents/`` that touches an env: an
+to numpy and Gymnasium (the policy and the training loop live in ``ipp_gym.agents.rl_policy`` and
+``ipp_gym.agents.rl_train``). Training is the one place under ``agents/`` that touches an env: an
 agent acting in the harness still sees only the observation and the context.
 
 * :class:`WaypointActions` — the policy's action is *one* target point in the env's
   normalised action box ``[-1, 1]^3``; the wrapper flies the straight leg to it with the
   env's own number of waypoints (spread evenly along the segment, as the baselines do with
-  :func:`agents.base.straight_leg_action`). With ``n_waypoints = 1`` it is the identity.
+  :func:`ipp_gym.agents.base.straight_leg_action`). With ``n_waypoints = 1`` it is the identity.
   The agent applies the same map at test time (:func:`leg_action`), so the policy flies the
   same plans in training and in the harness.
 * :class:`SeededEpisodes` — every episode is reset with an explicit seed from a fixed

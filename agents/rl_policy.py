@@ -1,4 +1,4 @@
-"""The features extractor of the learned policies (torch; imported only by ``agents.rl*``).
+"""The features extractor of the learned policies (torch; imported only by ``ipp_gym.agents.rl*``).
 
 SearchEnv's observation is a Dict: ``belief`` a ``(ny, nx, 3)`` uint8 image (mean,
 uncertainty, obstacle mask), ``pose`` (3,) and ``budget`` (1,) in ``[-1, 1]`` / ``[0, 1]``.
@@ -33,7 +33,7 @@ class BeliefExtractor(BaseFeaturesExtractor):
                  cnn_features: int = 128, vector_features: int = 32) -> None:
         img_space = observation_space["belief"]
         c, h, w = img_space.shape
-        # the team policy's observation adds its nearest teammate (agents.rl_team), last
+        # the team policy's observation adds its nearest teammate (ipp_gym.agents.rl_team), last
         vec_keys = tuple(k for k in ("pose", "budget", "nearest") if k in observation_space.spaces)
         vec_dim = sum(int(observation_space[k].shape[0]) for k in vec_keys)
         out_vec = vector_features if vector_features > 0 else vec_dim

@@ -10,17 +10,17 @@ every UAV were an env of its own, all sharing the network.
   belief, its pose, the budget and its nearest teammate (:func:`nearest_teammate`: the
   offset in normalised coordinates and a presence flag, so the same network flies teams of
   any size, a single UAV included); one target point per decision, flown as a straight leg
-  of at least ``min_leg_m`` (:func:`agents.rl_env.leg_action`, as the single-UAV policy); the
+  of at least ``min_leg_m`` (:func:`ipp_gym.agents.rl_env.leg_action`, as the single-UAV policy); the
   reward of every UAV is the drop of the team map's RSE (cooperative; ground truth in the
   reward only), less ``collision_penalty`` for a UAV that touched something or a teammate.
   A contact or the spent budget ends the episode for the whole team (so SuperSuit sees a
   fixed set of agents); episode ``k`` of copy ``i`` is reset with seed
   ``seed_start + i + k · stride``, disjoint from the harness's test seeds.
 * :class:`TeamPPOAgent` (``type: ppo_team``) — the policy behind the Agent interface: one per
-  UAV inside :class:`agents.team.TeamAgent` (every member loads the same checkpoint), or
+  UAV inside :class:`ipp_gym.agents.team.TeamAgent` (every member loads the same checkpoint), or
   alone on SearchEnv (no teammate). It reads only the observation, the context's position,
   mapping and waypoint count.
-* :func:`train_team` — ``ipp-gym train`` for a ``ppo_team`` config (:class:`agents.rl.
+* :func:`train_team` — ``ipp-gym train`` for a ``ppo_team`` config (:class:`ipp_gym.agents.rl.
   TeamTrainSettings`): optional warm start from a single-UAV PPO checkpoint
   (:func:`warm_start`: every parameter copied, the new teammate inputs start at zero, so the
   team policy starts as the single-UAV policy on each UAV), checkpoints, TensorBoard, the
@@ -40,9 +40,10 @@ import numpy as np
 from gymnasium import spaces
 from pydantic import Field
 
-from agents.rl import PPOAgent, SB3Params, TeamTrainSettings, require_rl, resolve_path
-from agents.rl_env import leg_action, set_worker_threads
-from agents.team import plan_in_turn
+from ipp_gym.agents.rl import PPOAgent, SB3Params, TeamTrainSettings, require_rl, resolve_path
+from ipp_gym.agents.rl_env import leg_action, set_worker_threads
+from ipp_gym.agents.rl_train import build_model, load_train_settings, prepare_run, run_training
+from ipp_gym.agents.team import plan_in_turn
 
 try:  # PettingZoo is the `multi` extra
     from pettingzoo import ParallelEnv
@@ -79,9 +80,9 @@ SHIELD_SCALES = (1.0, 0.5)
 
 
 def shielded_action(ctx, target: np.ndarray, min_leg_m: float = 0.0) -> tuple[np.ndarray, bool]:
-    """The policy's target point as the env's straight leg (:func:`agents.rl_env.leg_action`),
+    """The policy's target point as the env's straight leg (:func:`ipp_gym.agents.rl_env.leg_action`),
     made safe: if the flown leg touches an obstacle, leaves the band or comes within twice
-    the radius of a teammate's planned flight (``ctx.first_contact``: a
+    the radius of a teammate's planned flight (``ctx.flight(...).terminated``: a
     :class:`~ipp_gym.envs.multi.TeamPlanningContext` in a team, the obstacles alone for one
     UAV), the first safe leg among the same leg turned by :data:`SHIELD_TURNS_DEG` and
     shortened by :data:`SHIELD_SCALES` replaces it. Returns the action and whether it was
@@ -101,9 +102,7 @@ def shielded_action(ctx, target: np.ndarray, min_leg_m: float = 0.0) -> tuple[np
                 dd = np.array([c * d[0] - s * d[1], s * d[0] + c * d[1], d[2]]) * scale
                 cand = np.clip(pos + dd, m.low, m.high)
                 action = leg_action(pos, m.to_action(cand[None]).reshape(3), m.low, m.high, k, min_leg_m)
-            traj = ctx.plan(m.to_waypoints(action))
-            flown = traj.truncated(min(traj.duration, ctx.remaining_s))
-            if ctx.first_contact(flown) is None:
+            if not ctx.flight(m.to_waypoints(action)).terminated:
                 return action, not (scale == 1.0 and turn == 0)
     return first, False
 
@@ -249,7 +248,7 @@ def warm_start(model, path: str | os.PathLike[str]) -> dict:
     to use them. Returns what was copied, padded and left."""
     import torch
 
-    from agents.rl import load_model
+    from ipp_gym.agents.rl import load_model
 
     old = load_model("ppo", resolve_path(path)).policy.state_dict()
     new = model.policy.state_dict()
@@ -341,8 +340,6 @@ def train_team(config: Any, output_dir: str | os.PathLike[str] | None = None, to
     """Train a ``ppo_team`` config's shared policy (see the module docstring). Steps count
     UAV decisions (SB3's env steps: each UAV is one env). Returns ``train.json``'s summary."""
     require_rl()
-    from agents.rl_train import _build_model, load_train_settings, prepare_run, run_training
-
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     cfg, params, ts = load_train_settings(config)
     if not isinstance(ts, TeamTrainSettings):
@@ -352,7 +349,7 @@ def train_team(config: Any, output_dir: str | os.PathLike[str] | None = None, to
         f"{steps} UAV steps, {ts.n_envs} team env(s) x {ts.n_uavs} UAVs, seed {ts.seed}; writing {out}")
     venv = make_team_vec_env(ts)
     try:
-        model = _build_model(ts, venv, out, ts.seed)
+        model = build_model(ts, venv, out, ts.seed)
         model.ipp_gym_action = {"action": "waypoint", "min_leg_m": ts.min_leg_m, "env_id": "multi_search_v0",
                                 "observation": "team", "shield": ts.shield}
         warm = warm_start(model, ts.init_from) if ts.init_from else None

@@ -1,12 +1,12 @@
 """Training learned policies: ``ipp-gym train CONFIG`` (stable-baselines3; needs the rl extra).
 
-:func:`train` reads an agent config's ``params.train`` (:class:`agents.rl.TrainSettings`) and
+:func:`train` reads an agent config's ``params.train`` (:class:`ipp_gym.agents.rl.TrainSettings`) and
 
-* builds ``n_envs`` training envs (:func:`agents.rl_env.make_training_env`) in worker
+* builds ``n_envs`` training envs (:func:`ipp_gym.agents.rl_env.make_training_env`) in worker
   processes (``SubprocVecEnv``; one BLAS and one torch thread each, set before they start),
   every episode reset with a seed of its own from ``train_seed_start`` on;
 * trains PPO, SAC, A2C or TD3 with ``MultiInputPolicy`` and the belief CNN
-  (:class:`agents.rl_policy.BeliefExtractor`), SB3 transposing the image channels-first;
+  (:class:`ipp_gym.agents.rl_policy.BeliefExtractor`), SB3 transposing the image channels-first;
 * saves checkpoints every ``checkpoint_freq`` steps (``CheckpointCallback``), logs to
   TensorBoard (``<out>/tb``), shows SB3's progress bar;
 * evaluates the deterministic policy on the held-out ``eval_seeds`` every ``eval_freq`` steps
@@ -34,19 +34,19 @@ from typing import Any, Callable
 
 import numpy as np
 
-from agents.rl import ALGORITHMS, ON_POLICY, SB3Params, TeamTrainSettings, TrainSettings, require_rl
-from agents.rl_env import make_training_env, set_worker_threads
+from ipp_gym.agents.rl import ALGORITHMS, ON_POLICY, SB3Params, TeamTrainSettings, TrainSettings, require_rl
+from ipp_gym.agents.rl_env import make_training_env, set_worker_threads
 from ipp_gym.parallel import THREAD_ENV, single_threaded_workers
 
-__all__ = ["train", "run_training", "load_train_settings", "HeldOutEval", "evaluate_policy_rse", "measure_train_steps_per_s",
+__all__ = ["train_single", "build_model", "prepare_run", "run_training", "load_train_settings", "HeldOutEval", "evaluate_policy_rse", "measure_train_steps_per_s",
            "THREAD_ENV"]
 
 
 
 def load_train_settings(config: str | os.PathLike[str] | Any) -> tuple[Any, SB3Params, TrainSettings]:
     """(agent config, validated params, train settings) of an agent config name, path or object."""
-    from agents.config import AgentConfig, load_agent_config
-    from agents.registry import resolve_agent_class
+    from ipp_gym.agents.config import AgentConfig, load_agent_config
+    from ipp_gym.agents.registry import resolve_agent_class
     from ipp_gym.config import ConfigError
 
     cfg = config if isinstance(config, AgentConfig) else load_agent_config(config)
@@ -84,7 +84,7 @@ def _git() -> dict:
 def _policy_kwargs(ts: TrainSettings) -> dict:
     from torch import nn
 
-    from agents.rl_policy import BeliefExtractor
+    from ipp_gym.agents.rl_policy import BeliefExtractor
 
     p = ts.policy
     kw: dict[str, Any] = {
@@ -223,7 +223,7 @@ def _vec_env(ts: TrainSettings, n_envs: int, vec_env: str | None = None, seed_st
     return VecMonitor(venv)
 
 
-def _build_model(ts: TrainSettings, venv, out: Path | None, seed: int):
+def build_model(ts: TrainSettings, venv, out: Path | None, seed: int):
     from stable_baselines3 import A2C, PPO, SAC, TD3
 
     cls = {"ppo": PPO, "sac": SAC, "a2c": A2C, "td3": TD3}[ts.algo]
@@ -236,10 +236,10 @@ def _build_model(ts: TrainSettings, venv, out: Path | None, seed: int):
     return model
 
 
-def train(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[str] | None = None,
+def train_single(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[str] | None = None,
           total_timesteps: int | None = None, progress_bar: bool | None = None,
           log: Callable[[str], None] | None = None) -> dict:
-    """Train the policy of agent config ``config`` (name, path or AgentConfig).
+    """Train the single-UAV policy of agent config ``config`` (name, path or AgentConfig).
 
     Args:
         output_dir: where to write (default ``params.train.output_dir`` or ``out/train/<name>``).
@@ -253,16 +253,15 @@ def train(config: str | os.PathLike[str] | Any, output_dir: str | os.PathLike[st
     require_rl()
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     cfg, params, ts = load_train_settings(config)
-    if isinstance(ts, TeamTrainSettings):  # a team policy: SuperSuit on the multi-UAV env
-        from agents.rl_team import train_team
-
-        return train_team(cfg, output_dir, total_timesteps, progress_bar, log)
+    if isinstance(ts, TeamTrainSettings):
+        raise TypeError(f"{cfg.name}: a team policy config (type ppo_team): train it with "
+                        "ipp_gym.agents.rl_team.train_team, or ipp_gym.agents.training.train for either kind")
     steps, out, bar = prepare_run(cfg, ts, output_dir, total_timesteps, progress_bar)
     say(f"train {cfg.name}: {ts.algo.upper()} on {ts.env_id} ({ts.scenario or 'its scenario'}), {steps} steps, "
         f"{ts.n_envs} {ts.vec_env} env(s), seed {ts.seed}, reward {ts.reward.kind}; writing {out}")
     venv = _vec_env(ts, ts.n_envs)
     try:
-        model = _build_model(ts, venv, out, ts.seed)
+        model = build_model(ts, venv, out, ts.seed)
     except BaseException:
         venv.close()
         raise
@@ -355,7 +354,7 @@ def measure_train_steps_per_s(n_workers: int, steps: int = 128, env_id: str = "i
     import torch
     from stable_baselines3 import PPO
 
-    from agents.rl import resolve_path
+    from ipp_gym.agents.rl import resolve_path
 
     n_steps = max(steps // n_workers, 2)
     ts = TrainSettings(algo="ppo", env_id=env_id, total_timesteps=steps, n_envs=n_workers, min_leg_m=4.0,
@@ -370,7 +369,7 @@ def measure_train_steps_per_s(n_workers: int, steps: int = 128, env_id: str = "i
                              tensorboard_log=None, custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0,
                                                                    "clip_range": lambda _: 0.2})
         else:
-            model = _build_model(ts, venv, None, 0)
+            model = build_model(ts, venv, None, 0)
         t0 = time.perf_counter()
         model.learn(total_timesteps=n_steps * n_workers)
         dt = time.perf_counter() - t0

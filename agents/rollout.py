@@ -12,10 +12,19 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["run_episode", "METRIC_KEYS"]
+from ipp_gym.metrics import map_metric_names
 
-#: per-step metrics recorded from the env's info
-METRIC_KEYS = ("rse", "trace", "entropy", "targets_found", "targets_total", "precision", "recall", "collisions")
+__all__ = ["run_episode", "METRIC_KEYS", "metric_keys"]
+
+
+def metric_keys() -> tuple[str, ...]:
+    """The per-step metrics recorded from the env's info: every map metric of
+    :data:`ipp_gym.metrics.METRICS` (those registered now) and ``collisions``."""
+    return map_metric_names() + ("collisions",)
+
+
+#: the per-step metrics of the built-in registry (see :func:`metric_keys`)
+METRIC_KEYS = metric_keys()
 
 
 def _context(env):
@@ -29,13 +38,14 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
 
     Returns:
         A dict with ``curve`` (a list of per-step rows: ``t_s`` flight time, the metrics of
-        :data:`METRIC_KEYS`, ``reward``, ``plan_s`` the agent's wall time for that decision),
+        :func:`metric_keys`, ``reward``, ``plan_s`` the agent's wall time for that decision),
         ``path`` (N, 3), ``shot_poses`` (M, 3), ``terminated``, ``truncated``, ``steps``,
         ``return``, ``plan_s_total``.
     """
     obs, info = env.reset(seed=seed, options=options)
     agent.reset(_context(env), seed)
-    rows = [{"t_s": 0.0, **{k: info.get(k) for k in METRIC_KEYS}, "reward": 0.0, "plan_s": 0.0}]
+    keys = metric_keys()
+    rows = [{"t_s": 0.0, **{k: info.get(k) for k in keys}, "reward": 0.0, "plan_s": 0.0}]
     path = [np.asarray(info["path"], dtype=float).reshape(-1, 3)]
     shots = []
     total = 0.0
@@ -51,7 +61,7 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
         obs, reward, terminated, truncated, info = env.step(action)
         steps += 1
         total += float(reward)
-        rows.append({"t_s": float(info["elapsed_s"]), **{k: info.get(k) for k in METRIC_KEYS},
+        rows.append({"t_s": float(info["elapsed_s"]), **{k: info.get(k) for k in keys},
                      "reward": float(reward), "plan_s": plan_s})
         path.append(np.asarray(info["path"], dtype=float).reshape(-1, 3)[1:])
         shots.append(np.asarray(info["shot_poses"], dtype=float).reshape(-1, 3))

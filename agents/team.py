@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.registry import make_agent
+from ipp_gym.agents.registry import make_agent
 
 __all__ = ["TeamAgent", "plan_in_turn", "run_team_episode"]
 
@@ -56,8 +56,8 @@ class TeamAgent:
 
 def plan_in_turn(env, agents: list, choose, predict_looks: bool = True, copy_belief: bool = True) -> dict:
     """Sequential allocation: ``choose(agent, context) -> action`` for each of ``agents`` in
-    turn, each context keeping twice the radius from the earlier UAVs' chosen flights (cut at
-    the budget, hovering after) and the later UAVs' current positions; with
+    turn, each context keeping twice the radius from the earlier UAVs' chosen flights (the
+    context's ``flight`` cut at the budget, not at a contact; hovering after) and the later UAVs' current positions; with
     ``predict_looks`` its belief is the shared belief after the earlier UAVs' predicted looks
     (``copy_belief=False``: the env's own belief, for callers that never read or change it)."""
     planned, shots, actions = [], [], {}
@@ -67,21 +67,20 @@ def plan_in_turn(env, agents: list, choose, predict_looks: bool = True, copy_bel
         if predict_looks and shots:
             object.__setattr__(ctx, "belief", ctx.belief.predicted(shots))
         action = choose(a, ctx)
-        traj = ctx.plan(ctx.mapping.to_waypoints(action))
-        flown = traj.truncated(min(traj.duration, ctx.remaining_s))
-        planned.append(flown)
+        flight = ctx.flight(ctx.mapping.to_waypoints(action), stop_at_contact=False)
+        planned.append(flight.flown)
         if predict_looks:
-            shots.extend(ctx.shots(flown))
+            shots.extend(flight.shots)
         actions[a] = action
     return actions
 
 
 def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -> dict:
-    """One multi-UAV episode, recorded as :func:`agents.rollout.run_episode` records one UAV's.
+    """One multi-UAV episode, recorded as :func:`ipp_gym.agents.rollout.run_episode` records one UAV's.
 
     Returns:
         ``curve`` (rows against the shared flight time ``t_s``: the team's map metrics of
-        :data:`agents.rollout.METRIC_KEYS`, ``collisions`` summed over the UAVs, ``reward``
+        :data:`ipp_gym.agents.rollout.METRIC_KEYS`, ``collisions`` summed over the UAVs, ``reward``
         summed over them, ``plan_s`` the team's wall time for the decision), ``paths``
         (agent -> (N, 3)), ``min_separation_m`` (the closest approach of any two UAVs over
         the flight, from the env's ``info["min_separation_m"]``, sampled every 0.05 s; inf for one UAV),
@@ -90,7 +89,7 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
     """
     import time
 
-    from agents.rollout import METRIC_KEYS
+    from ipp_gym.agents.rollout import METRIC_KEYS
 
     obs, infos = env.reset(seed=seed)
     team.reset(env, seed)

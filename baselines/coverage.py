@@ -46,7 +46,7 @@ Safety
     route is built, every route leg in both directions at the end (an AssertionError if
     one failed: a construction bug); an unreachable coverage point is skipped (listed in
     ``skipped``). ``act`` checks each leg once more as the env will fly it
-    (:func:`baselines.random_sampling.checked_leg`: the float32 action mapped back to
+    (:func:`ipp_gym.baselines.random_sampling.checked_leg`: the float32 action mapped back to
     metres, the env's own plan and contact check). Should the UAV not be at rest (an env
     that chains plans through their full end state), it first hovers for one step; should
     a leg still fail, it goes on to the next route point that is safe, then hovers: it
@@ -67,8 +67,8 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.sparse.csgraph import shortest_path
 
-from agents.base import BaseAgent
-from baselines.random_sampling import checked_leg, hover_action
+from ipp_gym.agents.base import BaseAgent
+from ipp_gym.baselines.random_sampling import checked_leg, hover_action
 from ipp_gym.geometry import Box, Cylinder, Sphere
 
 __all__ = ["CoveragePlanner", "inflated_polygons"]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from agents.ipp import IPPParams, IPPPlanner
+from ipp_gym.agents.ipp import IPPParams, IPPPlanner
 
 __all__ = ["GreedyNBV"]
 

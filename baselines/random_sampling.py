@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from agents.base import BaseAgent, straight_leg_action
+from ipp_gym.agents.base import BaseAgent, straight_leg_action
 
 __all__ = ["RandomSampling", "checked_leg", "hover_action", "at_rest", "LEG_DEVIATION_TOL_M"]
 
@@ -139,8 +139,9 @@ def checked_leg(context, target: np.ndarray) -> tuple[np.ndarray | None, bool]:
 
     Three checks: the straight segment the env will be asked to fly (the float32 action
     mapped back to metres) passes ``world.points_visible_from``; the env's own plan for
-    those waypoints (``context.plan``) stays within ``LEG_DEVIATION_TOL_M`` of that
-    segment; and the env's contact check (``context.first_contact``) finds nothing.
+    those waypoints (``context.flight(...).plan``) stays within ``LEG_DEVIATION_TOL_M`` of
+    that segment; and the env's contact check finds nothing along the whole plan (the
+    flight with no budget cut: ``remaining_s=inf``).
 
     The plan strays from the segment when the UAV is not at rest at its start (a state
     carrying a previous plan's end snap, which the next minimum-snap plan honours). A short
@@ -156,9 +157,9 @@ def checked_leg(context, target: np.ndarray) -> tuple[np.ndarray | None, bool]:
     end = wps[-1]
     if not context.world.points_visible_from(start, end[None, :])[0]:
         return None, False
-    traj = context.plan(wps)
-    _, pts = traj.sample(_DEV_DT_S)
-    if _segment_deviation(pts, start, end) <= LEG_DEVIATION_TOL_M and context.first_contact(traj) is None:
+    flight = context.flight(wps, remaining_s=float("inf"))  # the whole leg, past the budget too
+    _, pts = flight.plan.sample(_DEV_DT_S)
+    if _segment_deviation(pts, start, end) <= LEG_DEVIATION_TOL_M and not flight.terminated:
         return action, False
     return None, not at_rest(context.state)
 

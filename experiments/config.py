@@ -23,7 +23,7 @@ claims to test::
     quick: {trials: 4, budget_s: 150}     # `ipp-gym run fig6_11 --quick`
 
 Teams: ``n_uavs: [1, 2, 4]`` flies every agent as a team of each size (the multi-UAV env,
-:class:`agents.team.TeamAgent`: one agent per UAV with sequential allocation; a team of one
+:class:`ipp_gym.agents.team.TeamAgent`: one agent per UAV with sequential allocation; a team of one
 is the single-UAV env itself). The results and the claims then name each agent per team
 size, ``<agent>_x<N>`` (``ipp_x4``); with the default ``n_uavs: [1]`` the names stay as they
 are. ``faster: ipp_x4, than: ipp_x1, ratio: 0.5`` claims that A reaches B's final value of
@@ -35,22 +35,23 @@ applies the block and names the result ``<name>_quick`` (its own results folder)
 Validating resolves every scenario (with the overrides and budget merged and re-validated)
 and every agent (its ``type`` and ``params``), so a typo anywhere fails with the field's
 path, e.g. ``agents.1.params.altitude_m: ...`` or ``scenarios.0.overrides: flight.budget_s:
-must be > 0``. Relative paths resolve against the experiment file's folder. Importing this
-module registers the kind with :data:`ipp_gym.config.CONFIG_KINDS`.
+must be > 0``. Relative paths resolve against the experiment file's folder. The kind is declared as
+the entry point ``experiment`` of the group ``ipp_gym.config_kinds`` (pyproject.toml).
 """
 
 from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, ValidationInfo, field_validator, model_validator
+from pydantic import AfterValidator, Field, ValidationInfo, field_validator, model_validator
 
-import agents.config as _agent_config  # registers the "agent" kind
-from agents.config import AgentConfig
-from ipp_gym import config as _config
-from ipp_gym.config import ConfigError, ScenarioConfig, _Model, _raise
+from ipp_gym.agents.config import AgentConfig, load_agent_config
+from ipp_gym import configio
+from ipp_gym.config import ScenarioConfig, load_scenario
+from ipp_gym.configio import ConfigError, StrictModel, raise_errors
+from ipp_gym.metrics import curve_metric_names, lower_is_better
 
 __all__ = [
     "ExperimentConfig",
@@ -63,13 +64,21 @@ __all__ = [
     "list_experiments",
 ]
 
-#: curve columns an experiment may plot or make claims about
-METRICS = ("rse", "trace", "entropy", "targets_found", "precision", "recall", "collisions", "reward")
-#: the direction of "better" per metric
-LOWER_IS_BETTER = {"rse": True, "trace": True, "entropy": True, "targets_found": False, "precision": False,
-                   "recall": False, "collisions": True, "reward": False}
+#: curve columns an experiment may plot or make claims about (built-in registry; a
+#: metric registered later is accepted too, see :func:`_metric_name`)
+METRICS = curve_metric_names()
+#: the direction of "better" per metric (built-in registry)
+LOWER_IS_BETTER = {name: lower_is_better(name) for name in METRICS}
 
-MetricName = Literal["rse", "trace", "entropy", "targets_found", "precision", "recall", "collisions", "reward"]
+
+def _metric_name(value: Any) -> str:
+    names = curve_metric_names()
+    if value not in names:
+        raise ValueError(f"unknown metric {value!r}; registered: {', '.join(names)}")
+    return value
+
+
+MetricName = Annotated[str, AfterValidator(_metric_name)]
 
 
 def _looks_like_path(text: str) -> bool:
@@ -86,7 +95,7 @@ def _resolve_path(text: str, base_dir: Path | None) -> str:
     return text
 
 
-class ScenarioRef(_Model):
+class ScenarioRef(StrictModel):
     """One scenario of an experiment: a name or YAML path, a label, overrides."""
 
     name: str = Field(min_length=1, description="scenario name (configs/scenarios) or YAML path")
@@ -100,7 +109,7 @@ class ScenarioRef(_Model):
         return Path(self.name).stem if _looks_like_path(self.name) else self.name
 
 
-class Claim(_Model):
+class Claim(StrictModel):
     """A thesis claim to test on the results.
 
     ``better: A, than: [B, C]`` — A's metric is better (lower for rse/trace/entropy/collisions,
@@ -145,7 +154,7 @@ class Claim(_Model):
     def _one_kind(self) -> "Claim":
         given = [k for k in ("better", "lower_std", "faster") if getattr(self, k) is not None]
         if len(given) != 1:
-            _raise([((), "a claim needs exactly one of 'better', 'lower_std' or 'faster'"
+            raise_errors([((), "a claim needs exactly one of 'better', 'lower_std' or 'faster'"
                      + (f" (got {', '.join(given)})" if given else ""), None)])
         return self
 
@@ -158,7 +167,7 @@ class Claim(_Model):
         return getattr(self, self.kind)
 
 
-class QuickConfig(_Model):
+class QuickConfig(StrictModel):
     """What ``--quick`` changes."""
 
     trials: int | None = Field(None, ge=1)
@@ -167,7 +176,7 @@ class QuickConfig(_Model):
     n_uavs: tuple[int, ...] | None = None
 
 
-class ExperimentConfig(_Model):
+class ExperimentConfig(StrictModel):
     """Scenario(s) × agents × seeds, the metrics to plot and the claims to test."""
 
     kind: Literal["experiment"] = "experiment"
@@ -224,7 +233,7 @@ class ExperimentConfig(_Model):
                         errors.append((("agents", i, bad[0]), "unknown key (a {config: ...} entry takes name, params, description)", extra[bad[0]]))
                         continue
                     try:
-                        cfg = _agent_config.load_agent_config(_resolve_path(ref, base))
+                        cfg = load_agent_config(_resolve_path(ref, base))
                     except ConfigError as exc:
                         loc = ("agents", i) if isinstance(a, str) else ("agents", i, "config")
                         errors.append((loc, "; ".join(exc.errors), ref))
@@ -239,12 +248,12 @@ class ExperimentConfig(_Model):
                         if not isinstance(extra["params"], dict):
                             errors.append((("agents", i, "params"), "must be a mapping", extra["params"]))
                             continue
-                        merged["params"] = _config._deep_merge(merged["params"], extra["params"])
+                        merged["params"] = configio.deep_merge(merged["params"], extra["params"])
                     out.append(merged)
                 else:
                     out.append(a)
             data["agents"] = out
-        _raise(errors)
+        raise_errors(errors)
         return data
 
     @model_validator(mode="after")
@@ -269,7 +278,7 @@ class ExperimentConfig(_Model):
                 errors.append((("scenarios", i, "label"), f"scenario {lab!r} appears twice: give each its own label", lab))
         for i, ref in enumerate(self.scenarios):
             try:
-                base = _config.load_scenario(ref.name)
+                base = load_scenario(ref.name)
             except ConfigError as exc:
                 errors.append((("scenarios", i, "name"), "; ".join(exc.errors), ref.name))
                 continue
@@ -284,7 +293,7 @@ class ExperimentConfig(_Model):
                     errors.append((("claims", i, field), problem, ref))
             if c.scenario is not None and c.scenario not in labels:
                 errors.append((("claims", i, "scenario"), f"unknown scenario {c.scenario!r} (known: {', '.join(labels)})", c.scenario))
-        _raise(errors)
+        raise_errors(errors)
         return self
 
     def _ref_problem(self, ref: str, agents: list[str] | None = None) -> str | None:
@@ -313,18 +322,18 @@ class ExperimentConfig(_Model):
 
     def scenario_config(self, i: int) -> ScenarioConfig:
         """Scenario ``i`` with the experiment's and its own overrides and the budget merged in."""
-        return self._apply_overrides(i, _config.load_scenario(self.scenarios[i].name))
+        return self._apply_overrides(i, load_scenario(self.scenarios[i].name))
 
     def _apply_overrides(self, i: int, cfg: ScenarioConfig) -> ScenarioConfig:
         ref = self.scenarios[i]
         over: dict[str, Any] = {}
         if self.overrides:
-            over = _config._deep_merge(over, _config._expand_dotted(self.overrides))
+            over = configio.deep_merge(over, configio.expand_dotted(self.overrides))
         if self.budget_s is not None:
-            over = _config._deep_merge(over, {"flight": {"budget_s": self.budget_s}})
+            over = configio.deep_merge(over, {"flight": {"budget_s": self.budget_s}})
         if ref.overrides:  # the most specific wins
-            over = _config._deep_merge(over, _config._expand_dotted(ref.overrides))
-        return _config.with_overrides(cfg, over) if over else cfg
+            over = configio.deep_merge(over, configio.expand_dotted(ref.overrides))
+        return configio.with_overrides(cfg, over) if over else cfg
 
     def trial_seeds(self) -> tuple[int, ...]:
         return self.seeds if self.seeds is not None else tuple(range(self.seed, self.seed + self.trials))
@@ -361,23 +370,11 @@ def _teams(agents, n_uavs) -> list[tuple[str, AgentConfig, int]]:
     return [(f"{a.name}_x{n}", a, int(n)) for n in n_uavs for a in agents]
 
 
-_config.CONFIG_KINDS["experiment"] = ExperimentConfig
-
-
 def list_experiments() -> list[str]:
-    folder = _config.configs_root() / "experiments"
-    return sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
+    """Names of the shipped experiments."""
+    return configio.list_configs("experiment")
 
 
 def load_experiment(name_or_path: str | os.PathLike[str]) -> ExperimentConfig:
     """An experiment by name (``configs/experiments/<name>.yaml``) or path; raises ConfigError."""
-    text = str(name_or_path)
-    if _looks_like_path(text) or isinstance(name_or_path, os.PathLike):
-        path = Path(text)
-    else:
-        path = _config.configs_root() / "experiments" / f"{text}.yaml"
-        if not path.is_file():
-            raise ConfigError([f"unknown experiment {text!r}; available: {', '.join(list_experiments()) or '(none)'}"])
-    cfg = _config.load_config(path, kind="experiment")
-    assert isinstance(cfg, ExperimentConfig)
-    return cfg
+    return configio.load_named("experiment", name_or_path)  # type: ignore[return-value]

@@ -1,8 +1,8 @@
 """The experiment harness: run every (scenario, agent, seed) trial of an experiment.
 
 ``ipp-gym run EXPERIMENT`` calls :func:`run_experiment`. A trial builds the scenario's
-:class:`~ipp_gym.envs.SearchEnv`, the agent (:func:`agents.registry.make_agent`) and flies one
-episode with :func:`agents.rollout.run_episode`; its randomness comes from its seed alone,
+:class:`~ipp_gym.envs.SearchEnv`, the agent (:func:`ipp_gym.agents.registry.make_agent`) and flies one
+episode with :func:`ipp_gym.agents.rollout.run_episode`; its randomness comes from its seed alone,
 so a trial gives the same curve in any process, locally or on Ray.
 
 Layout of a results folder (``<results>/<experiment>/``)::
@@ -60,11 +60,13 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from experiments.config import ExperimentConfig
+from ipp_gym.experiments.config import ExperimentConfig
+from ipp_gym.metrics import map_metric_names
 from ipp_gym.parallel import THREAD_ENV, single_threaded_workers
 
 __all__ = [
     "COLUMNS",
+    "columns",
     "THREAD_ENV",
     "Trial",
     "RunSummary",
@@ -77,8 +79,14 @@ __all__ = [
     "default_workers",
 ]
 
-COLUMNS = ("step", "t_s", "rse", "trace", "entropy", "targets_found", "targets_total", "precision", "recall",
-           "collisions", "plan_s", "reward")
+def columns() -> tuple[str, ...]:
+    """The curve CSV's columns: ``step``, ``t_s``, every map metric registered in
+    :data:`ipp_gym.metrics.METRICS`, ``collisions``, ``plan_s``, ``reward``."""
+    return ("step", "t_s") + map_metric_names() + ("collisions", "plan_s", "reward")
+
+
+#: the columns of the built-in metrics (see :func:`columns`)
+COLUMNS = columns()
 SCHEMA_VERSION = 1
 
 
@@ -156,8 +164,8 @@ def run_trial(payload: dict) -> dict:
     try:
         from threadpoolctl import threadpool_limits
 
-        from agents.registry import make_agent
-        from agents.rollout import run_episode
+        from ipp_gym.agents.registry import make_agent
+        from ipp_gym.agents.rollout import run_episode
         from ipp_gym.config import ScenarioConfig
         from ipp_gym.envs import SearchEnv
 
@@ -170,7 +178,7 @@ def run_trial(payload: dict) -> dict:
             with threadpool_limits(limits=1):
                 res = run_episode(env, agent, seed=int(payload["seed"]))
         else:
-            from agents.team import TeamAgent, run_team_episode
+            from ipp_gym.agents.team import TeamAgent, run_team_episode
             from ipp_gym.envs.multi import MultiSearchEnv
 
             env = MultiSearchEnv(cfg, n_uavs=n_uavs, n_waypoints=payload["n_waypoints"],
@@ -181,7 +189,7 @@ def run_trial(payload: dict) -> dict:
             out.update(n_uavs=n_uavs, min_separation_m=float(res["min_separation_m"]))
         rows = []
         for i, r in enumerate(res["curve"]):
-            rows.append({"step": i, **{k: r.get(k) for k in COLUMNS if k != "step"}})
+            rows.append({"step": i, **{k: r.get(k) for k in columns() if k != "step"}})
         out.update(status="ok", curve=rows, terminated=res["terminated"], truncated=res["truncated"],
                    steps=res["steps"], episode_return=float(res["return"]), plan_s_total=float(res["plan_s_total"]))
     except BaseException as exc:  # noqa: BLE001 - a trial's failure is data, the sweep goes on
@@ -222,9 +230,11 @@ def _cell(v: Any) -> str:
 
 
 def curve_csv(rows: list[dict]) -> bytes:
-    lines = [",".join(COLUMNS)]
+    cols = columns()
+    cols += tuple(k for k in (rows[0] if rows else {}) if k not in cols)  # a worker's plugin metrics
+    lines = [",".join(cols)]
     for r in rows:
-        lines.append(",".join(_cell(r.get(k)) for k in COLUMNS))
+        lines.append(",".join(_cell(r.get(k)) for k in cols))
     return ("\n".join(lines) + "\n").encode()
 
 

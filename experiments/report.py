@@ -1,7 +1,7 @@
 """Reports from a results folder: thesis-style plots, a Markdown table, the claims tested.
 
 ``ipp-gym report RESULTS`` calls :func:`write_report` on one experiment's folder (what
-``ipp-gym run`` wrote; see :mod:`experiments.harness`). Everything comes from the files;
+``ipp-gym run`` wrote; see :mod:`ipp_gym.experiments.harness`). Everything comes from the files;
 nothing from memory of a run.
 
 Curves. A metric is a step function of flight time: it changes when a decision's shots
@@ -40,15 +40,13 @@ from typing import Any
 
 import numpy as np
 
-from experiments.config import LOWER_IS_BETTER, Claim, ExperimentConfig
-from experiments.harness import read_curve
+from ipp_gym.experiments.config import Claim, ExperimentConfig
+from ipp_gym.experiments.harness import read_curve
+from ipp_gym.metrics import METRICS, lower_is_better
 
 __all__ = ["Results", "TrialData", "load_results", "step_values", "claim_lines", "ClaimResult", "write_report",
            "summary_table"]
 
-METRIC_LABELS = {"rse": "RSE", "trace": "Trace of covariance", "entropy": "Entropy (nats)",
-                 "targets_found": "Targets found", "precision": "Precision", "recall": "Recall",
-                 "collisions": "Collisions", "reward": "Reward"}
 GRID_POINTS = 601
 
 
@@ -197,7 +195,7 @@ class ClaimResult:
         at = ("at the end" if c.at == "final" else "time-averaged over the flight" if c.at == "auc"
               else f"at t = {float(c.at):g} s")
         if c.kind == "better":
-            lower = (c.direction or ("lower" if LOWER_IS_BETTER[self.metric] else "higher")) == "lower"
+            lower = (c.direction or ("lower" if lower_is_better(self.metric) else "higher")) == "lower"
             what = f"{sa} has {'lower' if lower else 'higher'} {self.metric} than {sb} {at}{where}"
         elif c.kind == "faster":
             what = (f"{sa} reaches {sb}'s final {self.metric} in less than {c.ratio:g} of {sb}'s flight time"
@@ -236,7 +234,7 @@ def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str,
     from scipy import stats
 
     if claim.kind == "better":
-        lower = (claim.direction or ("lower" if LOWER_IS_BETTER[metric] else "higher")) == "lower"
+        lower = (claim.direction or ("lower" if lower_is_better(metric) else "higher")) == "lower"
         test = "one-sided Mann–Whitney U"
         if len(a) < 1 or len(b) < 1:
             return test, None, None, "no trials"
@@ -325,7 +323,7 @@ def claim_lines(res: Results) -> list[ClaimResult]:
         metric = res.experiment.metric_for(claim)
         for ga, gb in _resolve_groups(res, claim):
             if claim.kind == "faster":
-                lower = (claim.direction or ("lower" if LOWER_IS_BETTER[metric] else "higher")) == "lower"
+                lower = (claim.direction or ("lower" if lower_is_better(metric) else "higher")) == "lower"
                 ratios = np.array(list(reach_ratios(res.trials.get(ga, []), res.trials.get(gb, []), metric,
                                                     lower).values()))
                 test, stat, p, detail = _test_faster(claim, ratios)
@@ -462,7 +460,7 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
                             step="post", lw=0)
         ax.set_xlabel("Flight time (s)")
         if pi == 0:
-            ax.set_ylabel(METRIC_LABELS.get(metric, metric))
+            ax.set_ylabel(METRICS.get(metric).label if metric in METRICS else metric)
         title = exp.name + (f" — thesis {exp.thesis}" if exp.thesis else "")
         ax.set_title(title if panel is None else f"{title}: {panel}", fontsize=10)
         ax.set_xlim(0, end)
@@ -524,7 +522,7 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     Returns a dict with ``markdown`` (the report text), ``table``, ``claims`` (lines),
     ``plots`` (paths), ``report`` (the Markdown file), ``partial`` and the counts.
     """
-    from experiments.harness import atomic_write
+    from ipp_gym.experiments.harness import atomic_write
 
     res = load_results(folder)
     exp = res.experiment

@@ -47,7 +47,7 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   efficiency first (where sessions share the cores, 2 workers get no more CPU than 1):
   read it on a quiet machine.
 * ``train_steps_per_s_1w``, ``train_steps_per_s_2w`` — env steps per second of training
-  (``agents.rl_train``: PPO with the belief CNN on ``ipp_gym/Search-v0``, one-waypoint
+  (``ipp_gym.agents.rl_train``: PPO with the belief CNN on ``ipp_gym/Search-v0``, one-waypoint
   actions, 128 steps and one update, starting from the shipped policy so that episodes are
   whole flights) with 1 and 2 ``SubprocVecEnv`` worker processes (one BLAS/torch thread
   each; start-up excluded); ``train_parallel_speedup_2w`` their ratio;
@@ -96,7 +96,7 @@ def _thesis_gp():
     from ipp_gym.sensors import GaussianNoise
 
     grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)
-    return grid, GaussianProcessMap(grid, GaussianNoise(1.0, 0.05), prior_mean=0.1)
+    return grid, GaussianProcessMap(grid, GaussianNoise(a=1.0, b=0.05), prior_mean=0.1)
 
 
 def _block(grid, rng, m: int) -> np.ndarray:
@@ -222,7 +222,7 @@ def bench_env() -> dict:
 def bench_planner() -> dict:
     """Wall time of one replan of the default IPP planner against the flight time of the
     plan it returns, over the decisions of one episode on the thesis scenario."""
-    from agents.registry import make_agent
+    from ipp_gym.agents.registry import make_agent
     from ipp_gym.envs import SearchEnv
 
     env = SearchEnv("people_one_side")
@@ -319,8 +319,8 @@ def bench_harness() -> dict:
     """The same 8 short trials through the harness with 1 and with 2 worker processes."""
     import tempfile
 
-    from experiments.config import ExperimentConfig
-    from experiments.harness import run_experiment
+    from ipp_gym.experiments.config import ExperimentConfig
+    from ipp_gym.experiments.harness import run_experiment
 
     exp = ExperimentConfig.model_validate({"name": "speed_harness", "scenarios": ["people_one_side"],
                                            "agents": ["ipp"], "trials": 8, "budget_s": 40})
@@ -345,10 +345,10 @@ def bench_harness() -> dict:
 
 @benchmark("train")
 def bench_train() -> dict:
-    """Training env steps per second of a short PPO run (``agents.rl_train``) with 1 and 2
+    """Training env steps per second of a short PPO run (``ipp_gym.agents.rl_train``) with 1 and 2
     worker processes, side by side; empty without the rl extra."""
     try:
-        from agents.rl_train import measure_train_steps_per_s
+        from ipp_gym.agents.rl_train import measure_train_steps_per_s
     except ImportError:
         return {}
     one = measure_train_steps_per_s(1, steps=128)

@@ -8,8 +8,6 @@ from pathlib import Path
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    import agents.config  # noqa: F401  (registers the "agent" config kind)
-    import experiments.config  # noqa: F401  (registers the "experiment" config kind)
     from ipp_gym.config import validate_file
 
     status = 0
@@ -26,7 +24,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from experiments.demo import main as demo_main
+    from ipp_gym.experiments.demo import main as demo_main
 
     return demo_main(scenario=args.scenario, out=args.out, seed=args.seed)
 
@@ -37,8 +35,8 @@ MAIN_JOB = ("fig6_11", True)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from experiments.config import load_experiment
-    from experiments.harness import run_experiment
+    from ipp_gym.experiments.config import load_experiment
+    from ipp_gym.experiments.harness import run_experiment
     from ipp_gym.config import ConfigError
 
     if args.workers is not None and args.workers < 1:
@@ -73,7 +71,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print("interrupted: the finished trials are written; run the same command again to resume", file=sys.stderr)
     print(f"results: {summary.folder}")
     if not args.no_report:
-        from experiments.report import write_report
+        from ipp_gym.experiments.report import write_report
 
         rep = write_report(summary.folder)
         print(f"plot:    {', '.join(str(p) for p in rep['plots'] if p.suffix == '.png')}")
@@ -98,7 +96,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_report(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from experiments.report import write_report
+    from ipp_gym.experiments.report import write_report
 
     folder = Path(args.results)
     if not folder.is_dir() and (Path("results") / args.results).is_dir():
@@ -118,7 +116,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from ipp_gym.config import ConfigError
 
     try:
-        from agents.rl_train import train
+        from ipp_gym.agents.training import train
     except ImportError as exc:
         print(f"ipp-gym train: {exc}", file=sys.stderr)
         return 2
@@ -139,7 +137,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("validate", help="check config files; exit 2 if any is invalid")
-    p.add_argument("paths", nargs="+", help="YAML config files (scenario, agent, experiment)")
+    p.add_argument("paths", nargs="+", help="YAML config files (scenario, agent, experiment), or names of shipped ones")
     p.set_defaults(func=_cmd_validate)
 
     p = sub.add_parser("demo", help="a short scripted flight that writes a belief-map PNG")

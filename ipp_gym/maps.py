@@ -46,10 +46,12 @@ import numpy as np
 from scipy.linalg import blas, lapack
 
 from ipp_gym.grid import Grid
+from ipp_gym.registry import Registry
 from ipp_gym.sensors import GaussianNoise, InverseSensorModel, Measurement, Shot
 
 __all__ = [
     "BeliefMap",
+    "MAP_TYPES",
     "GaussianProcessMap",
     "OccupancyGridMap",
     "matern32",
@@ -60,9 +62,19 @@ __all__ = [
 
 @runtime_checkable
 class BeliefMap(Protocol):
-    """What the rest of the code may call on a map."""
+    """Everything the env, the metrics, the objectives and the planners call on a map.
+
+    A new map type implements these and registers its class in :data:`MAP_TYPES` (with a
+    ``from_config(map_config, grid, obstacle_mask)`` classmethod that builds its prior);
+    nothing else in the library names map classes. A map never sees the sensor: each
+    :class:`~ipp_gym.sensors.Shot` and :class:`~ipp_gym.sensors.Measurement` carries the
+    models fusing it needs.
+    """
 
     grid: Grid
+    #: what ``uncertainty`` is: "variance" (a covariance's diagonal) or "entropy" (nats);
+    #: objectives that reduce one of them need a map of that kind
+    uncertainty_kind: str
 
     @property
     def mean(self) -> np.ndarray: ...  # (n,) estimate of target occupancy
@@ -70,15 +82,28 @@ class BeliefMap(Protocol):
     @property
     def uncertainty(self) -> np.ndarray: ...  # (n,) variance (GP) or entropy (OG)
 
-    def total_uncertainty(self) -> float: ...
+    @property
+    def uncertainty_scale(self) -> float: ...  # what the observation divides uncertainty by (its prior maximum)
+
+    def total_uncertainty(self) -> float: ...  # Σ uncertainty: what variance/entropy objectives reduce
+
+    def trace(self) -> float: ...  # covariance trace (the OG's independent cells: Σ p(1 − p))
+
+    def mean_image(self) -> np.ndarray: ...  # (ny, nx) mean, row 0 at y_min
+
+    def uncertainty_image(self) -> np.ndarray: ...  # (ny, nx) uncertainty
 
     def update(self, measurement: Measurement) -> None: ...
 
     def predicted(self, shots: Sequence[Shot]) -> "BeliefMap": ...
 
-    def gain(self, shots: Sequence[Shot]) -> float: ...
+    def gain(self, shots: Sequence[Shot]) -> float: ...  # total_uncertainty drop of the predicted update
 
     def copy(self) -> "BeliefMap": ...
+
+
+#: map types by the name a scenario's ``map.type`` gives
+MAP_TYPES: Registry[type] = Registry("map type")
 
 
 def matern32(d: np.ndarray, length: float, signal_var: float) -> np.ndarray:
@@ -94,14 +119,33 @@ def entropy(p: np.ndarray) -> np.ndarray:
     return -(p * np.log(p) + q * np.log(q))
 
 
-def merge_shots(shots: Iterable[Shot], noise: GaussianNoise) -> tuple[np.ndarray, np.ndarray]:
-    """Unique cells of ``shots`` and the merged noise variance of each: 1/Σ(1/σ²(h_i))."""
+def _noise_of(look, default: GaussianNoise | None) -> GaussianNoise:
+    """The noise model a shot or measurement carries, else the map's default."""
+    noise = look.noise if look.noise is not None else default
+    if noise is None:
+        raise ValueError("this look carries no noise model and the map has no default: make shots with "
+                         "Sensor.shot (measurements with Sensor.measure), or build the map with noise=...")
+    return noise
+
+
+def _classifier_of(look, default: InverseSensorModel | None) -> InverseSensorModel:
+    """The inverse model a shot or measurement carries, else the map's default."""
+    model = look.classifier if look.classifier is not None else default
+    if model is None:
+        raise ValueError("this look carries no classifier model and the map has no default: make shots with "
+                         "Sensor.shot (measurements with Sensor.measure), or build the map with model=...")
+    return model
+
+
+def merge_shots(shots: Iterable[Shot], noise: GaussianNoise | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Unique cells of ``shots`` and the merged noise variance of each: 1/Σ(1/σ²(h_i)), with
+    each shot's own noise model (``noise``: the default for shots that carry none)."""
     cells = []
     info = []
     for s in shots:
         if len(s.cells):
             cells.append(np.asarray(s.cells, dtype=np.intp))
-            info.append(np.full(len(s.cells), 1.0 / noise.variance(s.height)))
+            info.append(np.full(len(s.cells), 1.0 / _noise_of(s, noise).variance(s.height)))
     if not cells:
         return np.empty(0, dtype=np.intp), np.empty(0)
     c = np.concatenate(cells)
@@ -140,7 +184,8 @@ class GaussianProcessMap:
 
     Args:
         grid: the field.
-        noise: the measurement variance model σ²(h).
+        noise: the default noise model σ²(h), for looks that carry none (a hand-made
+            ``Shot(cells, height)``); a sensor's shots and measurements carry their own.
         prior_mean: constant prior mean (0.1 in the thesis).
         log_length_cells: log of the Matérn length scale in cell units.
         log_sigma: log of the signal standard deviation.
@@ -149,10 +194,12 @@ class GaussianProcessMap:
         obstacle_noise_var: variance of the pseudo-reading that pins it.
     """
 
+    uncertainty_kind = "variance"
+
     def __init__(
         self,
         grid: Grid,
-        noise: GaussianNoise,
+        noise: GaussianNoise | None = None,
         prior_mean: float = 0.1,
         log_length_cells: float = 1.3,
         log_sigma: float = 0.3,
@@ -197,6 +244,19 @@ class GaussianProcessMap:
     def total_uncertainty(self) -> float:
         return self.trace()
 
+    @property
+    def uncertainty_scale(self) -> float:
+        """The prior signal variance (the largest a cell's variance can be)."""
+        return self.signal_var
+
+    @classmethod
+    def from_config(cls, cfg, grid: Grid, obstacle_mask: np.ndarray | None) -> "GaussianProcessMap":
+        """The prior of a scenario's ``map`` section (``type: gp``, parameters in ``map.gp``);
+        the readings' noise comes with each measurement."""
+        return cls(grid, prior_mean=cfg.prior_mean, log_length_cells=cfg.gp.log_length_cells,
+                   log_sigma=cfg.gp.log_sigma, obstacle_mask=obstacle_mask, obstacle_prior=cfg.obstacle_prior,
+                   obstacle_noise_var=cfg.gp.obstacle_noise_var)
+
     def mean_image(self) -> np.ndarray:
         return self.grid.to_image(self._mean)
 
@@ -204,7 +264,7 @@ class GaussianProcessMap:
         return self.grid.to_image(self.variance)
 
     def copy(self) -> "GaussianProcessMap":
-        out = object.__new__(GaussianProcessMap)
+        out = object.__new__(type(self))
         out.__dict__.update(self.__dict__)
         out._mean = self._mean.copy()
         out._cov = self._cov.copy(order="F")
@@ -265,7 +325,7 @@ class GaussianProcessMap:
     def update(self, measurement: Measurement) -> None:
         """Fuse one look (4.2, 4.3) with the noise σ²(h) of its height."""
         idx = np.asarray(measurement.cells, dtype=np.intp)
-        r = np.full(idx.size, self.noise.variance(measurement.height))
+        r = np.full(idx.size, _noise_of(measurement, self.noise).variance(measurement.height))
         self._kalman(idx, measurement.values, r)
 
     def update_many(self, measurements: Sequence[Measurement]) -> None:
@@ -322,17 +382,20 @@ class OccupancyGridMap:
 
     Args:
         grid: the field.
-        model: the inverse sensor model.
+        model: the default inverse model, for looks that carry none (a sensor's shots and
+            measurements carry their own).
         prior: prior occupancy probability (0.1 in the thesis).
         obstacle_mask: optional bool (n,): cells under buildings.
         obstacle_prior: their probability (0.02, as the released code).
         clamp: log-odds are kept within ±clamp.
     """
 
+    uncertainty_kind = "entropy"
+
     def __init__(
         self,
         grid: Grid,
-        model: InverseSensorModel,
+        model: InverseSensorModel | None = None,
         prior: float = 0.1,
         obstacle_mask: np.ndarray | None = None,
         obstacle_prior: float = 0.02,
@@ -365,6 +428,23 @@ class OccupancyGridMap:
     def total_uncertainty(self) -> float:
         return float(self.uncertainty.sum())
 
+    def trace(self) -> float:
+        """Σ p(1 − p): the covariance trace of independent Bernoulli cells."""
+        pm = np.clip(self.mean, 0.0, 1.0)
+        return float(np.sum(pm * (1.0 - pm)))
+
+    @property
+    def uncertainty_scale(self) -> float:
+        """ln 2, a Bernoulli cell's largest entropy in nats."""
+        return float(np.log(2.0))
+
+    @classmethod
+    def from_config(cls, cfg, grid: Grid, obstacle_mask: np.ndarray | None) -> "OccupancyGridMap":
+        """The prior of a scenario's ``map`` section (``type: og``, parameters in ``map.og``);
+        the inverse model comes with each measurement."""
+        return cls(grid, prior=cfg.prior_mean, obstacle_mask=obstacle_mask,
+                   obstacle_prior=cfg.obstacle_prior, clamp=cfg.og.clamp_logodds)
+
     def mean_image(self) -> np.ndarray:
         return self.grid.to_image(self.mean)
 
@@ -372,30 +452,32 @@ class OccupancyGridMap:
         return self.grid.to_image(self.uncertainty)
 
     def copy(self) -> "OccupancyGridMap":
-        out = object.__new__(OccupancyGridMap)
+        out = object.__new__(type(self))
         out.__dict__.update(self.__dict__)
         out._logodds = self._logodds.copy()
         return out
 
-    def _delta(self, detections: np.ndarray, height: float) -> np.ndarray:
-        p1 = float(self.model.p_target_given_detection(height))
-        p0 = float(self.model.p_target_given_miss(height))
+    @staticmethod
+    def _delta(model: InverseSensorModel, detections: np.ndarray, height: float) -> np.ndarray:
+        p1 = float(model.p_target_given_detection(height))
+        p0 = float(model.p_target_given_miss(height))
         return np.where(detections, _logit(p1), _logit(p0))
 
-    def _apply(self, logodds: np.ndarray, cells: np.ndarray, detections: np.ndarray, height: float) -> None:
-        np.add.at(logodds, cells, self._delta(detections, height))
+    def _apply(self, logodds: np.ndarray, look, detections: np.ndarray) -> None:
+        cells = np.asarray(look.cells, dtype=np.intp)
+        np.add.at(logodds, cells, self._delta(_classifier_of(look, self.model), detections, look.height))
         logodds[cells] = np.clip(logodds[cells], -self.clamp, self.clamp)
 
     def update(self, measurement: Measurement) -> None:
-        """Fuse one look: l ← clamp(l + logit P(t | z, h)) (4.4, prior term as the code)."""
-        cells = np.asarray(measurement.cells, dtype=np.intp)
-        self._apply(self._logodds, cells, np.asarray(measurement.values) > 0.5, measurement.height)
+        """Fuse one look: l ← clamp(l + logit P(t | z, h)) (4.4, prior term as the code),
+        with the inverse model the measurement carries."""
+        self._apply(self._logodds, measurement, np.asarray(measurement.values) > 0.5)
 
     def _predict_into(self, logodds: np.ndarray, shots: Sequence[Shot]) -> None:
         for s in shots:
             cells = np.asarray(s.cells, dtype=np.intp)
             if cells.size:
-                self._apply(logodds, cells, logodds[cells] > 0.0, s.height)
+                self._apply(logodds, s, logodds[cells] > 0.0)
 
     def predicted(self, shots: Sequence[Shot]) -> "OccupancyGridMap":
         """A copy after each shot's most probable readings, in order (5.4)."""
@@ -414,6 +496,10 @@ class OccupancyGridMap:
         self._predict_into(work, shots)
         after = entropy(_sigmoid(work[cells])).sum()
         return float(before - after)
+
+
+MAP_TYPES.register("gp", GaussianProcessMap)
+MAP_TYPES.register("og", OccupancyGridMap)
 
 
 def _logit(p):

@@ -1,15 +1,26 @@
-"""Map quality against the ground truth (thesis 6.4).
+"""Map quality against the ground truth (thesis 6.4), and the registry of metrics.
 
-All functions are pure: they take arrays and return numbers.
+The functions :func:`rse`, :func:`targets_found` and :func:`precision_recall` are pure: they
+take arrays and return numbers. :data:`METRICS` names every quantity a curve records, in
+column order: the map metrics (computed from a belief by :func:`map_metrics`) and the
+episode quantities the rollout counts itself (``collisions``, ``reward``). The env's info,
+the rollout's rows, the harness's CSV columns, the experiment schema's metric names, the
+report's labels and the direction of "better" in claims all come from here. Adding a map
+metric is one function and one :func:`register_metric` call.
 """
 
 from __future__ import annotations
 
-from typing import Sequence
+from dataclasses import dataclass
+from typing import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["rse", "targets_found", "precision_recall", "map_metrics"]
+from ipp_gym.maps import entropy
+from ipp_gym.registry import Registry
+
+__all__ = ["rse", "targets_found", "precision_recall", "map_metrics", "Metric", "MapView", "METRICS",
+           "register_metric", "map_metric_names", "curve_metric_names", "lower_is_better"]
 
 
 def rse(mean: np.ndarray, truth: np.ndarray) -> float:
@@ -43,29 +54,79 @@ def precision_recall(mean: np.ndarray, truth: np.ndarray, threshold: float = 0.5
     return precision, recall
 
 
-def map_metrics(belief, truth: np.ndarray, target_cells: Sequence[np.ndarray], threshold: float = 0.5) -> dict:
-    """Every metric of a belief map, by name.
+@dataclass(frozen=True)
+class MapView:
+    """What a map metric reads: the belief, its mean (computed once), the truth, the
+    targets' cells and the found threshold."""
 
-    Keys: ``rse``, ``trace`` (the covariance trace: the GP's, or for the occupancy grid, whose
-    cells are independent Bernoulli variables, Σ p(1 − p)), ``entropy`` (Σ cell entropy in
-    nats: exact for the OG; for the GP, that of its mean read as occupancy probabilities),
-    ``targets_found``, ``targets_total``, ``precision``, ``recall``.
+    belief: object
+    mean: np.ndarray
+    truth: np.ndarray
+    target_cells: Sequence[np.ndarray]
+    threshold: float
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One recorded quantity.
+
+    Attributes:
+        name: its key in info dicts, curve rows and CSV columns.
+        fn: ``fn(view: MapView) -> number`` for a map metric; None for an episode quantity
+            the rollout counts (``collisions``, ``reward``).
+        label: axis and table label.
+        lower_is_better: the direction of "better" in claims; None for a count that is not
+            a score (``targets_total``), which experiments cannot plot or claim about.
     """
-    from ipp_gym.maps import GaussianProcessMap, entropy
 
-    mean = belief.mean
-    p, r = precision_recall(mean, truth, threshold)
-    if isinstance(belief, GaussianProcessMap):
-        trace = belief.trace()
-    else:
-        pm = np.clip(mean, 0.0, 1.0)
-        trace = float(np.sum(pm * (1.0 - pm)))
-    return {
-        "rse": rse(mean, truth),
-        "trace": trace,
-        "entropy": float(entropy(np.clip(mean, 0.0, 1.0)).sum()),
-        "targets_found": targets_found(mean, target_cells, threshold),
-        "targets_total": len(target_cells),
-        "precision": p,
-        "recall": r,
-    }
+    name: str
+    fn: Callable[[MapView], float] | None
+    label: str
+    lower_is_better: bool | None
+
+
+#: every recorded quantity, in column order
+METRICS: Registry[Metric] = Registry("metric")
+
+
+def register_metric(name: str, fn: Callable[[MapView], float] | None, label: str,
+                    lower_is_better: bool | None) -> Metric:
+    """Add a metric (``fn`` None: an episode quantity, recorded by the rollout)."""
+    return METRICS.register(name, Metric(name, fn, label, lower_is_better))
+
+
+register_metric("rse", lambda v: rse(v.mean, v.truth), "RSE", True)
+register_metric("trace", lambda v: v.belief.trace(), "Trace of covariance", True)
+register_metric("entropy", lambda v: float(entropy(np.clip(v.mean, 0.0, 1.0)).sum()), "Entropy (nats)", True)
+register_metric("targets_found", lambda v: targets_found(v.mean, v.target_cells, v.threshold), "Targets found", False)
+register_metric("targets_total", lambda v: len(v.target_cells), "Targets", None)
+register_metric("precision", lambda v: precision_recall(v.mean, v.truth, v.threshold)[0], "Precision", False)
+register_metric("recall", lambda v: precision_recall(v.mean, v.truth, v.threshold)[1], "Recall", False)
+register_metric("collisions", None, "Collisions", True)
+register_metric("reward", None, "Reward", False)
+
+
+def map_metric_names() -> tuple[str, ...]:
+    """The metrics :func:`map_metrics` computes, in order."""
+    return tuple(n for n, m in METRICS.items() if m.fn is not None)
+
+
+def curve_metric_names() -> tuple[str, ...]:
+    """The metrics an experiment may plot or make claims about."""
+    return tuple(n for n, m in METRICS.items() if m.lower_is_better is not None)
+
+
+def lower_is_better(name: str) -> bool:
+    return bool(METRICS.get(name).lower_is_better)
+
+
+def map_metrics(belief, truth: np.ndarray, target_cells: Sequence[np.ndarray], threshold: float = 0.5) -> dict:
+    """Every map metric of a belief, by name (the map metrics of :data:`METRICS`).
+
+    Built in: ``rse``; ``trace`` (the belief's ``trace()``: the GP's covariance trace, or for
+    the occupancy grid, whose cells are independent Bernoulli variables, Σ p(1 − p));
+    ``entropy`` (Σ cell entropy in nats of the mean read as occupancy probabilities: exact
+    for the OG); ``targets_found``, ``targets_total``, ``precision``, ``recall``.
+    """
+    view = MapView(belief, belief.mean, truth, target_cells, threshold)
+    return {name: m.fn(view) for name, m in METRICS.items() if m.fn is not None}

@@ -9,7 +9,7 @@ flight time t is
 with k1 = ``info_weight`` and k2 = ``penalty_weight``. Every function here is pure: it
 reads a belief map and a plan's shots and clearances, and changes nothing.
 
-Information terms
+Information terms (:data:`OBJECTIVES`; adding one is one :func:`register_objective` call)
     ``variance``     tr(P) − tr(P⁺) of the predicted shots on a GP map (5.2), by the
                      trace-only gain of :meth:`GaussianProcessMap.gain`.
     ``entropy``      H(M) − H(M⁺) of the predicted shots on an occupancy grid (5.3).
@@ -31,15 +31,19 @@ UAV radius; a plan's penalty is that of its worst sample:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Any, Callable, Literal, Sequence
 
 import numpy as np
+from pydantic import Field, field_validator
 from scipy.special import ndtr
 
-from ipp_gym.maps import GaussianProcessMap, OccupancyGridMap
+from ipp_gym.configio import StrictModel
+from ipp_gym.flight import MIN_CHARGED_TIME_S
+from ipp_gym.registry import Registry
 from ipp_gym.sensors import Shot
 
-__all__ = ["Objective", "collision_penalty", "acquisition_values", "height_weight"]
+__all__ = ["Objective", "HeightWeight", "InformationTerm", "OBJECTIVES", "register_objective", "collision_penalty",
+           "acquisition_values", "height_weight"]
 
 _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 
@@ -86,53 +90,93 @@ def acquisition_values(mean: np.ndarray, var: np.ndarray, kind: str, *, kappa: f
 
 
 @dataclass(frozen=True)
-class Objective:
-    """The combined objective 5.1 and its terms.
+class InformationTerm:
+    """An information term O of 5.1, registered in :data:`OBJECTIVES` under ``name``.
 
     Attributes:
-        kind: ``variance`` | ``entropy`` | ``acquisition``.
-        acquisition: ``ucb`` | ``ei`` | ``pi`` (for ``kind="acquisition"``).
+        predict: ``predict(objective, belief, shots) -> float``: the information of the
+            predicted ``shots`` (no readings) on ``belief`` (the shots are non-empty).
+        needs: the map's :attr:`~ipp_gym.maps.BeliefMap.uncertainty_kind` the term needs
+            (``"variance"``, ``"entropy"``), or None for any map.
+        realised: whether the env measures it as the drop of the belief's
+            ``total_uncertainty()`` over the fused readings (exact for variance reduction:
+            a GP's covariance update ignores the readings) instead of the prediction.
+    """
+
+    name: str
+    predict: Callable[["Objective", Any, Sequence[Shot]], float]
+    needs: str | None = None
+    realised: bool = False
+
+
+#: information terms by the name a scenario's ``objective.type`` gives
+OBJECTIVES: Registry[InformationTerm] = Registry("objective")
+
+
+def register_objective(name: str, predict: Callable, needs: str | None = None,
+                       realised: bool = False) -> InformationTerm:
+    """Add an information term (see :class:`InformationTerm`); adding one is this call."""
+    return OBJECTIVES.register(name, InformationTerm(name, predict, needs, realised))
+
+
+class HeightWeight(StrictModel):
+    """Gaussian weighting of the acquisition view in height (thesis 5.8)."""
+
+    center_m: float = 18.0
+    width_m: float = Field(7.0, gt=0)
+
+
+class Objective(StrictModel):
+    """The combined objective 5.1 and its terms; the same model is a scenario's
+    ``objective`` section (one name per parameter from YAML to runtime).
+
+    Attributes:
+        type: the information term, a name in :data:`OBJECTIVES` (``variance``,
+            ``entropy``, ``acquisition`` built in).
+        acquisition: ``ucb`` | ``ei`` | ``pi`` (for ``type: acquisition``).
         kappa: UCB exploration weight.
         xi: EI/PI margin; None = the released code's defaults (−0.1 for PI, 0 for EI).
         sigma2_cutoff: variance below which a cell's acquisition is zero.
-        height_center_m, height_width_m: the 5.8 weighting; None switches it off.
+        height_weight: the 5.8 weighting (``center_m``, ``width_m``); None switches it off.
         penalty: ``hard`` (3.7) | ``logistic`` (3.8).
         info_weight, penalty_weight: k1 and k2 of 5.1.
         per_second: divide by the flight time (5.1).
     """
 
-    kind: str = "variance"
-    acquisition: str = "ucb"
-    kappa: float = 1.0
-    xi: float | None = None
-    sigma2_cutoff: float = 0.02
-    height_center_m: float | None = 18.0
-    height_width_m: float | None = 7.0
-    penalty: str = "hard"
-    info_weight: float = 1.0
-    penalty_weight: float = 1.0e4
-    per_second: bool = True
+    type: str = Field("variance", description="the information term: a registered objective (ipp_gym.objectives."
+                                              "OBJECTIVES): variance, entropy, acquisition")
+    acquisition: Literal["ucb", "ei", "pi"] = "ucb"
+    kappa: float = Field(1.0, ge=0, description="UCB exploration weight")
+    xi: float | None = Field(
+        None, description="EI/PI margin; null = the method's default (-0.1 for pi, 0 for ei)"
+    )
+    sigma2_cutoff: float = Field(0.02, ge=0, description="acquisition is 0 where variance < this")
+    height_weight: HeightWeight | None = HeightWeight()
+    penalty: Literal["hard", "logistic"] = Field("hard", description="collision penalty 3.7 / 3.8")
+    info_weight: float = Field(1.0, ge=0, description="k1 of 5.1: weight of the information term")
+    penalty_weight: float = Field(
+        1.0e4, ge=0,
+        description="k2 of 5.1: weight of the collision penalty (<= 0); larger than any "
+                    "plan's information on the thesis grid (the GP prior trace is ~2900), so "
+                    "that no amount of information pays for a collision")
+    per_second: bool = Field(True, description="divide by the plan's flight time, as 5.1 does")
 
-    def __post_init__(self) -> None:
-        if self.kind not in ("variance", "entropy", "acquisition"):
-            raise ValueError(f"Objective.kind must be variance, entropy or acquisition, got {self.kind!r}")
-        if self.acquisition not in ("ucb", "ei", "pi"):
-            raise ValueError(f"Objective.acquisition must be ucb, ei or pi, got {self.acquisition!r}")
-        if self.penalty not in ("hard", "logistic"):
-            raise ValueError(f"Objective.penalty must be hard or logistic, got {self.penalty!r}")
+    @field_validator("type")
+    @classmethod
+    def _registered(cls, v: str) -> str:
+        if v not in OBJECTIVES:
+            raise ValueError(f"unknown objective {v!r}; registered: {', '.join(OBJECTIVES.names())}")
+        return v
 
     @classmethod
     def from_config(cls, cfg) -> "Objective":
-        """From a :class:`ipp_gym.config.ObjectiveConfig`."""
-        hw = cfg.height_weight
-        return cls(
-            kind=cfg.type, acquisition=cfg.acquisition, kappa=cfg.kappa, xi=cfg.xi,
-            sigma2_cutoff=cfg.sigma2_cutoff,
-            height_center_m=None if hw is None else hw.center_m,
-            height_width_m=None if hw is None else hw.width_m,
-            penalty=cfg.penalty, info_weight=cfg.info_weight, penalty_weight=cfg.penalty_weight,
-            per_second=cfg.per_second,
-        )
+        """The objective of a scenario's ``objective`` section (which is one already)."""
+        return cfg if isinstance(cfg, cls) else cls.model_validate(cfg)
+
+    @property
+    def term(self) -> InformationTerm:
+        """The registered information term."""
+        return OBJECTIVES.get(self.type)
 
     @property
     def xi_value(self) -> float:
@@ -146,22 +190,18 @@ class Objective:
         shots = [s for s in shots if len(s.cells)]
         if not shots:
             return 0.0
-        if self.kind == "variance":
-            if not isinstance(belief, GaussianProcessMap):
-                raise TypeError("the variance objective needs a GP map; use 'entropy' with an occupancy grid")
-            return belief.gain(shots)
-        if self.kind == "entropy":
-            if not isinstance(belief, OccupancyGridMap):
-                raise TypeError("the entropy objective needs an occupancy grid; use 'variance' with a GP map")
-            return belief.gain(shots)
-        return self.acquisition_view(belief, shots)
+        term = self.term
+        if term.needs is not None and getattr(belief, "uncertainty_kind", None) != term.needs:
+            raise TypeError(f"the {self.type} objective needs a map whose uncertainty is {term.needs} "
+                            f"(got {type(belief).__name__}, {getattr(belief, 'uncertainty_kind', None)})")
+        return float(term.predict(self, belief, shots))
 
     def acquisition_view(self, belief, shots: Sequence[Shot]) -> float:
         """Σ over shots of AV_s · w(h_s), each shot's variance after the plan's earlier shots."""
-        if isinstance(belief, GaussianProcessMap):
+        if hasattr(belief, "sequential_variances"):
             variances = belief.sequential_variances(shots)
         else:
-            # an occupancy grid's cells are Bernoulli: variance p(1 − p) after earlier shots
+            # independent Bernoulli cells (an occupancy grid): variance p(1 − p) after earlier shots
             work = belief.copy()
             variances = []
             for s in shots:
@@ -174,11 +214,13 @@ class Objective:
         for s, var in zip(shots, variances):
             acq = acquisition_values(mean[s.cells], var, self.acquisition, kappa=self.kappa,
                                      xi=self.xi_value, best=best, cutoff=self.sigma2_cutoff)
-            w = 1.0 if self.height_center_m is None else height_weight(s.height, self.height_center_m, self.height_width_m)
+            hw = self.height_weight
+            w = 1.0 if hw is None else height_weight(s.height, hw.center_m, hw.width_m)
             total += float(acq.sum()) * w
         return total
 
     def collision(self, clearance: np.ndarray, radius: float) -> float:
+        """The collision penalty (3.7 or 3.8) of the clearance samples (their worst)."""
         return collision_penalty(clearance, radius, self.penalty)
 
     def combine(self, information: float, collision: float, flight_time_s: float) -> float:
@@ -189,13 +231,40 @@ class Objective:
         return float(value)
 
     def score(self, belief, shots: Sequence[Shot], clearance: np.ndarray, radius: float,
-              flight_time_s: float) -> dict:
-        """Every term by name, and their combination under ``total``."""
-        info = self.information(belief, shots)
+              flight_time_s: float, *, information: float | None = None, contact: str | None = None,
+              charged_time_s: float | None = None) -> dict:
+        """Every term of a flight by name, and the reward 5.1 under ``total``.
+
+        The one place the reward is made (SearchEnv, MultiSearchEnv, the IPP planner):
+
+        * ``information``: the shots' information on ``belief`` (predicted), or the given
+          ``information`` (the env's realised gain; ``belief`` is then not read);
+        * ``collision``: the penalty of the ``clearance`` samples, overridden by a
+          ``contact`` that ended the flight: ``"obstacle"`` — with the hard penalty at least
+          −1 (a contact between samples or a band exit counts all the same; the logistic
+          penalty stays that of the samples); ``"teammate"`` — at least the penalty at zero
+          clearance;
+        * ``flight_time``: ``flight_time_s`` as given;
+        * ``total``: :meth:`combine` dividing by ``charged_time_s`` (default
+          ``flight_time_s``), at least :data:`~ipp_gym.flight.MIN_CHARGED_TIME_S`.
+        """
+        info = self.information(belief, shots) if information is None else information
         col = self.collision(clearance, radius)
+        if contact == "obstacle":
+            col = min(col, -1.0) if self.penalty == "hard" else col
+        elif contact == "teammate":
+            col = min(col, self.collision(np.array([0.0]), radius))
+        elif contact is not None:
+            raise ValueError(f"contact must be None, 'obstacle' or 'teammate', got {contact!r}")
+        charged = flight_time_s if charged_time_s is None else charged_time_s
         return {
-            "information": info,
-            "collision": col,
+            "information": float(info),
+            "collision": float(col),
             "flight_time": float(flight_time_s),
-            "total": self.combine(info, col, flight_time_s),
+            "total": self.combine(info, col, max(charged, MIN_CHARGED_TIME_S)),
         }
+
+
+register_objective("variance", lambda obj, belief, shots: belief.gain(shots), needs="variance", realised=True)
+register_objective("entropy", lambda obj, belief, shots: belief.gain(shots), needs="entropy")
+register_objective("acquisition", lambda obj, belief, shots: obj.acquisition_view(belief, shots))

@@ -16,9 +16,10 @@ import numpy as np
 from ipp_gym.config import ScenarioConfig, load_scenario
 from ipp_gym.geometry import Box
 from ipp_gym.grid import Grid
-from ipp_gym.maps import BeliefMap, GaussianProcessMap, OccupancyGridMap
+from ipp_gym.maps import MAP_TYPES, BeliefMap
 from ipp_gym.metrics import map_metrics
-from ipp_gym.sensors import Camera, Sensor
+import ipp_gym.sim.camera  # noqa: F401  (registers the sensor type "camera"; no pybullet at import)
+from ipp_gym.sensors import SENSOR_TYPES, Sensor
 from ipp_gym.world import World, random_boxes
 
 __all__ = ["Instance", "build", "make_sensor", "rect_cells"]
@@ -55,7 +56,7 @@ class Instance:
     def new_belief(self) -> BeliefMap:
         """A fresh prior belief map of the scenario's type (built once, then copied)."""
         if self._belief_template is None:
-            self._belief_template = _make_belief(self.config, self.grid, self.sensor, self.obstacle_mask)
+            self._belief_template = _make_belief(self.config, self.grid, self.obstacle_mask)
         return self._belief_template.copy()
 
     def metrics(self, belief: BeliefMap) -> dict:
@@ -63,28 +64,11 @@ class Instance:
 
 
 def make_sensor(cfg: ScenarioConfig) -> Sensor:
-    """The scenario's sensor: ``sensor.type`` simulated → :class:`~ipp_gym.sensors.Sensor`,
-    camera → :class:`ipp_gym.sim.camera.CameraSensor` (renders when it measures; the
-    ``sim`` extra is needed then, not here)."""
-    s = cfg.sensor
-    common = dict(
-        camera=Camera(tuple(float(a) for a in s.fov_deg)),
-        noise=s.noise.to_model(),
-        classifier=s.classifier.to_model(),
-        measurement=s.measurement,
-        frequency_hz=s.frequency_hz,
-    )
-    if s.type == "camera":
-        from ipp_gym.sim.camera import CameraSensor, Detector
-
-        c, d = s.camera, s.camera.detector
-        detector = Detector(kind=d.type or ("green" if s.measurement == "gaussian" else "people"),
-                            hsv_lower=d.hsv_lower, hsv_upper=d.hsv_upper, opening_px=d.opening_px,
-                            min_fraction=d.min_fraction)
-        return CameraSensor(**common, resolution_px=tuple(c.resolution_px), pixel_consensus=s.pixel_consensus,
-                            detector=detector, texels_per_cell=c.texels_per_cell,
-                            image_noise_std=c.image_noise_std, visibility=c.visibility)
-    return Sensor(**common)
+    """The scenario's sensor, from the builder registered for ``sensor.type`` in
+    :data:`~ipp_gym.sensors.SENSOR_TYPES` (``simulated`` → :class:`~ipp_gym.sensors.Sensor`,
+    ``camera`` → :class:`ipp_gym.sim.camera.CameraSensor`, which renders when it measures:
+    the ``sim`` extra is needed then, not here)."""
+    return SENSOR_TYPES.get(cfg.sensor.type)(cfg.sensor)
 
 
 def rect_cells(grid: Grid, lo_xy, hi_xy) -> np.ndarray:
@@ -197,14 +181,5 @@ def _components(grid: Grid, mask: np.ndarray) -> list[np.ndarray]:
     return [np.flatnonzero(flat == k) for k in range(1, count + 1)]
 
 
-def _make_belief(cfg: ScenarioConfig, grid: Grid, sensor: Sensor, obstacle_mask: np.ndarray) -> BeliefMap:
-    m = cfg.map
-    if m.type == "gp":
-        return GaussianProcessMap(
-            grid, sensor.noise, prior_mean=m.prior_mean,
-            log_length_cells=m.gp.log_length_cells, log_sigma=m.gp.log_sigma,
-            obstacle_mask=obstacle_mask, obstacle_prior=m.obstacle_prior,
-            obstacle_noise_var=m.gp.obstacle_noise_var,
-        )
-    return OccupancyGridMap(grid, sensor.classifier, prior=m.prior_mean, obstacle_mask=obstacle_mask,
-                            obstacle_prior=m.obstacle_prior, clamp=m.og.clamp_logodds)
+def _make_belief(cfg: ScenarioConfig, grid: Grid, obstacle_mask: np.ndarray) -> BeliefMap:
+    return MAP_TYPES.get(cfg.map.type).from_config(cfg.map, grid, obstacle_mask)

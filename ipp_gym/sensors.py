@@ -18,7 +18,8 @@ Thesis 3.4 and 4.1.
       a = p1 (1 − 2 p0) / (p1 − p0),     b = (1 − p1)(1 − 2 p0) / (p1 − p0).
 
   Both lie in [0, 1] exactly when p1 ≥ 1/2 ≥ p0 (and p1 > p0); the scenario validator
-  rejects a classifier that leaves this range inside the flight band. At the thesis's
+  rejects a classifier that leaves this range inside the flight band (the rule is written
+  once, :meth:`InverseSensorModel.forward_model_problem`). At the thesis's
   ch. 6 optimum (p1 = 0.95, p0 = 0.2) this gives a = 0.76, b = 0.04. Above h_sat the inverse
   model is 0.5 either way: the classifier is blind there and we take a = b = 0 (it never
   fires), which the inverse model cannot tell from any other a = b.
@@ -26,11 +27,15 @@ Thesis 3.4 and 4.1.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import numpy as np
+from pydantic import Field
 
+from ipp_gym.configio import StrictModel
 from ipp_gym.grid import Grid
+from ipp_gym.registry import Registry
 from ipp_gym.world import World
 
 __all__ = [
@@ -40,33 +45,50 @@ __all__ = [
     "Shot",
     "Measurement",
     "Sensor",
+    "SENSOR_TYPES",
+    "simulated_sensor",
 ]
 
 
 @dataclass(frozen=True)
 class Shot:
-    """A predicted look: which cells a picture would cover and from what height [m].
+    """A predicted look: which cells a picture would cover, from what height [m], and what
+    fusing it needs.
 
-    ``pose`` is the (3,) camera position it was taken from, when known (``Sensor.shot``
-    sets it; a rendering camera needs it to take the real picture).
+    ``pose`` is the (3,) camera position it was taken from, when known. ``noise`` and
+    ``classifier`` are the models of the sensor that takes it (σ²(h) for a GP, the inverse
+    model for an occupancy grid): :meth:`Sensor.shot` sets them, so a map fuses a look with
+    its own sensor's models and is never handed them on the side. ``world``, ``grid`` and
+    ``exclude`` say where it was predicted (a rendering camera takes the real picture there).
+    A hand-made ``Shot(cells, height)`` carries none of them; a map then uses its default
+    models (see :class:`~ipp_gym.maps.GaussianProcessMap`).
     """
 
     cells: np.ndarray
     height: float
     pose: np.ndarray | None = None
+    noise: "GaussianNoise | None" = field(default=None, compare=False, repr=False)
+    classifier: "InverseSensorModel | None" = field(default=None, compare=False, repr=False)
+    world: World | None = field(default=None, compare=False, repr=False)
+    grid: Grid | None = field(default=None, compare=False, repr=False)
+    exclude: np.ndarray | None = field(default=None, compare=False, repr=False)
 
 
 @dataclass(frozen=True)
 class Measurement:
-    """A look with its readings: ``values[i]`` is the reading of cell ``cells[i]``."""
+    """A look with its readings: ``values[i]`` is the reading of cell ``cells[i]``, taken
+    from ``height`` by a sensor with the models ``noise`` and ``classifier`` (see
+    :class:`Shot`)."""
 
     cells: np.ndarray
     values: np.ndarray
     height: float
+    noise: "GaussianNoise | None" = field(default=None, compare=False, repr=False)
+    classifier: "InverseSensorModel | None" = field(default=None, compare=False, repr=False)
 
     @property
     def shot(self) -> Shot:
-        return Shot(self.cells, self.height)
+        return Shot(self.cells, self.height, noise=self.noise, classifier=self.classifier)
 
 
 @dataclass(frozen=True)
@@ -114,16 +136,15 @@ class Camera:
         return cells
 
 
-@dataclass(frozen=True)
-class GaussianNoise:
-    """Height-dependent measurement variance σ²(h) = A(1 − e^(−Bh)) (thesis 3.9)."""
+class GaussianNoise(StrictModel):
+    """Height-dependent measurement variance σ²(h) = a(1 − e^(−b·h)) (thesis 3.9).
 
-    a: float = 1.0
-    b: float = 0.05
+    The same model is the ``sensor.noise`` section of a scenario (one name per parameter
+    from YAML to runtime).
+    """
 
-    def __post_init__(self) -> None:
-        if not (self.a > 0 and self.b > 0):
-            raise ValueError(f"GaussianNoise needs a > 0 and b > 0, got a={self.a}, b={self.b}")
+    a: float = Field(1.0, gt=0, description="A of 3.9: the variance approached high up")
+    b: float = Field(0.05, gt=0, description="B of 3.9 [1/m]: how fast it rises with height")
 
     def variance(self, height) -> np.ndarray | float:
         h = np.maximum(np.asarray(height, dtype=float), 0.0)
@@ -132,42 +153,63 @@ class GaussianNoise:
         return np.maximum(v, 1e-9) if np.ndim(v) else float(max(v, 1e-9))
 
 
-@dataclass(frozen=True)
-class InverseSensorModel:
+class InverseSensorModel(StrictModel):
     """The classifier's height-dependent inverse model (3.13, 3.14).
 
-    P(t | z=1, h) = p_max · g(h) and P(t | z=0, h) = 1 − (1 − p_min) · g(h) for h < h_sat,
-    both 0.5 above, with g(h) = exp(−½((h − h_opt)/σ)²).
+    P(t | z=1, h) = p_max · g(h) and P(t | z=0, h) = 1 − (1 − p_min) · g(h) for h < h_sat_m,
+    both 0.5 (no information) above, with g(h) = exp(−½((h − h_opt_m)/sigma_m)²). The same
+    model is the ``sensor.classifier`` section of a scenario.
 
     Chapter 6 prints "P_min = 0.8" for its runs: that is the factor (1 − P_min) of 3.14
-    (the released code uses 1 − 0.8·g), so the ch. 6 model is ``p_min = 0.2`` here.
+    (the released code uses 1 − 0.8·g), so the ch. 6 model is ``p_min = 0.2`` here (see
+    design.md, "Where the text and its released code differ"). Likewise the factor 0.7 of
+    eq. 7.2 means ``p_min = 0.3``.
     """
 
-    p_max: float = 0.95
-    p_min: float = 0.2
-    h_opt: float = 15.0
-    sigma: float = 20.0
-    h_sat: float = 25.5
-
-    def __post_init__(self) -> None:
-        for name in ("p_max", "p_min"):
-            v = getattr(self, name)
-            if not 0 <= v <= 1:
-                raise ValueError(f"InverseSensorModel.{name} must be in [0, 1], got {v}")
-        if not self.sigma > 0:
-            raise ValueError(f"InverseSensorModel.sigma must be > 0, got {self.sigma}")
+    p_max: float = Field(0.95, ge=0, le=1, description="peak of P(target | detection)")
+    p_min: float = Field(
+        0.2, ge=0, le=1, description="lowest P(target | no detection); 3.14's factor is (1 - p_min). "
+                                     "Chapter 6's printed 'P_min = 0.8' is that factor: p_min = 0.2")
+    h_opt_m: float = Field(15.0, description="height of best detector performance")
+    sigma_m: float = Field(20.0, gt=0, description="width of the performance curve")
+    h_sat_m: float = Field(25.5, gt=0, description="saturation height: no information above")
 
     def _g(self, h):
         h = np.asarray(h, dtype=float)
-        return np.exp(-0.5 * ((h - self.h_opt) / self.sigma) ** 2)
+        return np.exp(-0.5 * ((h - self.h_opt_m) / self.sigma_m) ** 2)
 
     def p_target_given_detection(self, h):
         h = np.asarray(h, dtype=float)
-        return np.where(h < self.h_sat, self.p_max * self._g(h), 0.5)
+        return np.where(h < self.h_sat_m, self.p_max * self._g(h), 0.5)
 
     def p_target_given_miss(self, h):
         h = np.asarray(h, dtype=float)
-        return np.where(h < self.h_sat, 1.0 - (1.0 - self.p_min) * self._g(h), 0.5)
+        return np.where(h < self.h_sat_m, 1.0 - (1.0 - self.p_min) * self._g(h), 0.5)
+
+    def _forward_rule(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """p1, p0, blind and bad at heights ``h``: the one place the rule is written. A forward
+        model exists where the classifier is blind (h ≥ h_sat_m, or p1 = p0: a = b = 0) or
+        p1 ≥ ½ ≥ p0 with p1 > p0 (see the module docstring)."""
+        p1 = self.p_target_given_detection(h)
+        p0 = self.p_target_given_miss(h)
+        blind = (h >= self.h_sat_m) | np.isclose(p1, p0)
+        bad = ~blind & ((p1 < 0.5) | (p0 > 0.5) | (p1 <= p0))
+        return p1, p0, blind, bad
+
+    def forward_model_problem(self, heights) -> str | None:
+        """Why no forward model exists at some of ``heights`` (the first such height, with
+        its p1 and p0), or None when one exists at all of them."""
+        h = np.atleast_1d(np.asarray(heights, dtype=float))
+        p1, p0, _, bad = self._forward_rule(h)
+        if not bad.any():
+            return None
+        k = int(np.argmax(bad))
+        why = []
+        if p1[k] < 0.5 or p1[k] <= p0[k]:
+            why.append(f"P(t|z=1,h) = p_max g(h) = {p1[k]:.4g} must be >= 0.5 (and above P(t|z=0,h))")
+        if p0[k] > 0.5:
+            why.append(f"P(t|z=0,h) = 1 - (1 - p_min) g(h) = {p0[k]:.4g} must be <= 0.5")
+        return f"admits no forward model at h = {h[k]:.4g} m: " + "; ".join(why)
 
     def forward_rates(self, h) -> tuple[np.ndarray, np.ndarray]:
         """(a, b) = (P(z=1 | target, h), P(z=1 | no target, h)); see the module docstring.
@@ -176,17 +218,9 @@ class InverseSensorModel:
             ValueError: where the inverse model admits no forward model (p1 < ½ or p0 > ½).
         """
         h = np.asarray(h, dtype=float)
-        p1 = self.p_target_given_detection(h)
-        p0 = self.p_target_given_miss(h)
-        blind = (h >= self.h_sat) | np.isclose(p1, p0)
-        bad = ~blind & ((p1 < 0.5) | (p0 > 0.5) | (p1 <= p0))
+        p1, p0, blind, bad = self._forward_rule(h)
         if np.any(bad):
-            hb = np.atleast_1d(h)[np.atleast_1d(bad)][0]
-            raise ValueError(
-                f"classifier model admits no forward model at h={hb:.3g} m: "
-                f"P(t|z=1)={float(np.atleast_1d(p1)[np.atleast_1d(bad)][0]):.3g} must be >= 0.5 and "
-                f"P(t|z=0)={float(np.atleast_1d(p0)[np.atleast_1d(bad)][0]):.3g} <= 0.5"
-            )
+            raise ValueError(f"classifier model {self.forward_model_problem(h)}")
         with np.errstate(divide="ignore", invalid="ignore"):
             scale = (1.0 - 2.0 * p0) / (p1 - p0)
             a = np.where(blind, 0.0, p1 * scale)
@@ -196,10 +230,7 @@ class InverseSensorModel:
     def admits_forward_model(self, heights) -> tuple[bool, float | None]:
         """Whether a forward model exists at every height; the first bad height if not."""
         h = np.atleast_1d(np.asarray(heights, dtype=float))
-        p1 = self.p_target_given_detection(h)
-        p0 = self.p_target_given_miss(h)
-        blind = (h >= self.h_sat) | np.isclose(p1, p0)
-        bad = ~blind & ((p1 < 0.5) | (p0 > 0.5) | (p1 <= p0))
+        bad = self._forward_rule(h)[3]
         return (not bool(bad.any()), float(h[bad][0]) if bad.any() else None)
 
 
@@ -235,8 +266,11 @@ class Sensor:
 
     def shot(self, pose: np.ndarray, grid: Grid, world: World | None = None,
              exclude: np.ndarray | None = None) -> Shot:
+        """The predicted look from ``pose``: its cells, carrying this sensor's models and
+        where it was predicted."""
         p = np.asarray(pose, dtype=float).reshape(3)
-        return Shot(self.camera.footprint(p, grid, world, exclude), float(p[2]), pose=p.copy())
+        return Shot(self.camera.footprint(p, grid, world, exclude), float(p[2]), pose=p.copy(),
+                    noise=self.noise, classifier=self.classifier, world=world, grid=grid, exclude=exclude)
 
     def measure(self, shot: Shot, truth: np.ndarray, rng: np.random.Generator) -> Measurement:
         """Simulate the readings of ``shot`` against the ground truth (n,) in [0, 1]."""
@@ -248,4 +282,18 @@ class Sensor:
         else:
             sd = np.sqrt(self.noise.variance(shot.height))
             values = t + sd * rng.standard_normal(t.shape)
-        return Measurement(shot.cells, values, shot.height)
+        return Measurement(shot.cells, values, shot.height, noise=self.noise, classifier=self.classifier)
+
+
+#: sensor builders by the name a scenario's ``sensor.type`` gives: ``builder(sensor_config)
+#: -> Sensor``, where ``sensor_config`` is the scenario's ``sensor`` section
+SENSOR_TYPES: Registry[Callable[[Any], Sensor]] = Registry("sensor type")
+
+
+def simulated_sensor(cfg) -> Sensor:
+    """``sensor.type: simulated``: readings drawn from the models (thesis ch. 6)."""
+    return Sensor(camera=Camera(tuple(float(a) for a in cfg.fov_deg)), noise=cfg.noise, classifier=cfg.classifier,
+                  measurement=cfg.measurement, frequency_hz=cfg.frequency_hz)
+
+
+SENSOR_TYPES.register("simulated", simulated_sensor)

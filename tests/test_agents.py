@@ -4,9 +4,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agents.base import Agent, straight_leg_action
-from agents.registry import AgentSpecError, make_agent
-from agents.rollout import run_episode
+from ipp_gym.agents.base import Agent, straight_leg_action
+from ipp_gym.agents.registry import AgentSpecError, make_agent
+from ipp_gym.agents.rollout import run_episode
 from ipp_gym.envs import SearchEnv
 
 DOCS_EXAMPLES = Path(__file__).resolve().parents[1] / "docs" / "examples"
@@ -43,7 +43,7 @@ def test_planner_objective_override():
     ctx = env.planning_context()
     agent = make_agent("ipp", objective={"type": "variance", "penalty": "logistic"})
     obj = agent.objective_for(ctx)
-    assert (obj.kind, obj.penalty) == ("variance", "logistic") and ctx.objective.kind == "acquisition"
+    assert (obj.type, obj.penalty) == ("variance", "logistic") and ctx.objective.type == "acquisition"
     with pytest.raises(Exception, match="type"):
         make_agent("ipp", objective={"type": "nonsense"}).objective_for(ctx)
 

@@ -25,10 +25,10 @@ import numpy as np
 import pytest
 import yaml
 
-from agents.registry import AgentSpecError, make_agent
-from agents.rollout import run_episode
-from baselines.coverage import TIGHT_MARGIN_M, CoveragePlanner
-from baselines.random_sampling import RandomSampling
+from ipp_gym.agents.registry import AgentSpecError, make_agent
+from ipp_gym.agents.rollout import run_episode
+from ipp_gym.baselines.coverage import TIGHT_MARGIN_M, CoveragePlanner
+from ipp_gym.baselines.random_sampling import RandomSampling
 from ipp_gym.envs.search import PlanningContext, SearchEnv, WaypointMapping
 from ipp_gym.geometry import Box
 from ipp_gym.scenario import build

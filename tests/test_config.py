@@ -82,7 +82,7 @@ def test_defaults_are_the_thesis_values():
 
 
 def test_classifier_config_maps_onto_the_sensor_model():
-    c = ScenarioConfig(name="x").sensor.classifier.to_model()
+    c = ScenarioConfig(name="x").sensor.classifier
     assert float(c.p_target_given_detection(15.0)) == pytest.approx(0.95)
     assert float(c.p_target_given_miss(15.0)) == pytest.approx(0.2)  # ch. 6: 1 - 0.8 at h_opt
     a, b = c.forward_rates(15.0)
@@ -197,8 +197,34 @@ def test_truth_file_resolves_next_to_the_yaml(tmp_path, monkeypatch):
     assert load_scenario(_write(tmp_path / "out.yaml", dump_yaml(cfg))) == cfg
 
 
-def test_registry():
-    assert CONFIG_KINDS["scenario"] is ScenarioConfig
+def test_config_kinds_come_from_entry_points_without_importing_their_modules():
+    import subprocess
+    import sys
+
+    code = ("import sys; from ipp_gym.configio import config_kinds; k = config_kinds(); "
+            "print(sorted(k), k['scenario'].__name__, 'ipp_gym.experiments.config' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split("] ")[0] == "['agent', 'experiment', 'scenario'"
+    assert "ScenarioConfig" in out  # the entry point loads on lookup, nothing registered by import
+    assert CONFIG_KINDS == {} or "scenario" not in CONFIG_KINDS
+
+
+def test_register_config_kind_in_process(tmp_path):
+    from ipp_gym.configio import StrictModel, register_config_kind
+
+    class Budget(StrictModel):
+        name: str
+        seconds: float
+
+    register_config_kind("budget", Budget)
+    try:
+        good = _write(tmp_path / "b.yaml", "kind: budget\nname: b\nseconds: 3\n")
+        assert validate_file(good) == []
+        bad = _write(tmp_path / "c.yaml", "kind: budget\nname: b\nsecond: 3\n")
+        errors = validate_file(bad)
+        assert any("second: unknown key" in e and "seconds" in e for e in errors), errors
+    finally:
+        CONFIG_KINDS.pop("budget", None)
 
 
 # ---------------------------------------------------------------- bad files, via the CLI
@@ -280,7 +306,7 @@ MORE = {
                               ["random_targets.region_x_m:"]),
     "fov_out_of_range": ("sensor: {fov_deg: [45, 180]}",
                          ["sensor.fov_deg.1: must be < 180 (got 180)"]),
-    "bad_literal": ("map: {type: octree}", ["map.type: must be one of"]),
+    "bad_literal": ("map: {type: octree}", ["map.type: unknown map type 'octree'; registered: gp, og"]),
     "truth_and_targets": ("truth_file: truth.npy\ntargets: [{center_m: [0, 5]}]",
                           ["truth_file: give either truth_file or targets"]),
 }

@@ -190,7 +190,7 @@ def test_planning_context_belief_is_a_copy():
     ctx = env.planning_context()
     from ipp_gym.sensors import Measurement
 
-    ctx.belief.update(Measurement(np.arange(100), np.ones(100), 5.0))
+    ctx.belief.update(Measurement(np.arange(100), np.ones(100), 5.0, noise=ctx.sensor.noise))
     assert np.allclose(env.planning_context().belief.mean[:100], ctx.belief.mean[:100]) is False
     # the context predicts exactly what the env flies
     wps = np.array([[-12.0, 8.0, 12.0], [-8.0, 12.0, 14.0]])
@@ -241,3 +241,34 @@ def test_render_shows_belief_and_3d_path(tmp_path):
 
     plt.imsave(tmp_path / "frame.png", img)
     assert (tmp_path / "frame.png").stat().st_size > 10_000
+
+
+def test_action_space_seed_survives_reset():
+    """Spaces are built once: a seed given to the action space holds across resets, so two
+    processes with the same seeds draw the same random actions (issue 11, point 6)."""
+    import subprocess
+    import sys
+
+    code = ("import gymnasium as gym, ipp_gym\n"
+            "env = gym.make('ipp_gym/SearchOG-v0')\n"
+            "space = env.action_space\n"
+            "env.action_space.seed(5)\n"
+            "draws = []\n"
+            "for seed in (0, 1):\n"
+            "    env.reset(seed=seed)\n"
+            "    draws.append(env.action_space.sample())\n"
+            "assert env.action_space is space\n"
+            "print(' '.join(f'{x:.6f}' for d in draws for x in d))\n")
+    runs = [subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+            for _ in range(2)]
+    assert runs[0] == runs[1] and runs[0].strip()
+    ref = gym_space_draws(5, 2)
+    np.testing.assert_allclose(np.array(runs[0].split(), dtype=float), ref, atol=1e-6)
+
+
+def gym_space_draws(seed: int, n: int) -> np.ndarray:
+    from gymnasium import spaces
+
+    sp = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+    sp.seed(seed)
+    return np.concatenate([sp.sample() for _ in range(n)])

@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from experiments.config import ExperimentConfig, list_experiments, load_experiment
-from experiments.harness import COLUMNS, plan_trials, read_curve, trial_status
+from ipp_gym.experiments.config import ExperimentConfig, list_experiments, load_experiment
+from ipp_gym.experiments.harness import COLUMNS, plan_trials, read_curve, trial_status
 from ipp_gym.config import ConfigError, validate_file
 
 REPO = Path(__file__).resolve().parents[1]
@@ -88,7 +88,7 @@ def test_experiment_config_errors_name_the_field(tmp_path):
     errs = errors(base + "agents: [random, no_such_agent]\n")
     assert len(errs) == 1 and errs[0].startswith("agents.1: unknown agent config 'no_such_agent'")
     errs = errors(base + "agents: [random]\nmetrics: [rse, rmse]\n")
-    assert errs[0].startswith("metrics.1: must be one of")
+    assert errs[0].startswith("metrics.1: unknown metric 'rmse'; registered: rse, trace")
     errs = errors("name: bad\nscenarios: [{name: people_one_side, overrides: {flight.budget_s: -1}}]\n"
                   "agents: [random]\ntrials: 2\n")
     assert errs == ["scenarios.0.overrides: flight.budget_s: must be > 0 (got -1)"]
@@ -265,7 +265,7 @@ def test_local_and_ray_give_the_same_results(tmp_path):
 
 
 def test_trial_status_and_stale_temp_files(tmp_path):
-    from experiments.harness import _write_trial, remove_stale_temp_files
+    from ipp_gym.experiments.harness import _write_trial, remove_stale_temp_files
 
     exp = ExperimentConfig.model_validate({"name": "st", "scenarios": ["people_one_side"], "agents": ["random"],
                                            "trials": 1, "budget_s": 20})

@@ -7,7 +7,7 @@ from ipp_gym.maps import GaussianProcessMap, OccupancyGridMap, entropy, matern32
 from ipp_gym.sensors import GaussianNoise, InverseSensorModel, Measurement, Shot
 
 SMALL = Grid.from_extent((-3, 3), (-3, 3), 0.75)  # 8 x 8 = 64 cells
-NOISE = GaussianNoise(1.0, 0.05)
+NOISE = GaussianNoise(a=1.0, b=0.05)
 
 
 def dense_prior(grid, obstacle_mask=None, prior_mean=0.1, obstacle_prior=0.02, obstacle_noise=1e-4):

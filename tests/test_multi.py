@@ -6,7 +6,7 @@ import pytest
 pytest.importorskip("pettingzoo")
 from pettingzoo.test import max_cycles_test, parallel_api_test, parallel_seed_test, render_test  # noqa: E402
 
-from agents.registry import make_agent  # noqa: E402
+from ipp_gym.agents.registry import make_agent  # noqa: E402
 from ipp_gym import multi_search_v0  # noqa: E402
 from ipp_gym.envs import SearchEnv  # noqa: E402
 

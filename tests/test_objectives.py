@@ -57,7 +57,7 @@ def test_sequential_variances_equal_predicted_updates():
 def test_acquisition_view_discounts_repeated_looks_and_prefers_high_mean():
     m = GaussianProcessMap(GRID, NOISE)
     cells = np.arange(40, 80)
-    obj = Objective(kind="acquisition", acquisition="ucb", height_center_m=None, height_width_m=None)
+    obj = Objective(type="acquisition", acquisition="ucb", height_weight=None)
     once = obj.information(m, [Shot(cells, 10.0)])
     twice = obj.information(m, [Shot(cells, 10.0), Shot(cells, 10.0)])
     assert once < twice < 2 * once  # the second look pays only for what is left
@@ -71,7 +71,7 @@ def test_acquisition_view_discounts_repeated_looks_and_prefers_high_mean():
 def test_objective_terms_and_combination():
     m = GaussianProcessMap(GRID, NOISE)
     shots = [Shot(np.arange(10, 50), 8.0)]
-    obj = Objective(kind="variance", penalty="hard")  # default k2 = 1e4
+    obj = Objective(type="variance", penalty="hard")  # default k2 = 1e4
     terms = obj.score(m, shots, clearance=np.array([3.0, 2.0]), radius=0.5, flight_time_s=4.0)
     assert terms["information"] == pytest.approx(m.gain(shots))
     assert terms["collision"] == 0.0
@@ -80,6 +80,6 @@ def test_objective_terms_and_combination():
     assert hit["total"] == pytest.approx((hit["information"] - 1e4) / 4.0)
     assert hit["total"] < 0  # no amount of information pays for a collision here
     og = OccupancyGridMap(GRID, InverseSensorModel())
-    assert Objective(kind="entropy").information(og, shots) == pytest.approx(og.gain(shots))
-    with pytest.raises(TypeError, match="GP map"):
+    assert Objective(type="entropy").information(og, shots) == pytest.approx(og.gain(shots))
+    with pytest.raises(TypeError, match="variance objective needs a map whose uncertainty is variance"):
         obj.information(og, shots)

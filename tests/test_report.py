@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from experiments.config import ExperimentConfig
-from experiments.harness import _write_experiment, _write_trial, plan_trials, trial_status
-from experiments.report import claim_lines, load_results, step_integral, step_values, write_report
+from ipp_gym.experiments.config import ExperimentConfig
+from ipp_gym.experiments.harness import _write_experiment, _write_trial, plan_trials, trial_status
+from ipp_gym.experiments.report import claim_lines, load_results, step_integral, step_values, write_report
 
 
 def _experiment(claims, scenarios=("people_one_side",), agents=("A", "B"), trials=6, metrics=("rse",)):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from agents.rl_env import leg_action, make_training_env
+from ipp_gym.agents.rl_env import leg_action, make_training_env
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "models" / "ppo_people_one_side.zip"
@@ -25,13 +25,13 @@ def test_core_imports_without_torch():
         import sys
         sys.modules["torch"] = None
         sys.modules["stable_baselines3"] = None
-        import ipp_gym, ipp_gym.envs, agents.registry, baselines
+        import ipp_gym, ipp_gym.envs, ipp_gym.agents.registry, baselines
         import gymnasium as gym
         env = gym.make("ipp_gym/Search-v0"); env.reset(seed=0)
-        from agents.config import load_agent_config
+        from ipp_gym.agents.config import load_agent_config
         cfg = load_agent_config("ppo")
         assert cfg.type == "ppo", cfg
-        from agents.registry import make_agent
+        from ipp_gym.agents.registry import make_agent
         try:
             make_agent("ppo", checkpoint="models/ppo_people_one_side.zip")
         except ImportError as exc:
@@ -95,7 +95,7 @@ def test_training_reward_env_kind_scales_the_env_reward():
 
 
 def test_train_settings_validation():
-    from agents.rl import PPOAgent, SACAgent, TrainSettings
+    from ipp_gym.agents.rl import PPOAgent, SACAgent, TrainSettings
 
     with pytest.raises(ValidationError, match="n_steps applies to ppo/a2c"):
         TrainSettings(algo="sac", total_timesteps=10, n_steps=8)
@@ -112,7 +112,7 @@ def test_train_settings_validation():
 
 
 def test_agent_config_errors_name_the_field(tmp_path):
-    from agents.config import load_agent_config
+    from ipp_gym.agents.config import load_agent_config
     from ipp_gym.config import ConfigError
 
     bad = tmp_path / "bad.yaml"
@@ -170,8 +170,8 @@ def _params(path):
 
 def test_train_cli_writes_checkpoints_that_load_and_act(tmp_path):
     pytest.importorskip("stable_baselines3")
-    from agents.config import agent_from_config, load_agent_config
-    from agents.rollout import run_episode
+    from ipp_gym.agents.config import agent_from_config, load_agent_config
+    from ipp_gym.agents.rollout import run_episode
     from ipp_gym.envs import SearchEnv
 
     cfg, out = _tiny(tmp_path)
@@ -203,7 +203,7 @@ def test_train_cli_writes_checkpoints_that_load_and_act(tmp_path):
     assert np.allclose(wps[0], (ctx.position + wps[1]) / 2, atol=1e-4)  # a straight leg
     assert np.array_equal(a, agent.act(obs, ctx))  # deterministic
     # the intermediate checkpoint loads as well
-    from agents.registry import make_agent
+    from ipp_gym.agents.registry import make_agent
 
     mid = make_agent("ppo", checkpoint=str(out / "checkpoints" / "model_64_steps.zip"))
     assert mid.act(obs, None).shape == (3,)
@@ -213,7 +213,7 @@ def test_training_is_reproducible_and_a_prefix_of_a_longer_run(tmp_path):
     """The same config gives the same parameters bit for bit, and a shorter run is the same
     run's prefix (how the shipped policy's reproduction was checked)."""
     pytest.importorskip("stable_baselines3")
-    from agents.rl_train import train
+    from ipp_gym.agents.training import train
 
     cfg, out_a = _tiny(tmp_path, vec="dummy", steps=64, name="a")
     sa = train(cfg, output_dir=out_a, progress_bar=False, log=lambda m: None)
@@ -235,8 +235,8 @@ def test_training_is_reproducible_and_a_prefix_of_a_longer_run(tmp_path):
 @pytest.mark.parametrize("algo", ["sac", "a2c", "td3"])
 def test_other_algorithms_train_and_act(tmp_path, algo):
     pytest.importorskip("stable_baselines3")
-    from agents.registry import make_agent
-    from agents.rl_train import train
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.agents.training import train
     from ipp_gym.envs import SearchEnv
 
     cfg, out = _tiny(tmp_path, algo=algo, vec="dummy", steps=48)
@@ -254,7 +254,7 @@ def test_extractor_sees_channels_first_belief_in_0_1():
     import torch
     from gymnasium import spaces
 
-    from agents.rl_policy import BeliefExtractor
+    from ipp_gym.agents.rl_policy import BeliefExtractor
 
     space = spaces.Dict({"belief": spaces.Box(0, 255, (3, 40, 40), np.uint8),
                          "pose": spaces.Box(-1, 1, (3,), np.float32), "budget": spaces.Box(0, 1, (1,), np.float32)})
@@ -266,7 +266,7 @@ def test_extractor_sees_channels_first_belief_in_0_1():
 
 def test_missing_checkpoint_is_a_clear_error(tmp_path):
     pytest.importorskip("stable_baselines3")
-    from agents.registry import make_agent
+    from ipp_gym.agents.registry import make_agent
 
     with pytest.raises(FileNotFoundError, match="not found"):
         make_agent("ppo", checkpoint=str(tmp_path / "nope.zip"))
@@ -279,8 +279,8 @@ def test_missing_checkpoint_is_a_clear_error(tmp_path):
 
 def test_shipped_policy_is_small_documented_and_flies():
     pytest.importorskip("stable_baselines3")
-    from agents.config import agent_from_config, load_agent_config
-    from agents.rollout import run_episode
+    from ipp_gym.agents.config import agent_from_config, load_agent_config
+    from ipp_gym.agents.rollout import run_episode
     from ipp_gym.envs import SearchEnv
 
     assert SHIPPED.is_file()

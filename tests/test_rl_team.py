@@ -11,7 +11,7 @@ pytest.importorskip("stable_baselines3")
 
 from pettingzoo.test import parallel_api_test  # noqa: E402
 
-from agents.rl_team import TeamTrainingEnv, nearest_teammate, team_observation  # noqa: E402
+from ipp_gym.agents.rl_team import TeamTrainingEnv, nearest_teammate, team_observation  # noqa: E402
 
 SHIPPED_SINGLE = "models/ppo_people_one_side.zip"
 
@@ -90,15 +90,15 @@ params:
 def test_warm_start_makes_the_team_policy_the_single_policy_without_a_teammate(tmp_path):
     from stable_baselines3.common.utils import obs_as_tensor  # noqa: F401 - SB3 present
 
-    from agents.rl import load_model
-    from agents.rl_team import TeamPPOParams, make_team_vec_env, warm_start
-    from agents.rl_train import _build_model, load_train_settings
+    from ipp_gym.agents.rl import load_model
+    from ipp_gym.agents.rl_team import TeamPPOParams, make_team_vec_env, warm_start
+    from ipp_gym.agents.rl_train import build_model, load_train_settings
 
     _, _, ts = load_train_settings(_tiny_config(tmp_path))
     assert isinstance(TeamPPOParams(train=ts.model_dump()).train, type(ts))
     venv = make_team_vec_env(ts.model_copy(update={"vec_env": "dummy"}))
     try:
-        model = _build_model(ts, venv, None, 0)
+        model = build_model(ts, venv, None, 0)
         report = warm_start(model, SHIPPED_SINGLE)
     finally:
         venv.close()
@@ -120,9 +120,9 @@ def test_team_training_writes_checkpoints_that_fly_a_team_and_a_single_uav(tmp_p
     import subprocess
     import sys
 
-    from agents.registry import make_agent
-    from agents.rollout import run_episode
-    from agents.team import TeamAgent, run_team_episode
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.agents.rollout import run_episode
+    from ipp_gym.agents.team import TeamAgent, run_team_episode
     from ipp_gym import multi_search_v0
     from ipp_gym.envs import SearchEnv
 
@@ -161,7 +161,7 @@ def test_the_shield_turns_legs_that_would_meet_a_teammate():
 
 
 def test_the_shield_keeps_a_safe_leg_and_avoids_the_building():
-    from agents.rl_team import shielded_action
+    from ipp_gym.agents.rl_team import shielded_action
     from ipp_gym.envs import SearchEnv
 
     env = SearchEnv("people_one_side")
@@ -187,8 +187,8 @@ def test_shipped_team_policy_is_small_documented_and_flies_a_team_without_contac
     import json
     from pathlib import Path
 
-    from agents.config import load_agent_config
-    from agents.team import TeamAgent, run_team_episode
+    from ipp_gym.agents.config import load_agent_config
+    from ipp_gym.agents.team import TeamAgent, run_team_episode
     from ipp_gym import multi_search_v0
 
     root = Path(__file__).resolve().parents[1]
@@ -209,8 +209,8 @@ def test_shipped_team_policy_is_small_documented_and_flies_a_team_without_contac
 def test_team_training_is_reproducible(tmp_path):
     import torch
 
-    from agents.rl import load_model
-    from agents.rl_train import train
+    from ipp_gym.agents.rl import load_model
+    from ipp_gym.agents.training import train
 
     cfg = _tiny_config(tmp_path, steps=64)
     a = train(cfg, output_dir=tmp_path / "a", progress_bar=False, log=lambda _: None)

@@ -47,7 +47,7 @@ def test_footprint_clipped_at_edge_and_excludes_hidden_and_building_cells():
 
 
 def test_noise_curve():
-    n = GaussianNoise(1.0, 0.05)
+    n = GaussianNoise(a=1.0, b=0.05)
     assert n.variance(0.0) == pytest.approx(1e-9)
     assert n.variance(10.0) == pytest.approx(1 - np.exp(-0.5))
     assert n.variance(1000.0) == pytest.approx(1.0)
@@ -56,7 +56,7 @@ def test_noise_curve():
 
 
 def test_inverse_model_at_h_opt_and_beyond_h_sat():
-    m = InverseSensorModel(p_max=0.95, p_min=0.2, h_opt=15, sigma=20, h_sat=25.5)
+    m = InverseSensorModel(p_max=0.95, p_min=0.2, h_opt_m=15, sigma_m=20, h_sat_m=25.5)
     assert m.p_target_given_detection(15.0) == pytest.approx(0.95)
     assert m.p_target_given_miss(15.0) == pytest.approx(0.2)
     assert m.p_target_given_detection(26.0) == 0.5
@@ -65,7 +65,7 @@ def test_inverse_model_at_h_opt_and_beyond_h_sat():
     assert m.p_target_given_detection(10.0) == pytest.approx(0.95 * g)
     assert m.p_target_given_miss(10.0) == pytest.approx(1 - 0.8 * g)
     # The lab model 7.1-7.2 is the same form.
-    lab = InverseSensorModel(0.95, 0.3, 0.6, 0.75, 1.0)
+    lab = InverseSensorModel(p_max=0.95, p_min=0.3, h_opt_m=0.6, sigma_m=0.75, h_sat_m=1.0)
     assert lab.p_target_given_miss(0.6) == pytest.approx(0.3)
     assert lab.p_target_given_detection(1.2) == 0.5
 
@@ -82,7 +82,7 @@ def test_forward_rates_agree_with_inverse_model():
     assert float(a15) == pytest.approx(0.76) and float(b15) == pytest.approx(0.04)
     a_sat, b_sat = m.forward_rates(26.0)
     assert float(a_sat) == 0.0 and float(b_sat) == 0.0
-    bad = InverseSensorModel(p_max=0.6, p_min=0.2, h_opt=15, sigma=2, h_sat=25.5)
+    bad = InverseSensorModel(p_max=0.6, p_min=0.2, h_opt_m=15, sigma_m=2, h_sat_m=25.5)
     with pytest.raises(ValueError, match="no forward model"):
         bad.forward_rates(5.0)
     assert bad.admits_forward_model(np.linspace(2, 26, 100))[0] is False
@@ -107,7 +107,7 @@ def test_simulated_detections_match_forward_rates():
 
 
 def test_gaussian_measurement_noise_level():
-    s = Sensor(measurement="gaussian", noise=GaussianNoise(0.05, 0.2))
+    s = Sensor(measurement="gaussian", noise=GaussianNoise(a=0.05, b=0.2))
     truth = np.full(GRID.n, 0.3)
     vals = s.measure(Shot(np.arange(GRID.n), 10.0), truth, np.random.default_rng(1)).values
     assert vals.mean() == pytest.approx(0.3, abs=0.02)

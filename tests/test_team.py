@@ -3,7 +3,7 @@ import pytest
 
 pytest.importorskip("pettingzoo")
 
-from agents.team import TeamAgent, run_team_episode  # noqa: E402
+from ipp_gym.agents.team import TeamAgent, run_team_episode  # noqa: E402
 from ipp_gym import multi_search_v0  # noqa: E402
 
 

@@ -11,9 +11,9 @@ from scipy import stats
 
 pytest.importorskip("pettingzoo")
 
-from experiments.config import ExperimentConfig, load_experiment  # noqa: E402
-from experiments.harness import COLUMNS, _write_experiment, _write_trial, plan_trials, run_trial  # noqa: E402
-from experiments.report import claim_lines, load_results, time_to_reach, write_report  # noqa: E402
+from ipp_gym.experiments.config import ExperimentConfig, load_experiment  # noqa: E402
+from ipp_gym.experiments.harness import COLUMNS, _write_experiment, _write_trial, plan_trials, run_trial  # noqa: E402
+from ipp_gym.experiments.report import claim_lines, load_results, time_to_reach, write_report  # noqa: E402
 from ipp_gym.config import ConfigError  # noqa: E402
 
 

@@ -5,7 +5,7 @@
 # from the single-UAV policy on each UAV). Observation per UAV: the shared belief, its pose,
 # the budget and its nearest teammate's offset (so the same network flies 1, 2 or 4 UAVs).
 # Reward: the team map's RSE drop for every UAV, less 1 for a UAV in contact (which ends
-# the team's training episode). Shield (agents.rl_team.shielded_action, in training and
+# the team's training episode). Shield (ipp_gym.agents.rl_team.shielded_action, in training and
 # in the harness): a leg that would touch a building or come within twice the radius of a
 # teammate's planned flight is turned (±30..180°) or halved; without it the warm-started
 # policy sent both UAVs to the same point and they collided at the first step, every time.

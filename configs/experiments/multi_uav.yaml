@@ -2,7 +2,7 @@
 # teams of 1, 2 and 4 UAVs under each planner, on the two thesis worlds with people. A team
 # shares one belief and one clock (the multi-UAV env's synchronised segments); the budget is
 # per UAV, so every team flies the scenario's budget. Each planner flies as a team through
-# agents.team.TeamAgent: the IPP planner with sequential allocation (each UAV plans on the
+# ipp_gym.agents.team.TeamAgent: the IPP planner with sequential allocation (each UAV plans on the
 # belief after its teammates' predicted looks, keeping twice its radius from their flights),
 # coverage with the field cut into one strip per UAV, random sampling per UAV, and the
 # shared-parameter PPO policy (configs/agents/ppo_team.yaml: trained on people_one_side with

@@ -4,7 +4,7 @@ Each decision it draws N random points the UAV can reach in a straight line, sco
 plan to each with the scenario's own objective (exactly what the env would fly and
 measure), and flies the best. Use it without touching ipp-gym:
 
-    from agents.registry import make_agent
+    from ipp_gym.agents.registry import make_agent
     agent = make_agent("best_of_n:BestOfN", n_candidates=32)      # by import path, or
     # declare it in your package's pyproject.toml and use make_agent("best_of_n"):
     # [project.entry-points."ipp_gym.agents"]
@@ -13,7 +13,7 @@ measure), and flies the best. Use it without touching ipp-gym:
 
 import numpy as np
 
-from agents.base import straight_leg_action
+from ipp_gym.agents.base import straight_leg_action
 
 
 class BestOfN:

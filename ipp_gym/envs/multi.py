@@ -1,7 +1,8 @@
 """MultiSearchEnv: N UAVs searching one field with one shared belief (PettingZoo ParallelEnv).
 
-Built natively on the same pieces as :class:`~ipp_gym.envs.search.SearchEnv` (scenario
-instance, minimum-snap plans, contact check, sensor, belief map, objective), not wrapped
+Built natively on the same pieces as :class:`~ipp_gym.envs.search.SearchEnv` (the scenario
+source, the flight model :mod:`ipp_gym.flight` — here :func:`~ipp_gym.flight.fly_team` —,
+the sensor, belief map and :meth:`~ipp_gym.objectives.Objective.score`), not wrapped
 around it. With ``n_uavs=1`` it flies exactly SearchEnv's episode for the same seed and
 actions (a test proves it).
 
@@ -28,22 +29,19 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 
 from ipp_gym.config import ScenarioConfig
-from ipp_gym.envs.search import (
-    CONTACT_DT_S,
-    MIN_CHARGED_TIME_S,
-    PlanningContext,
-    SearchEnv,
-    WaypointMapping,
+from ipp_gym.envs.common import (
+    ScenarioSource,
     belief_image,
     config_with_options,
+    fuse_team_shots,
     normalise_pose,
-    uncertainty_scale,
     validate_action,
 )
+from ipp_gym.envs.search import PlanningContext, WaypointMapping
+from ipp_gym.flight import Teammates, fly_team
 from ipp_gym.objectives import Objective
 from ipp_gym.scenario import Instance
-from ipp_gym.sensors import Shot
-from ipp_gym.trajectory import State, Trajectory, first_contact, measurement_times
+from ipp_gym.trajectory import State
 
 try:  # PettingZoo is the `multi` extra
     from pettingzoo import ParallelEnv
@@ -82,39 +80,20 @@ class TeamPlanningContext(PlanningContext):
     """A UAV's planning context that also keeps clear of its teammates' planned flights.
 
     ``teammates`` are the trajectories the other UAVs will fly this step (each hovers at its
-    end point afterwards, as the env flies it). ``clearance`` and ``first_contact`` count
-    a teammate closer than twice the UAV radius as contact, so the single-UAV planners avoid
-    them unchanged (sequential allocation: UAV k plans around UAVs 0..k-1).
+    end point afterwards, as the env flies it); ``teammate_positions`` fixed positions. They
+    are the context's :attr:`other_bodies`, so ``flight``, ``clearance`` and
+    ``first_contact`` count a teammate closer than twice the UAV radius as contact (checked
+    until the longest teammate flight ends) and the single-UAV planners avoid them unchanged
+    (sequential allocation: UAV k plans around UAVs 0..k-1).
     """
 
     teammates: tuple = field(default=())
     teammate_positions: tuple = field(default=())
 
-    def _team_clearance(self, times: np.ndarray, pts: np.ndarray) -> np.ndarray:
-        r = self.world.uav_radius
-        out = np.full(len(times), np.inf)
-        for tr in self.teammates:
-            q = np.atleast_2d(tr.position(times))
-            out = np.minimum(out, np.linalg.norm(pts - q, axis=1) - r)
-        for p in self.teammate_positions:
-            out = np.minimum(out, np.linalg.norm(pts - np.asarray(p), axis=1) - r)
-        return out
-
-    def clearance(self, traj: Trajectory) -> np.ndarray:
-        times, pts = traj.sample(CONTACT_DT_S)
-        base = PlanningContext.clearance(self, traj)
-        return np.minimum(base, self._team_clearance(times, pts))
-
-    def first_contact(self, traj: Trajectory) -> float | None:
-        t = PlanningContext.first_contact(self, traj)
-        horizon = max([traj.duration] + [tr.duration for tr in self.teammates])
-        times = np.arange(0.0, horizon + CONTACT_DT_S, CONTACT_DT_S)
-        pts = np.atleast_2d(traj.position(times))
-        bad = self._team_clearance(times, pts) < self.world.uav_radius
-        if bad.any():
-            tb = float(times[int(np.argmax(bad))])
-            t = tb if t is None else min(t, tb)
-        return t
+    @property
+    def other_bodies(self) -> Teammates:
+        """The teammates' planned flights and positions (:class:`ipp_gym.flight.Teammates`)."""
+        return Teammates(tuple(self.teammates), tuple(self.teammate_positions), self.world.uav_radius)
 
 
 class MultiSearchEnv(ParallelEnv):
@@ -168,9 +147,8 @@ class MultiSearchEnv(ParallelEnv):
         self.render_mode = render_mode
         self.possible_agents = [f"uav_{i}" for i in range(self.n_uavs)]
         self.agents: list[str] = []
-        # The single-UAV env is the reference implementation of scenario handling.
-        self._single = SearchEnv(scenario, n_waypoints=n_waypoints, overrides=overrides)
-        self._instance = self._single.instance
+        self._scenarios = ScenarioSource(scenario, overrides)
+        self._instance = self._scenarios.instance(self._scenarios.base, None)
         starts_for(self._instance, self.n_uavs, self.start_spacing_m)  # fail early if they don't fit
         self._mapping = WaypointMapping.for_world(self._instance.world)
         self._objective = Objective.from_config(self._instance.config.objective)
@@ -201,9 +179,8 @@ class MultiSearchEnv(ParallelEnv):
         if seed is not None or self._belief is None:
             self._np_random, _ = seeding.np_random(seed)
         # the same draws as SearchEnv.reset: the instance (random worlds) comes first
-        single = self._single
-        cfg = config_with_options(single._base_config, options)
-        inst = single._instance_for(cfg, self._np_random)
+        cfg = config_with_options(self._scenarios.base, options)
+        inst = self._scenarios.instance(cfg, self._np_random)
         if inst.grid.shape != self._instance.grid.shape:
             raise ValueError("reset options may not change the grid's shape (the observation space is fixed)")
         self._instance = inst
@@ -213,7 +190,7 @@ class MultiSearchEnv(ParallelEnv):
         self._pose_lo = np.array([b.x_min, b.y_min, inst.world.min_height])
         self._pose_hi = np.array([b.x_max, b.y_max, inst.world.max_height])
         self._belief = inst.new_belief()
-        self._unc_scale = uncertainty_scale(self._belief)
+        self._unc_scale = self._belief.uncertainty_scale
         starts = starts_for(inst, self.n_uavs, self.start_spacing_m)
         self.agents = list(self.possible_agents)
         self._states = {a: State(position=starts[i].copy()) for i, a in enumerate(self.possible_agents)}
@@ -245,102 +222,41 @@ class MultiSearchEnv(ParallelEnv):
                              f"missing {missing}, unknown or done {extra}")
         checked = {a: self._validate(a, actions[a]) for a in self.agents}
         inst = self._instance
-        world = inst.world
-        r = world.uav_radius
-        remaining = inst.budget_s - self._elapsed
         live = list(self.agents)
-
-        plans, waypoints = {}, {}
-        for a in live:
-            waypoints[a] = self._mapping.to_waypoints(checked[a][0])
-            plans[a] = Trajectory.through(self._states[a], waypoints[a], inst.config.flight.speed_mps,
-                                          inst.config.flight.accel_mps2)
-        horizon = min(max(p.duration for p in plans.values()), remaining)
-        truncated_all = max(p.duration for p in plans.values()) >= remaining - 1e-9
-        flown = {a: plans[a].truncated(min(plans[a].duration, horizon)) for a in live}
-
-        # first contact of each kind; the earliest ends the step for everyone
-        events: dict[str, float] = {}
-        for a in live:
-            tc = first_contact(flown[a], world.signed_distance, r, CONTACT_DT_S,
-                               z_min=world.min_height, z_max=world.max_height)
-            if tc is not None:
-                events[a] = tc
-        sample_times, samples = _sample_positions(flown, live, horizon)
-        t_pair, pair = _first_separation_loss(flown, live, sample_times, samples, 2 * r)
-        t_stop_event = min(list(events.values()) + ([t_pair] if t_pair is not None else []), default=None)
-        hit: set[str] = set()
-        if t_stop_event is not None:
-            hit = {a for a, t in events.items() if t <= t_stop_event + 1e-12}
-            if t_pair is not None and t_pair <= t_stop_event + 1e-12:
-                hit |= set(pair)
-            t_stop = max(t_stop_event - 1e-3, 0.0)
-        else:
-            t_stop = horizon
-
-        # shots of every UAV over [0, t_stop] (hovering after its plan), fused in time order
-        shots: dict[str, list[Shot]] = {a: [] for a in live}
-        poses: dict[str, np.ndarray] = {}
-        timeline = []
-        next_phase = {}
-        for i, a in enumerate(live):
-            times, next_phase[a] = measurement_times(t_stop, inst.sensor.frequency_hz, self._phase[a])
-            poses[a] = np.atleast_2d(flown[a].position(times)) if times.size else np.zeros((0, 3))
-            for t, p in zip(times, poses[a]):
-                shot = inst.sensor.shot(p, inst.grid, world, inst.obstacle_mask)
-                shots[a].append(shot)
-                timeline.append((float(t), i, a, shot))
-        timeline.sort(key=lambda e: (e[0], e[1]))
-        objective = self._objective
-        info_gain = {a: (0.0 if objective.kind == "variance" else objective.information(self._belief, shots[a]))
-                     for a in live}
-        for _, _, a, shot in timeline:
-            before = self._belief.total_uncertainty() if objective.kind == "variance" else 0.0
-            self._belief.update(inst.sensor.measure(shot, inst.truth, self._np_random))
-            if objective.kind == "variance":
-                info_gain[a] += before - self._belief.total_uncertainty()
-
-        closest = _closest_approach(flown, live, sample_times, samples, t_stop)
+        waypoints = {a: self._mapping.to_waypoints(checked[a][0]) for a in live}
+        team = fly_team([self._states[a] for a in live], [waypoints[a] for a in live],
+                        remaining_s=inst.budget_s - self._elapsed, world=inst.world, sensor=inst.sensor,
+                        grid=inst.grid, obstacle_mask=inst.obstacle_mask, phases=[self._phase[a] for a in live],
+                        speed_mps=inst.config.flight.speed_mps, accel_mps2=inst.config.flight.accel_mps2)
+        flights = dict(zip(live, team.flights))
+        t_stop = team.t_stop
+        # every UAV's shots over [0, t_stop] (hovering after its plan), fused in time order
+        timeline = sorted(((float(t), i, a, shot) for i, a in enumerate(live)
+                           for t, shot in zip(flights[a].shot_times, flights[a].shots)), key=lambda e: (e[0], e[1]))
+        info_gain = fuse_team_shots(self._objective, self._belief, {a: flights[a].shots for a in live},
+                                    [(a, shot) for _, _, a, shot in timeline], inst, self._np_random)
         rewards, terminations, truncations, infos = {}, {}, {}, {}
         self._elapsed += t_stop
         self._metrics = inst.metrics(self._belief)
         for a in live:
-            t_own = min(flown[a].duration, t_stop)
-            if a in events and a in hit:
-                tc = events[a]
-                _, samples = flown[a].sample(CONTACT_DT_S)
-                clearance = world.signed_distance(samples[: max(2, int(np.ceil(tc / CONTACT_DT_S)) + 1)])
-            else:
-                clearance = world.signed_distance(flown[a].truncated(t_own).sample(CONTACT_DT_S)[1])
-            collision = objective.collision(clearance, r)
-            if a in hit:
-                if a in events and events[a] <= t_stop_event + 1e-12:
-                    # an obstacle contact: as SearchEnv (hard: -1; logistic: of the samples)
-                    collision = min(collision, -1.0) if objective.penalty == "hard" else collision
-                else:
-                    # touching a teammate: the penalty at zero clearance
-                    collision = min(collision, objective.collision(np.array([0.0]), r))
-                self._collisions[a] += 1
-            reward = objective.combine(info_gain[a], collision, max(t_stop, MIN_CHARGED_TIME_S))
-            end_pos = flown[a].position(t_stop)
-            if flown[a].duration <= t_stop + 1e-12 or a in hit:
-                self._states[a] = State(position=end_pos)
-            else:
-                self._states[a] = flown[a].state(t_stop)
-            self._phase[a] = next_phase[a]
-            step_times = np.unique(np.concatenate([np.arange(0.0, t_stop, 0.5), [t_stop]]))
-            step_path = np.atleast_2d(flown[a].position(step_times))
+            f = flights[a]
+            t_own = min(f.flown.duration, t_stop)
+            terms = self._objective.score(None, f.shots, f.clearance, inst.world.uav_radius,
+                                          t_own if self.n_uavs == 1 else t_stop, information=info_gain[a],
+                                          contact=f.contact, charged_time_s=t_stop)
+            rewards[a] = float(terms.pop("total"))
+            self._collisions[a] += int(f.terminated)
+            self._states[a] = f.end_state
+            self._phase[a] = f.next_phase_s
+            step_path = f.path()
             self._paths[a].extend(step_path[1:])
-            self._shot_poses[a].extend(poses[a])
-            rewards[a] = float(reward)
-            terminations[a] = a in hit
-            truncations[a] = bool(truncated_all and not hit and t_stop_event is None)
+            self._shot_poses[a].extend(f.shot_poses)
+            terminations[a] = f.terminated
+            truncations[a] = f.truncated
             infos[a] = {**self._metrics, "collisions": self._collisions[a], "elapsed_s": self._elapsed,
                         "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": step_path,
-                        "shot_poses": poses[a], "action_clipped": checked[a][1], "waypoints": waypoints[a],
-                        "min_separation_m": closest,
-                        "reward_terms": {"information": float(info_gain[a]), "collision": float(collision),
-                                         "flight_time": float(t_own if self.n_uavs == 1 else t_stop)}}
+                        "shot_poses": f.shot_poses, "action_clipped": checked[a][1], "waypoints": waypoints[a],
+                        "min_separation_m": team.min_separation_m, "reward_terms": terms}
         self._cycles += 1
         if self._elapsed >= inst.budget_s - 1e-9 or (self.max_cycles is not None and self._cycles >= self.max_cycles):
             for a in live:
@@ -430,57 +346,3 @@ def _start_separation(starts: np.ndarray) -> float:
         return float("inf")
     d = np.linalg.norm(starts[:, None, :] - starts[None, :, :], axis=2)
     return float(d[np.triu_indices(len(starts), 1)].min())
-
-
-def _sample_positions(flown: dict, agents: list, horizon: float) -> tuple[np.ndarray, dict]:
-    """Every UAV's position every ``CONTACT_DT_S`` over ``[0, horizon]`` (hovering after its
-    plan): the samples both the separation check and the closest approach read."""
-    if len(agents) < 2 or horizon <= 0:
-        return np.zeros(0), {}
-    times = np.arange(0.0, horizon + CONTACT_DT_S, CONTACT_DT_S)
-    times[-1] = min(times[-1], horizon)
-    return times, {a: np.atleast_2d(flown[a].position(times)) for a in agents}
-
-
-def _closest_approach(flown: dict, agents: list, times: np.ndarray, pos: dict, t_end: float) -> float:
-    """The smallest distance between any two UAVs over ``[0, t_end]`` of the step, from the
-    samples before ``t_end`` and the positions at ``t_end``; inf for fewer than two UAVs."""
-    if len(agents) < 2:
-        return float("inf")
-    keep = times < t_end
-    best = np.inf
-    ends = {a: np.atleast_2d(flown[a].position(np.array([t_end]))) for a in agents}
-    for i, a in enumerate(agents):
-        pa = np.concatenate([pos[a][keep], ends[a]]) if pos else ends[a]
-        for b in agents[i + 1:]:
-            pb = np.concatenate([pos[b][keep], ends[b]]) if pos else ends[b]
-            best = min(best, float(np.linalg.norm(pa - pb, axis=1).min()))
-    return best
-
-
-def _first_separation_loss(flown: dict, agents: list, times: np.ndarray, pos: dict, min_dist: float):
-    """Earliest time two UAVs come closer than ``min_dist`` (each hovering after its plan),
-    from the samples of :func:`_sample_positions`, refined by bisection."""
-    if not pos:
-        return None, None
-    best_t, best_pair = None, None
-    for i, a in enumerate(agents):
-        for b in agents[i + 1:]:
-            d = np.linalg.norm(pos[a] - pos[b], axis=1)
-            bad = d < min_dist
-            if bad.any():
-                k = int(np.argmax(bad))
-                if k == 0:
-                    t = 0.0
-                else:
-                    lo, hi = float(times[k - 1]), float(times[k])
-                    while hi - lo > 1e-3:
-                        mid = 0.5 * (lo + hi)
-                        if np.linalg.norm(flown[a].position(mid) - flown[b].position(mid)) < min_dist:
-                            hi = mid
-                        else:
-                            lo = mid
-                    t = hi
-                if best_t is None or t < best_t:
-                    best_t, best_pair = t, (a, b)
-    return best_t, best_pair

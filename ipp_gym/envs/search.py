@@ -1,10 +1,11 @@
 """SearchEnv: one UAV searching a field for targets (Gymnasium).
 
 The env composes the core models; ``step`` only orchestrates: validate the action, map it
-to waypoints, build the minimum-snap plan, cut it at the budget and at the first contact,
-take the shots along the flown part, fuse them, and report reward terms, metrics and the
-path. Every piece lives in a module of its own (``trajectory``, ``sensors``, ``maps``,
-``objectives``, ``metrics``, ``scenario``).
+to waypoints, fly them (:func:`ipp_gym.flight.fly`: the minimum-snap plan cut at the budget
+and at the first contact, its clearance samples and shots), fuse the shots, score the
+flight (:meth:`ipp_gym.objectives.Objective.score`), and report reward terms, metrics and
+the path. Every piece lives in a module of its own (``flight``, ``trajectory``,
+``sensors``, ``maps``, ``objectives``, ``metrics``, ``scenario``).
 """
 
 from __future__ import annotations
@@ -16,26 +17,36 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ipp_gym.config import ScenarioConfig, load_scenario, with_overrides
+from ipp_gym.config import ScenarioConfig
+from ipp_gym.envs.common import (  # noqa: F401  (the helpers' old home: re-exported)
+    ScenarioSource,
+    belief_image,
+    config_with_options,
+    fuse_shots,
+    normalise_pose,
+    validate_action,
+)
+from ipp_gym.flight import (  # noqa: F401  (the constants' old home: re-exported)
+    BAND_MARGIN_M,
+    CONTACT_DT_S,
+    MIN_CHARGED_TIME_S,
+    WALL_MARGIN_M,
+    Flight,
+    Teammates,
+    contact_time,
+    fly,
+    plan_through,
+    sample_clearance,
+)
 from ipp_gym.grid import Grid
-from ipp_gym.maps import BeliefMap, GaussianProcessMap
+from ipp_gym.maps import BeliefMap
 from ipp_gym.objectives import Objective
-from ipp_gym.scenario import Instance, build
+from ipp_gym.scenario import Instance
 from ipp_gym.sensors import Sensor, Shot
-from ipp_gym.trajectory import State, Trajectory, first_contact
+from ipp_gym.trajectory import State, Trajectory
 from ipp_gym.world import World
 
 __all__ = ["SearchEnv", "PlanningContext", "WaypointMapping"]
-
-#: [m] waypoints keep this far inside the flight band, so a plan's overshoot between
-#: waypoints does not leave it and a plan ending on the band's edge can start the next.
-BAND_MARGIN_M = 0.05
-#: [m] extra distance from the walls, beyond the UAV radius, of the action's box.
-WALL_MARGIN_M = 0.1
-#: [s] sampling step of the contact check along a plan (Alg. 4).
-CONTACT_DT_S = 0.05
-#: [s] a plan cut short within its first second is charged as one second (5.1's division).
-MIN_CHARGED_TIME_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -71,9 +82,12 @@ class WaypointMapping:
 class PlanningContext:
     """What a model-based planner may know, from ``env.unwrapped.planning_context()``.
 
-    The belief is a copy: change it freely, the env's is untouched. ``plan`` and ``shots``
-    give exactly the trajectory and the looks the env would fly and take for a set of
-    waypoints, so a planner scores the same thing the env executes.
+    The belief is a copy: change it freely, the env's is untouched. :meth:`flight` is
+    exactly the flight the env flies for a set of waypoints (the same
+    :func:`ipp_gym.flight.fly`): the plan cut at the budget and at the first contact, its
+    clearance samples and shots, so a planner scores the same thing the env executes.
+    ``plan``, ``shots``, ``shot_times``, ``first_contact`` and ``clearance`` are the pieces
+    of that model for a trajectory of the caller's.
 
     Attributes:
         world, grid, sensor, objective: the scenario's models.
@@ -103,14 +117,40 @@ class PlanningContext:
 
     @property
     def position(self) -> np.ndarray:
+        """The UAV's position [m], (3,): where the next plan starts."""
         return np.asarray(self.state.position)
 
+    @property
+    def other_bodies(self) -> Teammates | None:
+        """What the UAV must keep clear of besides the world: None for one UAV (a team
+        context has its teammates, see :class:`~ipp_gym.envs.multi.TeamPlanningContext`)."""
+        return None
+
+    def flight(self, waypoints: np.ndarray, *, remaining_s: float | None = None, stop_at_contact: bool = True,
+               band_clearance: bool = False) -> Flight:
+        """The flight through ``waypoints`` (K, 3) [m], exactly as the env flies it
+        (:func:`ipp_gym.flight.fly`; in a team context also stopping at a teammate).
+
+        Args:
+            remaining_s: the budget to cut the plan at (default: this context's;
+                ``float("inf")`` checks the whole plan).
+            stop_at_contact, band_clearance: as :func:`ipp_gym.flight.fly` (the defaults are
+                the env's flight).
+        """
+        return fly(self.state, waypoints, remaining_s=self.remaining_s if remaining_s is None else remaining_s,
+                   world=self.world, sensor=self.sensor, grid=self.grid, obstacle_mask=self.obstacle_mask,
+                   phase_s=self.sensor_phase_s, speed_mps=self.speed_mps, accel_mps2=self.accel_mps2,
+                   others=self.other_bodies, stop_at_contact=stop_at_contact, band_clearance=band_clearance)
+
     def plan(self, waypoints: np.ndarray) -> Trajectory:
-        """The minimum-snap trajectory from the current state through ``waypoints`` (K, 3)."""
-        return Trajectory.through(self.state, np.asarray(waypoints, dtype=float).reshape(-1, 3),
-                                  self.speed_mps, self.accel_mps2)
+        """The minimum-snap trajectory from the current state through ``waypoints`` (K, 3)
+        (``flight(waypoints).plan``, uncut)."""
+        return plan_through(self.state, waypoints, self.speed_mps, self.accel_mps2)
 
     def shot_times(self, traj: Trajectory) -> np.ndarray:
+        """The shot times [s from the start of ``traj``] along ``traj`` within the remaining
+        budget: every 1/f seconds, the first 1/f − ``sensor_phase_s`` after the start (the
+        sensor keeps its period across plans), as the env times them."""
         times, _ = traj.measurement_times(self.sensor.frequency_hz, self.sensor_phase_s)
         return times[times <= self.remaining_s + 1e-9]
 
@@ -123,93 +163,19 @@ class PlanningContext:
         return [self.sensor.shot(p, self.grid, self.world, self.obstacle_mask) for p in poses]
 
     def first_contact(self, traj: Trajectory) -> float | None:
-        return first_contact(traj, self.world.signed_distance, self.world.uav_radius, CONTACT_DT_S,
-                             z_min=self.world.min_height, z_max=self.world.max_height)
+        """The first contact along ``traj`` [s] as the env checks it (Alg. 4, every
+        ``CONTACT_DT_S`` then bisected; :func:`ipp_gym.flight.contact_time`): an obstacle, the
+        ground or a wall closer than the UAV radius, or leaving the flight band (and, in a
+        team context, a teammate closer than twice the radius); None if nothing is touched.
+        ``traj`` is checked whole: cut it at ``remaining_s`` first for the env's view
+        (or use ``flight(waypoints).t_contact``)."""
+        return contact_time(traj, self.world, self.other_bodies)
 
     def clearance(self, traj: Trajectory) -> np.ndarray:
         """Signed clearance of ``traj``'s samples (every 0.05 s): the world's distance field,
-        with leaving the flight band counted like touching (below the UAV radius)."""
-        _, pts = traj.sample(CONTACT_DT_S)
-        d = self.world.signed_distance(pts)
-        r = self.world.uav_radius
-        band = np.minimum(pts[:, 2] - self.world.min_height, self.world.max_height - pts[:, 2]) + r
-        return np.minimum(d, band)
-
-
-def validate_action(action, shape: tuple, who: str = "action") -> tuple[np.ndarray, bool]:
-    """The action clipped to [-1, 1] and whether it had to be; ValueError (naming ``who``)
-    for a non-numeric, wrongly shaped, NaN or infinite action."""
-    try:
-        a = np.asarray(action, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{who} must be a numeric array of shape {shape}, got {action!r}") from exc
-    if a.shape != tuple(shape):
-        raise ValueError(f"{who} must have shape {tuple(shape)}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{who} must be finite, got {a.tolist()}")
-    return np.clip(a, -1.0, 1.0), bool(np.any(a < -1.0) or np.any(a > 1.0))
-
-
-def config_with_options(base: ScenarioConfig, options: dict | None) -> ScenarioConfig:
-    """The episode's scenario: ``options["scenario"]`` (a name, path or config) replaces the
-    base, ``options["overrides"]`` and any top-level scenario section (``flight``, ``map``,
-    ...) are deep-merged onto it and validated. Other keys are not the env's: they are
-    ignored with a warning naming them (Gymnasium and PettingZoo leave options to the env)."""
-    if not options:
-        return base
-    import warnings
-
-    opts = dict(options)
-    cfg = base
-    if "scenario" in opts:
-        scen = opts.pop("scenario")
-        cfg = scen if isinstance(scen, ScenarioConfig) else load_scenario(scen)
-    merged: dict = {}
-    extra = opts.pop("overrides", None)
-    sections = set(ScenarioConfig.model_fields)
-    unknown = sorted(str(k) for k in opts if str(k).split(".")[0] not in sections)
-    if unknown:
-        warnings.warn(f"reset options {unknown} are not scenario sections and were ignored "
-                      f"(use 'scenario', 'overrides' or one of {sorted(sections)})", stacklevel=3)
-    merged.update({k: v for k, v in opts.items() if str(k).split(".")[0] in sections})
-    if extra:
-        if not isinstance(extra, dict):
-            raise ValueError(f"reset option 'overrides' must be a mapping, got {type(extra).__name__}")
-        merged = {**merged, **extra}
-    return with_overrides(cfg, merged) if merged else cfg
-
-
-def fuse_shots(objective: Objective, belief: BeliefMap, shots: list[Shot], inst: Instance,
-               rng: np.random.Generator) -> float:
-    """Simulate and fuse ``shots`` in order; return their information under ``objective``
-    on the belief before them. For variance reduction that is the realised trace drop,
-    summed shot by shot (equal to the predicted one: a GP's covariance update ignores the
-    readings); for the others, the objective's prediction for the shots jointly."""
-    info = 0.0 if objective.kind == "variance" else objective.information(belief, shots)
-    for shot in shots:
-        before = belief.total_uncertainty() if objective.kind == "variance" else 0.0
-        belief.update(inst.sensor.measure(shot, inst.truth, rng))
-        if objective.kind == "variance":
-            info += before - belief.total_uncertainty()
-    return float(info)
-
-
-def belief_image(belief: BeliefMap, inst: Instance, unc_scale: float) -> np.ndarray:
-    """The observation's uint8 (ny, nx, 3) image: mean, normalised uncertainty, obstacle mask."""
-    mean = np.clip(belief.mean_image(), 0.0, 1.0)
-    unc = np.clip(belief.uncertainty_image() / unc_scale, 0.0, 1.0)
-    mask = inst.grid.to_image(inst.obstacle_mask).astype(float)
-    return np.round(np.stack([mean, unc, mask], axis=-1) * 255.0).astype(np.uint8)
-
-
-def normalise_pose(position, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    pos = np.asarray(position, dtype=float)
-    return np.clip(2.0 * (pos - lo) / (hi - lo) - 1.0, -1.0, 1.0).astype(np.float32)
-
-
-def uncertainty_scale(belief: BeliefMap) -> float:
-    """What the uncertainty channel is divided by: the GP's prior signal variance, ln 2 for an OG."""
-    return belief.signal_var if isinstance(belief, GaussianProcessMap) else float(np.log(2.0))
+        with leaving the flight band counted like touching (below the UAV radius), and the
+        teammates in a team context (:func:`ipp_gym.flight.sample_clearance`)."""
+        return sample_clearance(traj, self.world, band=True, others=self.other_bodies)
 
 
 class SearchEnv(gym.Env):
@@ -282,43 +248,33 @@ class SearchEnv(gym.Env):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.n_waypoints = int(n_waypoints)
         self.render_mode = render_mode
-        self._base_config = self._resolve(scenario, overrides)
-        self._config = self._base_config
-        self._cache: dict = {}
-        self._instance = self._instance_for(self._config, None)
+        self._scenarios = ScenarioSource(scenario, overrides)
+        self._config = self._scenarios.base
+        self._instance = self._scenarios.instance(self._config, None)
         self._define_spaces()
+        self._episode_models()
         self._belief: BeliefMap | None = None
 
-    # ------------------------------------------------------------------ setup
-    @staticmethod
-    def _resolve(scenario, overrides) -> ScenarioConfig:
-        cfg = scenario if isinstance(scenario, ScenarioConfig) else load_scenario(scenario)
-        if overrides:
-            cfg = with_overrides(cfg, overrides)
-        return cfg
-
-    def _is_random(self, cfg: ScenarioConfig) -> bool:
-        return bool((cfg.random_obstacles and cfg.random_obstacles.count) or (cfg.random_targets and cfg.random_targets.count))
-
-    def _instance_for(self, cfg: ScenarioConfig, rng: np.random.Generator | None) -> Instance:
-        if not self._is_random(cfg):
-            hit = self._cache.get(cfg)
-            if hit is None:
-                hit = build(cfg, 0)
-                self._cache = {cfg: hit}
-            return hit
-        seed = int(rng.integers(2**63)) if rng is not None else 0
-        return build(cfg, seed)
+    @property
+    def _base_config(self) -> ScenarioConfig:
+        """The env's scenario before reset options (kept for callers of the old name)."""
+        return self._scenarios.base
 
     def _define_spaces(self) -> None:
-        inst = self._instance
+        """The spaces, built once: a seed given to them (``env.action_space.seed(5)``) holds
+        across resets, and reset options may not change their shapes."""
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3 * self.n_waypoints,), dtype=np.float32)
-        ny, nx = inst.grid.shape
+        ny, nx = self._instance.grid.shape
         self.observation_space = spaces.Dict({
             "belief": spaces.Box(0, 255, shape=(ny, nx, 3), dtype=np.uint8),
             "pose": spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32),
             "budget": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
         })
+
+    def _episode_models(self) -> None:
+        """What depends on the episode's instance (a reset option may change the world or
+        the objective): the waypoint mapping, the objective and the pose normalisation."""
+        inst = self._instance
         self._mapping = WaypointMapping.for_world(inst.world)
         self._objective = Objective.from_config(inst.config.objective)
         b = inst.world.bounds
@@ -332,16 +288,16 @@ class SearchEnv(gym.Env):
         validated), e.g. ``{"flight": {"budget_s": 60}}``; they last for this episode only
         (see :func:`config_with_options`). The grid shape must stay that of the env's spaces."""
         super().reset(seed=seed)
-        cfg = config_with_options(self._base_config, options)
+        cfg = config_with_options(self._scenarios.base, options)
         self._config = cfg
-        inst = self._instance_for(cfg, self.np_random)
+        inst = self._scenarios.instance(cfg, self.np_random)
         if inst.grid.shape != self._instance.grid.shape:
             raise ValueError(
                 f"reset options change the grid from {self._instance.grid.shape} to {inst.grid.shape}; "
                 "the observation space is fixed at construction: make a new env for another field"
             )
         self._instance = inst
-        self._define_spaces()
+        self._episode_models()
         self._belief = inst.new_belief()
         self._state = State(position=inst.start.copy())
         self._elapsed = 0.0
@@ -350,7 +306,7 @@ class SearchEnv(gym.Env):
         self._done = False
         self._path = [inst.start.copy()]
         self._shot_poses: list[np.ndarray] = []
-        self._unc_scale = uncertainty_scale(self._belief)
+        self._unc_scale = self._belief.uncertainty_scale
         self._metrics = inst.metrics(self._belief)
         info = {**self._metrics, "collisions": 0, "elapsed_s": 0.0, "remaining_s": inst.budget_s,
                 "path": inst.start[None, :].copy(), "shot_poses": np.zeros((0, 3)), "action_clipped": False,
@@ -368,65 +324,26 @@ class SearchEnv(gym.Env):
         a, clipped = self._validate(action)
         inst = self._instance
         waypoints = self._mapping.to_waypoints(a)
-        remaining = inst.budget_s - self._elapsed
-
-        traj = Trajectory.through(self._state, waypoints, inst.config.flight.speed_mps,
-                                  inst.config.flight.accel_mps2)
-        t_fly = min(traj.duration, remaining)
-        truncated = traj.duration >= remaining - 1e-9
-        flown = traj.truncated(t_fly)
-        t_contact = first_contact(flown, inst.world.signed_distance, inst.world.uav_radius, CONTACT_DT_S,
-                                  z_min=inst.world.min_height, z_max=inst.world.max_height)
-        terminated = t_contact is not None
-        if terminated:
-            t_fly = max(t_contact - 1e-3, 0.0)
-            truncated = False
-            _, samples = flown.sample(CONTACT_DT_S)
-            clearance = inst.world.signed_distance(samples[: max(2, int(np.ceil(t_contact / CONTACT_DT_S)) + 1)])
-            flown = flown.truncated(t_fly)
-        else:
-            clearance = inst.world.signed_distance(flown.sample(CONTACT_DT_S)[1])
-
-        times, next_phase = flown.measurement_times(inst.sensor.frequency_hz, self._phase)
-        poses = np.atleast_2d(flown.position(times)) if times.size else np.zeros((0, 3))
-        shots = [inst.sensor.shot(p, inst.grid, inst.world, inst.obstacle_mask) for p in poses]
-
+        flight = self.planning_context(copy_belief=False).flight(waypoints)
         # information of the shots on the belief before them, then fuse the readings
-        info_gain = fuse_shots(self._objective, self._belief, shots, inst, self.np_random)
-        collision = self._objective.collision(clearance, inst.world.uav_radius)
-        if terminated:
-            collision = min(collision, -1.0) if self._objective.penalty == "hard" else collision
-        charged = max(t_fly, MIN_CHARGED_TIME_S)
-        reward = self._objective.combine(info_gain, collision, charged)
-
-        self._elapsed += t_fly
-        self._phase = next_phase
-        # Plans end at rest (velocity, acceleration and jerk fixed to zero; the end snap is
-        # free in the optimisation and carrying it into the next plan would bend that plan),
-        # so the next plan starts from rest at the end point. A plan cut short (contact or
-        # budget) ends the episode.
-        self._state = State(position=flown.position(t_fly))
-        if terminated:
-            self._collisions += 1
-        self._done = terminated or truncated
-        step_times = np.unique(np.concatenate([np.arange(0.0, t_fly, 0.5), [t_fly]]))
-        step_path = np.atleast_2d(flown.position(step_times))
+        gain = fuse_shots(self._objective, self._belief, flight.shots, inst, self.np_random)
+        terms = self._objective.score(None, flight.shots, flight.clearance, inst.world.uav_radius, flight.t_flown,
+                                      information=gain, contact=flight.contact)
+        reward = terms.pop("total")
+        self._elapsed += flight.t_flown
+        self._phase = flight.next_phase_s
+        self._state = flight.end_state  # at rest: a plan cut short (contact, budget) ends the episode
+        self._collisions += int(flight.terminated)
+        self._done = flight.terminated or flight.truncated
+        step_path = flight.path()
         self._path.extend(step_path[1:])
-        self._shot_poses.extend(poses)
+        self._shot_poses.extend(flight.shot_poses)
         self._metrics = inst.metrics(self._belief)
-        info = {
-            **self._metrics,
-            "collisions": self._collisions,
-            "elapsed_s": self._elapsed,
-            "remaining_s": max(inst.budget_s - self._elapsed, 0.0),
-            "path": step_path,
-            "shot_poses": poses,
-            "action_clipped": clipped,
-            "waypoints": waypoints,
-            "reward_terms": {"information": float(info_gain), "collision": float(collision),
-                             "flight_time": float(t_fly)},
-        }
-        return self._observe(), float(reward), bool(terminated), bool(truncated), info
+        info = {**self._metrics, "collisions": self._collisions, "elapsed_s": self._elapsed,
+                "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": step_path,
+                "shot_poses": flight.shot_poses, "action_clipped": clipped, "waypoints": waypoints,
+                "reward_terms": terms}
+        return self._observe(), float(reward), bool(flight.terminated), bool(flight.truncated), info
 
     # ------------------------------------------------------------------ views
     def _observe(self) -> dict:
@@ -438,14 +355,16 @@ class SearchEnv(gym.Env):
             "budget": np.array([budget], dtype=np.float32),
         }
 
-    def planning_context(self) -> PlanningContext:
-        """A read-only view of the episode for model-based planners (see the class doc)."""
+    def planning_context(self, copy_belief: bool = True) -> PlanningContext:
+        """A read-only view of the episode for model-based planners (see the class doc).
+        ``copy_belief=False`` hands over the env's own belief, uncopied, for callers that
+        only plan and check flights and never touch the belief (the env's own step)."""
         if self._belief is None:
             raise RuntimeError("call reset() before planning_context()")
         inst = self._instance
         return PlanningContext(
             world=inst.world, grid=inst.grid, sensor=inst.sensor, objective=self._objective,
-            belief=self._belief.copy(), state=self._state,
+            belief=self._belief.copy() if copy_belief else self._belief, state=self._state,
             remaining_s=max(inst.budget_s - self._elapsed, 0.0), elapsed_s=self._elapsed,
             sensor_phase_s=self._phase, n_waypoints=self.n_waypoints,
             speed_mps=inst.config.flight.speed_mps, accel_mps2=inst.config.flight.accel_mps2,

@@ -30,26 +30,25 @@ rather than its centre. :class:`PinholeCamera` uses that, so the predicted and t
 pixel counts agree exactly on an open field.
 
 The sensor does not know its world when it is built (``scenario.make_sensor`` sees only the
-config): ``shot`` remembers the world, grid and exclusion mask of each shot it makes (for as
-long as the shot's pose array lives), and ``measure`` renders in a scene built (once, then
+config): each :class:`~ipp_gym.sensors.Shot` that ``shot`` makes carries the world, grid and
+exclusion mask it was predicted in, and ``measure`` renders in a scene built (once, then
 cached) from them and the truth it is passed. :meth:`CameraSensor.frame` takes them all
-explicitly.
+explicitly. The module registers the sensor type ``camera`` (:data:`~ipp_gym.sensors.SENSOR_TYPES`).
 """
 
 from __future__ import annotations
 
-import weakref
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from ipp_gym.grid import Grid
-from ipp_gym.sensors import Camera, GaussianNoise, InverseSensorModel, Measurement, Sensor, Shot
+from ipp_gym.sensors import SENSOR_TYPES, Camera, GaussianNoise, InverseSensorModel, Measurement, Sensor, Shot
 from ipp_gym.sim import _deps
 from ipp_gym.world import World
 
-__all__ = ["PinholeCamera", "Detector", "Frame", "CameraSensor", "detect", "DEFAULT_RESOLUTION_PX"]
+__all__ = ["PinholeCamera", "Detector", "Frame", "CameraSensor", "detect", "DEFAULT_RESOLUTION_PX", "camera_sensor"]
 
 #: (columns along world x, rows along world y): QVGA turned so that its long side spans the
 #: wider (60°) angle; ground pixels are nearly square (0.72 vs 0.75 aspect).
@@ -300,9 +299,9 @@ class CameraSensor(Sensor):
     # ------------------------------------------------------------------ predicted look
     def shot(self, pose: np.ndarray, grid: Grid, world: World | None = None,
              exclude: np.ndarray | None = None) -> Shot:
-        """The predicted look from ``pose`` (no rendering); remembers world, grid, exclude."""
+        """The predicted look from ``pose`` (no rendering). The shot carries the world, grid
+        and exclusion mask it was predicted in, so :meth:`measure` renders that scene."""
         p = np.array(pose, dtype=float).reshape(3)
-        self._remember(p, (world, grid, exclude))
         cells, counts = self.pinhole.pixel_counts(p, grid)
         cells = cells[counts >= self.pixel_consensus]
         if exclude is not None and cells.size:
@@ -313,35 +312,19 @@ class CameraSensor(Sensor):
             else:
                 vis = world.line_of_sight(p, grid.centers3d[cells])
             cells = cells[vis]
-        return Shot(np.sort(cells), float(p[2]), pose=p)
-
-    def _remember(self, pose: np.ndarray, context: tuple) -> None:
-        """Note the world a shot was predicted in, for as long as its pose array lives."""
-        reg = self._state.setdefault("shots", {})
-        key = id(pose)
-        reg[key] = (weakref.ref(pose, lambda _ref, k=key, r=reg: r.pop(k, None)), context)
-        self._state["context"] = context
-
-    def _context_of(self, shot: Shot) -> tuple | None:
-        entry = self._state.get("shots", {}).get(id(shot.pose))
-        if entry is not None and entry[0]() is shot.pose:
-            return entry[1]
-        return self._state.get("context")
+        return Shot(np.sort(cells), float(p[2]), pose=p, noise=self.noise, classifier=self.classifier,
+                    world=world, grid=grid, exclude=exclude)
 
     # ------------------------------------------------------------------ real look
     def measure(self, shot: Shot, truth: np.ndarray, rng: np.random.Generator) -> Measurement:
         """Render, detect and project at ``shot.pose`` in the world ``shot`` was predicted in
-        (the world of the latest ``shot`` call for a Shot made elsewhere)."""
-        if shot.pose is None:
-            raise ValueError("CameraSensor.measure needs shot.pose: make the shot with CameraSensor.shot")
-        ctx = self._context_of(shot)
-        if ctx is None or ctx[1] is None:
-            raise RuntimeError("CameraSensor.measure: call shot(pose, grid, world, exclude) first "
-                               "(it tells the camera which world to render), or use frame()")
-        world, grid, exclude = ctx
-        fr = self.frame(shot.pose, grid, world, truth, exclude=exclude, rng=rng)
+        (a shot from :meth:`shot` carries it)."""
+        if shot.pose is None or shot.grid is None:
+            raise ValueError("CameraSensor.measure needs a shot from CameraSensor.shot(pose, grid, world, exclude) "
+                             "(it carries the pose and the scene to render), or use frame()")
+        fr = self.frame(shot.pose, shot.grid, shot.world, truth, exclude=shot.exclude, rng=rng)
         self._state["last_frame"] = fr
-        return fr.measurement()
+        return Measurement(fr.cells, fr.values, float(fr.pose[2]), noise=self.noise, classifier=self.classifier)
 
     @property
     def last_frame(self) -> Frame | None:
@@ -421,3 +404,20 @@ def _empty_world(grid: Grid) -> World:
     from ipp_gym.geometry import Bounds
 
     return World(Bounds(grid.x_min, grid.x_max, grid.y_min, grid.y_max, 1.0), (), 0.0, 1.0)
+
+
+def camera_sensor(cfg) -> CameraSensor:
+    """``sensor.type: camera``: the rendering camera with the settings of ``sensor.camera``
+    (the detector's kind follows ``sensor.measurement`` unless given)."""
+    c, d = cfg.camera, cfg.camera.detector
+    detector = Detector(kind=d.type or ("green" if cfg.measurement == "gaussian" else "people"),
+                        hsv_lower=d.hsv_lower, hsv_upper=d.hsv_upper, opening_px=d.opening_px,
+                        min_fraction=d.min_fraction)
+    return CameraSensor(camera=Camera(tuple(float(a) for a in cfg.fov_deg)), noise=cfg.noise,
+                        classifier=cfg.classifier, measurement=cfg.measurement, frequency_hz=cfg.frequency_hz,
+                        resolution_px=tuple(c.resolution_px), pixel_consensus=cfg.pixel_consensus,
+                        detector=detector, texels_per_cell=c.texels_per_cell,
+                        image_noise_std=c.image_noise_std, visibility=c.visibility)
+
+
+SENSOR_TYPES.register("camera", camera_sensor)
