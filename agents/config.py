@@ -22,6 +22,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ipp_gym import configio
+from ipp_gym.agents.registry import AgentSpecError, make_agent, resolve_agent_class
 
 __all__ = ["AgentConfig", "load_agent_config", "list_agent_configs", "agent_from_config"]
 
@@ -39,7 +40,6 @@ class AgentConfig(BaseModel):
 
     @model_validator(mode="after")
     def _check_params(self) -> "AgentConfig":
-        from ipp_gym.agents.registry import AgentSpecError, resolve_agent_class
 
         try:
             cls = resolve_agent_class(self.type)
@@ -68,6 +68,4 @@ def load_agent_config(name_or_path: str | os.PathLike[str]) -> AgentConfig:
 
 
 def agent_from_config(cfg: AgentConfig):
-    from ipp_gym.agents.registry import make_agent
-
     return make_agent(cfg.type, name=cfg.name, **cfg.params)

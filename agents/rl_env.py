@@ -27,6 +27,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ipp_gym.envs import WaypointMapping
+
 __all__ = ["leg_action", "WaypointActions", "SeededEpisodes", "TrainingReward", "make_training_env",
            "set_worker_threads"]
 
@@ -73,8 +75,6 @@ class WaypointActions(gym.ActionWrapper):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
 
     def action(self, action: np.ndarray) -> np.ndarray:
-        from ipp_gym.envs import WaypointMapping
-
         base = self.env.unwrapped
         mapping = WaypointMapping.for_world(base.instance.world)
         return leg_action(base.path[-1], action, mapping.low, mapping.high, base.n_waypoints, self.min_leg_m)
@@ -183,7 +183,6 @@ def make_training_env(env_id: str, env_kwargs: dict[str, Any], action: str = "wa
         threads: BLAS/torch threads of this process (None: leave them).
         min_leg_m: (waypoint) the shortest leg [m].
     """
-    import ipp_gym  # noqa: F401  (registers the ids)
 
     if threads is not None:
         set_worker_threads(threads)

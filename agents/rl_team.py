@@ -40,10 +40,12 @@ import numpy as np
 from gymnasium import spaces
 from pydantic import Field
 
-from ipp_gym.agents.rl import PPOAgent, SB3Params, TeamTrainSettings, require_rl, resolve_path
+from ipp_gym.agents.rl import PPOAgent, SB3Params, TeamTrainSettings, load_model, require_rl, resolve_path
 from ipp_gym.agents.rl_env import leg_action, set_worker_threads
 from ipp_gym.agents.rl_train import build_model, load_train_settings, prepare_run, run_training
 from ipp_gym.agents.team import plan_in_turn
+from ipp_gym.envs.multi import MultiSearchEnv
+from ipp_gym.parallel import single_threaded_workers
 
 try:  # PettingZoo is the `multi` extra
     from pettingzoo import ParallelEnv
@@ -128,8 +130,6 @@ class TeamTrainingEnv(ParallelEnv):
                  overrides: dict | None = None, start_spacing_m: float = 3.0, min_leg_m: float = 4.0,
                  reward_scale: float = 1.0, collision_penalty: float = 1.0, seed_start: int | None = None,
                  seed_stride: int = 1, index: int = 0, threads: int | None = 1, shield: bool = True) -> None:
-        from ipp_gym.envs.multi import MultiSearchEnv
-
         if threads is not None:
             set_worker_threads(threads)
         kwargs: dict[str, Any] = {"n_uavs": n_uavs, "overrides": overrides, "start_spacing_m": start_spacing_m}
@@ -248,7 +248,6 @@ def warm_start(model, path: str | os.PathLike[str]) -> dict:
     to use them. Returns what was copied, padded and left."""
     import torch
 
-    from ipp_gym.agents.rl import load_model
 
     old = load_model("ppo", resolve_path(path)).policy.state_dict()
     new = model.policy.state_dict()
@@ -311,7 +310,6 @@ def make_team_vec_env(ts: TeamTrainSettings, seed_start: int | None = None):
     from supersuit.vector import MakeCPUAsyncConstructor
     from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
 
-    from ipp_gym.parallel import single_threaded_workers
 
     start = ts.train_seed_start if seed_start is None else seed_start
     fns = [partial(_make_markov, ts, start, i) for i in range(ts.n_envs)]

@@ -34,7 +34,10 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ipp_gym.agents.rl import ALGORITHMS, ON_POLICY, SB3Params, TeamTrainSettings, TrainSettings, require_rl
+from ipp_gym.agents.rl import ALGORITHMS, ON_POLICY, SB3Params, TeamTrainSettings, TrainSettings, require_rl, resolve_path
+from ipp_gym.agents.config import AgentConfig, load_agent_config
+from ipp_gym.agents.registry import resolve_agent_class
+from ipp_gym.configio import ConfigError
 from ipp_gym.agents.rl_env import make_training_env, set_worker_threads
 from ipp_gym.parallel import THREAD_ENV, single_threaded_workers
 
@@ -45,9 +48,6 @@ __all__ = ["train_single", "build_model", "prepare_run", "run_training", "load_t
 
 def load_train_settings(config: str | os.PathLike[str] | Any) -> tuple[Any, SB3Params, TrainSettings]:
     """(agent config, validated params, train settings) of an agent config name, path or object."""
-    from ipp_gym.agents.config import AgentConfig, load_agent_config
-    from ipp_gym.agents.registry import resolve_agent_class
-    from ipp_gym.config import ConfigError
 
     cfg = config if isinstance(config, AgentConfig) else load_agent_config(config)
     cls = resolve_agent_class(cfg.type)
@@ -354,7 +354,6 @@ def measure_train_steps_per_s(n_workers: int, steps: int = 128, env_id: str = "i
     import torch
     from stable_baselines3 import PPO
 
-    from ipp_gym.agents.rl import resolve_path
 
     n_steps = max(steps // n_workers, 2)
     ts = TrainSettings(algo="ppo", env_id=env_id, total_timesteps=steps, n_envs=n_workers, min_leg_m=4.0,

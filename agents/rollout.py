@@ -14,7 +14,7 @@ import numpy as np
 
 from ipp_gym.metrics import map_metric_names
 
-__all__ = ["run_episode", "METRIC_KEYS", "metric_keys"]
+__all__ = ["run_episode", "METRIC_KEYS", "metric_keys", "curve_row", "timed"]
 
 
 def metric_keys() -> tuple[str, ...]:
@@ -25,6 +25,21 @@ def metric_keys() -> tuple[str, ...]:
 
 #: the per-step metrics of the built-in registry (see :func:`metric_keys`)
 METRIC_KEYS = metric_keys()
+
+
+def curve_row(info: dict, reward: float = 0.0, plan_s: float = 0.0, keys: tuple[str, ...] | None = None) -> dict:
+    """One row of a metric curve: the flight time so far (``t_s``), the metrics of ``info``
+    (:func:`metric_keys`), the step's ``reward`` and the decision's wall time ``plan_s``."""
+    keys = metric_keys() if keys is None else keys
+    return {"t_s": float(info.get("elapsed_s", 0.0)), **{k: info.get(k) for k in keys},
+            "reward": float(reward), "plan_s": plan_s}
+
+
+def timed(fn, *args):
+    """``fn(*args)`` and its wall time [s]."""
+    t0 = time.perf_counter()
+    out = fn(*args)
+    return out, time.perf_counter() - t0
 
 
 def _context(env):
@@ -45,7 +60,7 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
     obs, info = env.reset(seed=seed, options=options)
     agent.reset(_context(env), seed)
     keys = metric_keys()
-    rows = [{"t_s": 0.0, **{k: info.get(k) for k in keys}, "reward": 0.0, "plan_s": 0.0}]
+    rows = [curve_row(info, keys=keys)]
     path = [np.asarray(info["path"], dtype=float).reshape(-1, 3)]
     shots = []
     total = 0.0
@@ -53,16 +68,12 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
     steps = 0
     plan_total = 0.0
     while not (terminated or truncated) and steps < max_steps:
-        ctx = _context(env)
-        t0 = time.perf_counter()
-        action = agent.act(obs, ctx)
-        plan_s = time.perf_counter() - t0
+        action, plan_s = timed(agent.act, obs, _context(env))
         plan_total += plan_s
         obs, reward, terminated, truncated, info = env.step(action)
         steps += 1
         total += float(reward)
-        rows.append({"t_s": float(info["elapsed_s"]), **{k: info.get(k) for k in keys},
-                     "reward": float(reward), "plan_s": plan_s})
+        rows.append(curve_row(info, reward, plan_s, keys))
         path.append(np.asarray(info["path"], dtype=float).reshape(-1, 3)[1:])
         shots.append(np.asarray(info["shot_poses"], dtype=float).reshape(-1, 3))
     return {

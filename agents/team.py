@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ipp_gym.agents.registry import make_agent
+from ipp_gym.agents.rollout import curve_row, metric_keys, timed
 
 __all__ = ["TeamAgent", "plan_in_turn", "run_team_episode"]
 
@@ -80,21 +81,17 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
 
     Returns:
         ``curve`` (rows against the shared flight time ``t_s``: the team's map metrics of
-        :data:`ipp_gym.agents.rollout.METRIC_KEYS`, ``collisions`` summed over the UAVs, ``reward``
+        :func:`ipp_gym.agents.rollout.metric_keys`, ``collisions`` summed over the UAVs, ``reward``
         summed over them, ``plan_s`` the team's wall time for the decision), ``paths``
         (agent -> (N, 3)), ``min_separation_m`` (the closest approach of any two UAVs over
         the flight, from the env's ``info["min_separation_m"]``, sampled every 0.05 s; inf for one UAV),
         ``collided``, ``terminated`` (a UAV touched something), ``truncated``, ``steps``,
         ``return`` (summed over UAVs), ``plan_s_total``.
     """
-    import time
-
-    from ipp_gym.agents.rollout import METRIC_KEYS
-
     obs, infos = env.reset(seed=seed)
     team.reset(env, seed)
-    first = next(iter(infos.values()))
-    curve = [{"t_s": 0.0, **{k: first.get(k) for k in METRIC_KEYS}, "reward": 0.0, "plan_s": 0.0}]
+    keys = metric_keys()
+    curve = [curve_row(next(iter(infos.values())), keys=keys)]
     coll = {a: 0 for a in infos}
     paths = {a: [np.asarray(infos[a]["path"], dtype=float).reshape(-1, 3)] for a in infos}
     min_sep = np.inf
@@ -104,9 +101,7 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
     plan_total = 0.0
     truncated = False
     while env.agents and steps < max_steps:
-        t0 = time.perf_counter()
-        actions = team.act(obs, env)
-        plan_s = time.perf_counter() - t0
+        actions, plan_s = timed(team.act, obs, env)
         plan_total += plan_s
         obs, rewards, terms, truncs, infos = env.step(actions)
         steps += 1
@@ -117,9 +112,7 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
         min_sep = min([min_sep] + [float(infos[a].get("min_separation_m", np.inf)) for a in infos])
         r = float(sum(rewards.values()))
         total += r
-        any_info = next(iter(infos.values()))
-        row = {"t_s": float(any_info["elapsed_s"]), **{k: any_info.get(k) for k in METRIC_KEYS},
-               "reward": r, "plan_s": plan_s}
+        row = curve_row(next(iter(infos.values())), r, plan_s, keys)
         for a in infos:  # a terminated UAV's count stays in ``coll`` after it leaves
             coll[a] = int(infos[a]["collisions"])
         row["collisions"] = sum(coll.values())

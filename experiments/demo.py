@@ -13,6 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ipp_gym.config import ConfigError
+from ipp_gym.render import belief_figure, save_figure
+from ipp_gym.scenario import build
+
 
 def random_waypoints(instance, rng, max_tries: int = 200) -> np.ndarray:
     """Random sampling (Alg. 7): each next waypoint is a uniformly drawn point of the flight
@@ -66,9 +70,6 @@ def fly_straight(instance, waypoints: np.ndarray, rng, speed: float | None = Non
 
 
 def main(scenario: str = "people_one_side", out: str = "out/demo", seed: int = 0) -> int:
-    from ipp_gym.config import ConfigError
-    from ipp_gym.render import belief_figure, save_figure
-    from ipp_gym.scenario import build
 
     try:
         instance = build(scenario, seed)

@@ -59,6 +59,14 @@ from pathlib import Path
 from typing import Any, Iterator
 
 import numpy as np
+from threadpoolctl import threadpool_limits
+
+from ipp_gym.agents.registry import make_agent
+from ipp_gym.agents.rollout import run_episode
+from ipp_gym.agents.team import TeamAgent, run_team_episode
+from ipp_gym.config import ScenarioConfig
+from ipp_gym.envs import SearchEnv
+from ipp_gym.envs.multi import MultiSearchEnv
 
 from ipp_gym.experiments.config import ExperimentConfig
 from ipp_gym.metrics import map_metric_names
@@ -162,13 +170,6 @@ def run_trial(payload: dict) -> dict:
     t0 = time.perf_counter()
     out: dict[str, Any] = {"status": "error", "host": platform.node(), "pid": os.getpid()}
     try:
-        from threadpoolctl import threadpool_limits
-
-        from ipp_gym.agents.registry import make_agent
-        from ipp_gym.agents.rollout import run_episode
-        from ipp_gym.config import ScenarioConfig
-        from ipp_gym.envs import SearchEnv
-
         cfg = ScenarioConfig.model_validate(payload["scenario_config"], context={"base_dir": Path.cwd()})
         acfg = payload["agent_config"]
         n_uavs = int(payload.get("n_uavs", 1))
@@ -178,9 +179,6 @@ def run_trial(payload: dict) -> dict:
             with threadpool_limits(limits=1):
                 res = run_episode(env, agent, seed=int(payload["seed"]))
         else:
-            from ipp_gym.agents.team import TeamAgent, run_team_episode
-            from ipp_gym.envs.multi import MultiSearchEnv
-
             env = MultiSearchEnv(cfg, n_uavs=n_uavs, n_waypoints=payload["n_waypoints"],
                                  start_spacing_m=float(payload.get("start_spacing_m", 3.0)))
             team = TeamAgent(acfg["type"], n_uavs, name=payload["agent"], **acfg.get("params", {}))

@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from ipp_gym.experiments.config import Claim, ExperimentConfig
-from ipp_gym.experiments.harness import read_curve
+from ipp_gym.experiments.harness import atomic_write, read_curve
 from ipp_gym.metrics import METRICS, lower_is_better
 
 __all__ = ["Results", "TrialData", "load_results", "step_values", "claim_lines", "ClaimResult", "write_report",
@@ -522,7 +522,6 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     Returns a dict with ``markdown`` (the report text), ``table``, ``claims`` (lines),
     ``plots`` (paths), ``report`` (the Markdown file), ``partial`` and the counts.
     """
-    from ipp_gym.experiments.harness import atomic_write
 
     res = load_results(folder)
     exp = res.experiment

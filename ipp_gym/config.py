@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import Field, PlainValidator, SerializeAsAny, ValidationInfo, field_validator, model_validator
+from pydantic import AfterValidator, Field, PlainValidator, SerializeAsAny, ValidationInfo, field_validator, model_validator
 
 from ipp_gym import geometry, objectives, sensors
 from ipp_gym.maps import MAP_TYPES
@@ -459,7 +459,7 @@ class SensorConfig(StrictModel):
     ``pixel_consensus`` of its pixels are on the visible ground.
     """
 
-    type: str = Field(
+    type: Annotated[str, AfterValidator(sensors.SENSOR_TYPES.check)] = Field(
         "simulated", description="a registered sensor type (ipp_gym.sensors.SENSOR_TYPES): simulated: readings "
                                  "drawn from the models; camera: rendered images")
     fov_deg: tuple[FovAngle, FovAngle] = Field((45.0, 60.0), description="full FoV angles")
@@ -474,13 +474,6 @@ class SensorConfig(StrictModel):
     classifier: sensors.InverseSensorModel = sensors.InverseSensorModel()
     pixel_consensus: int = Field(1, ge=1, description="ground pixels a cell needs to be updated (camera, 4.1)")
     camera: CameraConfig = CameraConfig()
-
-    @field_validator("type")
-    @classmethod
-    def _registered(cls, v: str) -> str:
-        if v not in sensors.SENSOR_TYPES:
-            raise ValueError(f"unknown sensor type {v!r}; registered: {', '.join(sensors.SENSOR_TYPES.names())}")
-        return v
 
     @model_validator(mode="after")
     def _camera_consistent(self) -> SensorConfig:
@@ -529,18 +522,12 @@ class OGParams(StrictModel):
 class MapConfig(StrictModel):
     """The belief map over the field."""
 
-    type: str = Field("gp", description="a registered map type (ipp_gym.maps.MAP_TYPES): gp, og")
+    type: Annotated[str, AfterValidator(MAP_TYPES.check)] = Field(
+        "gp", description="a registered map type (ipp_gym.maps.MAP_TYPES): gp, og")
     prior_mean: Probability = Field(0.1, description="prior belief outside obstacles")
     obstacle_prior: Probability = Field(0.02, description="belief inside buildings")
     gp: GPParams = GPParams()
     og: OGParams = OGParams()
-
-    @field_validator("type")
-    @classmethod
-    def _registered(cls, v: str) -> str:
-        if v not in MAP_TYPES:
-            raise ValueError(f"unknown map type {v!r}; registered: {', '.join(MAP_TYPES.names())}")
-        return v
 
     @model_validator(mode="after")
     def _og_priors(self) -> MapConfig:

@@ -68,7 +68,9 @@ class BeliefMap(Protocol):
     ``from_config(map_config, grid, obstacle_mask)`` classmethod that builds its prior);
     nothing else in the library names map classes. A map never sees the sensor: each
     :class:`~ipp_gym.sensors.Shot` and :class:`~ipp_gym.sensors.Measurement` carries the
-    models fusing it needs.
+    models fusing it needs. Optional: ``sequential_variances(shots)`` (each shot's cell
+    variances after the earlier shots), which the acquisition objective uses when present;
+    without it the cells are read as independent Bernoulli variables (variance p(1 − p)).
     """
 
     grid: Grid

@@ -31,10 +31,10 @@ UAV radius; a plan's penalty is that of its worst sample:
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable, Literal, Sequence
+from typing import Annotated, Any, Callable, Literal, Sequence
 
 import numpy as np
-from pydantic import Field, field_validator
+from pydantic import AfterValidator, Field
 from scipy.special import ndtr
 
 from ipp_gym.configio import StrictModel
@@ -143,7 +143,7 @@ class Objective(StrictModel):
         per_second: divide by the flight time (5.1).
     """
 
-    type: str = Field("variance", description="the information term: a registered objective (ipp_gym.objectives."
+    type: Annotated[str, AfterValidator(OBJECTIVES.check)] = Field("variance", description="the information term: a registered objective (ipp_gym.objectives."
                                               "OBJECTIVES): variance, entropy, acquisition")
     acquisition: Literal["ucb", "ei", "pi"] = "ucb"
     kappa: float = Field(1.0, ge=0, description="UCB exploration weight")
@@ -160,13 +160,6 @@ class Objective(StrictModel):
                     "plan's information on the thesis grid (the GP prior trace is ~2900), so "
                     "that no amount of information pays for a collision")
     per_second: bool = Field(True, description="divide by the plan's flight time, as 5.1 does")
-
-    @field_validator("type")
-    @classmethod
-    def _registered(cls, v: str) -> str:
-        if v not in OBJECTIVES:
-            raise ValueError(f"unknown objective {v!r}; registered: {', '.join(OBJECTIVES.names())}")
-        return v
 
     @classmethod
     def from_config(cls, cfg) -> "Objective":

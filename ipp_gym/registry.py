@@ -64,9 +64,19 @@ class Registry(Generic[T]):
         try:
             return self._items[name]
         except (KeyError, TypeError):
-            raise UnknownComponent(f"unknown {self.kind} {name!r}; registered: {', '.join(self._items) or '(none)'}") from None
+            raise UnknownComponent(self._unknown(name)) from None
 
     __getitem__ = get
+
+    def check(self, name: str) -> str:
+        """``name`` if it is registered, else a ValueError listing the registered names (a
+        pydantic ``AfterValidator`` for config fields that name a component)."""
+        if name not in self._items:
+            raise ValueError(self._unknown(name))
+        return name
+
+    def _unknown(self, name: object) -> str:
+        return f"unknown {self.kind} {name!r}; registered: {', '.join(self._items) or '(none)'}"
 
     def names(self) -> tuple[str, ...]:
         return tuple(self._items)

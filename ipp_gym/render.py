@@ -10,6 +10,8 @@ from typing import Sequence
 
 import numpy as np
 
+from ipp_gym.geometry import Box, Cylinder, Sphere
+
 
 def _plt():
     import matplotlib
@@ -23,7 +25,6 @@ def _plt():
 def _obstacle_patches(ax, world) -> None:
     from matplotlib.patches import Circle, Rectangle
 
-    from ipp_gym.geometry import Box, Cylinder, Sphere
 
     for ob in world.obstacles:
         if isinstance(ob, Box):
@@ -107,7 +108,6 @@ def search_figure(instance, belief, path: np.ndarray, shots: np.ndarray, title: 
     plt = _plt()
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    from ipp_gym.geometry import Box, Cylinder, Sphere
 
     grid = instance.grid
     extent = (grid.x_min, grid.x_max, grid.y_min, grid.y_max)

@@ -200,10 +200,10 @@ def test_camera_scenario_builds_the_camera_and_config_errors_name_the_field():
     inst = build("green_blobs_camera", 0)
     s = inst.sensor
     assert isinstance(s, CameraSensor) and isinstance(s, Sensor)
-    assert s.detector.kind == "green" and s.measurement == "gaussian"
+    assert s.detector.type == "green" and s.measurement == "gaussian"
     assert (s.noise.a, s.noise.b) == (0.05, 0.2) and s.pixel_consensus == 16
     assert isinstance(build("people_one_side", 0).sensor, Sensor)
-    assert build("people_one_side_camera", 0).sensor.detector.kind == "people"
+    assert build("people_one_side_camera", 0).sensor.detector.type == "people"
     cfg = load_scenario("green_blobs_camera")
     for over, path in [({"sensor.camera.detector.type": "people"}, "sensor.camera.detector.type"),
                        ({"sensor.camera.resolution_px": [4, 320]}, "sensor.camera.resolution_px.0"),

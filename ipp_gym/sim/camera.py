@@ -43,9 +43,11 @@ from typing import Literal
 
 import numpy as np
 
+from ipp_gym.geometry import Bounds
 from ipp_gym.grid import Grid
 from ipp_gym.sensors import SENSOR_TYPES, Camera, GaussianNoise, InverseSensorModel, Measurement, Sensor, Shot
 from ipp_gym.sim import _deps
+from ipp_gym.sim.scene import Scene
 from ipp_gym.world import World
 
 __all__ = ["PinholeCamera", "Detector", "Frame", "CameraSensor", "detect", "DEFAULT_RESOLUTION_PX", "camera_sensor"]
@@ -56,7 +58,7 @@ DEFAULT_RESOLUTION_PX = (240, 320)
 #: [m] a pixel whose depth ends farther than this above the ground hit an obstacle.
 GROUND_DEPTH_TOL_M = 0.05
 
-#: Detector defaults per kind: HSV bounds (OpenCV: H 0–179, S and V 0–255), opening kernel.
+#: Detector defaults per type: HSV bounds (OpenCV: H 0–179, S and V 0–255), opening kernel.
 DETECTOR_DEFAULTS = {
     "green": {"hsv_lower": (35, 80, 40), "hsv_upper": (85, 255, 255), "opening_px": 0},
     "people": {"hsv_lower": (0, 120, 100), "hsv_upper": (22, 255, 255), "opening_px": 3},
@@ -149,23 +151,24 @@ class Detector:
     """OpenCV target detection on an RGB image.
 
     Attributes:
-        kind: ``green`` (the colour sensor) or ``people`` (the markers).
-        hsv_lower, hsv_upper: inclusive HSV bounds (OpenCV ranges); None: the kind's default.
+        type: ``green`` (the colour sensor) or ``people`` (the markers); the same name as the
+            scenario's ``sensor.camera.detector.type``.
+        hsv_lower, hsv_upper: inclusive HSV bounds (OpenCV ranges); None: the type's default.
         opening_px: side of the elliptical kernel of a morphological opening of the mask
-            (0: none); None: the kind's default (0 for green, 3 for people).
+            (0: none); None: the type's default (0 for green, 3 for people).
         min_fraction: people: a cell reads 1 when at least this share of its pixels detect.
     """
 
-    kind: Literal["green", "people"] = "green"
+    type: Literal["green", "people"] = "green"
     hsv_lower: tuple[int, int, int] | None = None
     hsv_upper: tuple[int, int, int] | None = None
     opening_px: int | None = None
     min_fraction: float = 0.3
 
     def __post_init__(self) -> None:
-        if self.kind not in DETECTOR_DEFAULTS:
-            raise ValueError(f"Detector.kind must be one of {sorted(DETECTOR_DEFAULTS)}, got {self.kind!r}")
-        d = DETECTOR_DEFAULTS[self.kind]
+        if self.type not in DETECTOR_DEFAULTS:
+            raise ValueError(f"Detector.type must be one of {sorted(DETECTOR_DEFAULTS)}, got {self.type!r}")
+        d = DETECTOR_DEFAULTS[self.type]
         for name in ("hsv_lower", "hsv_upper", "opening_px"):
             if getattr(self, name) is None:
                 object.__setattr__(self, name, d[name])
@@ -174,7 +177,7 @@ class Detector:
 
     @property
     def continuous(self) -> bool:
-        return self.kind == "green"
+        return self.type == "green"
 
     def mask(self, rgb: np.ndarray) -> np.ndarray:
         """bool (H, W): the pixels showing the target colour (after the opening)."""
@@ -266,7 +269,7 @@ class CameraSensor(Sensor):
             raise ValueError(f"CameraSensor.visibility must be 'distance_field' or 'ray_test', got {self.visibility!r}")
         want = "gaussian" if self.detector.continuous else "detections"
         if self.measurement != want:
-            raise ValueError(f"the {self.detector.kind} detector gives {'continuous' if want == 'gaussian' else 'binary'} "
+            raise ValueError(f"the {self.detector.type} detector gives {'continuous' if want == 'gaussian' else 'binary'} "
                              f"readings: CameraSensor.measurement must be {want!r}, got {self.measurement!r}")
         object.__setattr__(self, "pinhole", PinholeCamera(tuple(self.camera.fov_deg), tuple(self.resolution_px)))
 
@@ -370,8 +373,6 @@ class CameraSensor(Sensor):
     # ------------------------------------------------------------------ scenes
     def scene(self, world: World, grid: Grid, truth: np.ndarray):
         """The textured scene of (world, grid, truth), built once and cached (the last two)."""
-        from ipp_gym.sim.scene import Scene
-
         t = np.ascontiguousarray(np.asarray(truth, dtype=float))
         key = (grid, t.tobytes())
         scenes = self._state.setdefault("scenes", [])
@@ -389,8 +390,6 @@ class CameraSensor(Sensor):
 
     def sight_scene(self, world: World):
         """An untextured scene of ``world`` for ray-test visibility, cached per world."""
-        from ipp_gym.sim.scene import Scene
-
         cached = self._state.get("sight")
         if cached is None or cached[0] is not world:
             if cached is not None:
@@ -401,16 +400,14 @@ class CameraSensor(Sensor):
 
 
 def _empty_world(grid: Grid) -> World:
-    from ipp_gym.geometry import Bounds
-
     return World(Bounds(grid.x_min, grid.x_max, grid.y_min, grid.y_max, 1.0), (), 0.0, 1.0)
 
 
 def camera_sensor(cfg) -> CameraSensor:
     """``sensor.type: camera``: the rendering camera with the settings of ``sensor.camera``
-    (the detector's kind follows ``sensor.measurement`` unless given)."""
+    (the detector's type follows ``sensor.measurement`` unless given)."""
     c, d = cfg.camera, cfg.camera.detector
-    detector = Detector(kind=d.type or ("green" if cfg.measurement == "gaussian" else "people"),
+    detector = Detector(type=d.type or ("green" if cfg.measurement == "gaussian" else "people"),
                         hsv_lower=d.hsv_lower, hsv_upper=d.hsv_upper, opening_px=d.opening_px,
                         min_fraction=d.min_fraction)
     return CameraSensor(camera=Camera(tuple(float(a) for a in cfg.fov_deg)), noise=cfg.noise,
