@@ -30,7 +30,7 @@ from pydantic import AfterValidator, Field, PlainValidator, SerializeAsAny, Vali
 from ipp_gym import geometry, objectives, sensors
 from ipp_gym.maps import MAP_TYPES
 from ipp_gym.registry import Registry
-from ipp_gym.sim.camera import DETECTOR_DEFAULTS  # numbers only (and the camera sensor type): no pybullet
+from ipp_gym.sim.camera import DETECTOR_DEFAULTS, detector_measurement_problem  # no pybullet at import
 from ipp_gym.configio import (  # noqa: F401  (re-exported: the public config API in one place)
     CONFIG_KIND_GROUP,
     CONFIG_KINDS,
@@ -481,12 +481,9 @@ class SensorConfig(StrictModel):
             return self
         errors = []
         det = self.camera.detector
-        want = {"green": "gaussian", "people": "detections"}
-        if det.type is not None and want[det.type] != self.measurement:
-            errors.append((("camera", "detector", "type"),
-                           f"the {det.type} detector gives {'continuous' if det.type == 'green' else 'binary'} "
-                           f"readings: needs sensor.measurement {want[det.type]!r} (got {self.measurement!r})",
-                           det.type))
+        problem = None if det.type is None else detector_measurement_problem(det.type, self.measurement)
+        if problem:
+            errors.append((("camera", "detector", "type"), problem, det.type))
         kind = det.type or ("green" if self.measurement == "gaussian" else "people")
 
         lo = det.hsv_lower or DETECTOR_DEFAULTS[kind]["hsv_lower"]
@@ -530,15 +527,11 @@ class MapConfig(StrictModel):
     og: OGParams = OGParams()
 
     @model_validator(mode="after")
-    def _og_priors(self) -> MapConfig:
-        if self.type == "og":
-            raise_errors([
-                ((name,), f"must be strictly between 0 and 1 for an og map (finite log-odds) "
-                          f"(got {fmt(v)})", v)
-                for name, v in (("prior_mean", self.prior_mean),
-                                ("obstacle_prior", self.obstacle_prior))
-                if not 0.0 < v < 1.0
-            ])
+    def _map_type_rules(self) -> MapConfig:
+        """The map type's own rules on this section (``config_problems``, if it has any)."""
+        rules = getattr(MAP_TYPES.get(self.type), "config_problems", None)
+        if rules is not None:
+            raise_errors(list(rules(self)))
         return self
 
 

@@ -403,7 +403,7 @@ class OccupancyGridMap:
         obstacle_prior: float = 0.02,
         clamp: float = 6.0,
     ) -> None:
-        if not 0 < prior < 1:
+        if not _finite_logodds(prior):
             raise ValueError(f"OccupancyGridMap.prior must be in (0, 1), got {prior}")
         if not clamp > 0:
             raise ValueError(f"OccupancyGridMap.clamp must be > 0, got {clamp}")
@@ -439,6 +439,13 @@ class OccupancyGridMap:
     def uncertainty_scale(self) -> float:
         """ln 2, a Bernoulli cell's largest entropy in nats."""
         return float(np.log(2.0))
+
+    @staticmethod
+    def config_problems(cfg) -> list:
+        """The map section's rules for an occupancy grid: priors strictly inside (0, 1)."""
+        return [((name,), f"must be strictly between 0 and 1 for an og map (finite log-odds) (got {v:.6g})", v)
+                for name, v in (("prior_mean", cfg.prior_mean), ("obstacle_prior", cfg.obstacle_prior))
+                if not _finite_logodds(v)]
 
     @classmethod
     def from_config(cls, cfg, grid: Grid, obstacle_mask: np.ndarray | None) -> "OccupancyGridMap":
@@ -502,6 +509,11 @@ class OccupancyGridMap:
 
 MAP_TYPES.register("gp", GaussianProcessMap)
 MAP_TYPES.register("og", OccupancyGridMap)
+
+
+def _finite_logodds(p: float) -> bool:
+    """A probability with finite log-odds: strictly inside (0, 1)."""
+    return 0.0 < p < 1.0
 
 
 def _logit(p):

@@ -216,6 +216,13 @@ def runs(workers: int = 2) -> dict:
 
 
 def compute(parts: list[str]) -> dict:
+    """The digests of ``parts``, with one BLAS thread in every BLAS library the code uses.
+
+    Multi-threaded BLAS sums in another order, so the bits of a GP update depend on the
+    thread count; ``threadpool_limits`` only reaches the libraries loaded when it starts, so
+    SciPy's (the maps' hot path) is loaded first, whatever was imported before this call.
+    """
+    import scipy.linalg  # noqa: F401  (SciPy's own OpenBLAS, loaded before the limit)
     from threadpoolctl import threadpool_limits
 
     funcs = {"episodes": episodes, "policies": policies, "runs": runs}

@@ -50,7 +50,8 @@ from ipp_gym.sim import _deps
 from ipp_gym.sim.scene import Scene
 from ipp_gym.world import World
 
-__all__ = ["PinholeCamera", "Detector", "Frame", "CameraSensor", "detect", "DEFAULT_RESOLUTION_PX", "camera_sensor"]
+__all__ = ["PinholeCamera", "Detector", "Frame", "CameraSensor", "detect", "DEFAULT_RESOLUTION_PX", "camera_sensor",
+           "detector_measurement_problem"]
 
 #: (columns along world x, rows along world y): QVGA turned so that its long side spans the
 #: wider (60°) angle; ground pixels are nearly square (0.72 vs 0.75 aspect).
@@ -144,6 +145,17 @@ class PinholeCamera:
         n = self.near_m
         d = np.asarray(depth_buffer, dtype=float)
         return far * n / (far - (far - n) * d)
+
+
+def detector_measurement_problem(detector_type: str, measurement: str) -> str | None:
+    """Why a detector type cannot give a sensor's kind of readings, or None (the one place
+    the rule is written: the green detector's fractions are continuous, ``gaussian``; the
+    people detector's readings binary, ``detections``)."""
+    want = "gaussian" if detector_type == "green" else "detections"
+    if measurement == want:
+        return None
+    return (f"the {detector_type} detector gives {'continuous' if want == 'gaussian' else 'binary'} readings: "
+            f"needs sensor.measurement {want!r} (got {measurement!r})")
 
 
 @dataclass(frozen=True)
@@ -267,10 +279,9 @@ class CameraSensor(Sensor):
             raise ValueError(f"CameraSensor.image_noise_std must be >= 0, got {self.image_noise_std}")
         if self.visibility not in ("distance_field", "ray_test"):
             raise ValueError(f"CameraSensor.visibility must be 'distance_field' or 'ray_test', got {self.visibility!r}")
-        want = "gaussian" if self.detector.continuous else "detections"
-        if self.measurement != want:
-            raise ValueError(f"the {self.detector.type} detector gives {'continuous' if want == 'gaussian' else 'binary'} "
-                             f"readings: CameraSensor.measurement must be {want!r}, got {self.measurement!r}")
+        problem = detector_measurement_problem(self.detector.type, self.measurement)
+        if problem:
+            raise ValueError(f"CameraSensor: {problem}")
         object.__setattr__(self, "pinhole", PinholeCamera(tuple(self.camera.fov_deg), tuple(self.resolution_px)))
 
     @classmethod
