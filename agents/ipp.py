@@ -244,7 +244,7 @@ class _Scorer:
         clearance, band exits included), scored by the objective without a contact override."""
         self.evaluations += 1
         flight = self.ctx.flight(waypoints, stop_at_contact=False, band_clearance=True)
-        terms = self.obj.score(self.belief, flight.shots, flight.clearance, self.ctx.world.uav_radius, flight.t_flown,
+        terms = self.obj.score(self.belief, flight.shots, flight.clearance, self.ctx.world.uav_radius_m, flight.t_flown,
                                contact=flight.contact)
         v = terms["total"]
         if terms["collision"] == 0.0 and flight.t_contact is None:

@@ -189,7 +189,7 @@ class _Plane:
         keep &= ~self.polys.strictly_inside(verts).any(axis=1)
         verts = verts[keep]
         if len(verts):
-            keep = world.signed_distance(self._lift(verts)) >= world.uav_radius
+            keep = world.signed_distance(self._lift(verts)) >= world.uav_radius_m
             verts = verts[keep]
         self.nodes = verts
         n = len(verts)
@@ -214,7 +214,7 @@ class _Plane:
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
         ok = np.all((xy >= self.lo_xy - 1e-9) & (xy <= self.hi_xy + 1e-9), axis=1)
         ok &= ~self.polys.strictly_inside(xy).any(axis=1)
-        ok &= self.world.signed_distance(self._lift(xy)) >= self.world.uav_radius
+        ok &= self.world.signed_distance(self._lift(xy)) >= self.world.uav_radius_m
         return ok
 
     def _visible(self, p_xy: np.ndarray, q_xy: np.ndarray) -> np.ndarray:
@@ -292,7 +292,7 @@ class _Router:
         self.main = self.plane(self.z, self.inflate)
         self.heights: list[float] = []
         if transit:
-            tight = world.uav_radius + TIGHT_MARGIN_M
+            tight = world.uav_radius_m + TIGHT_MARGIN_M
             tops = set()
             for ob in world.obstacles:
                 z0, z1 = ob.z_extent()
@@ -309,7 +309,7 @@ class _Router:
     def _in_plane(self, z: float, p, q) -> list[np.ndarray] | None:
         legs = self.plane(z, self.inflate).path(p, q)
         if legs is None:
-            legs = self.plane(z, self.world.uav_radius + TIGHT_MARGIN_M).path(p, q)
+            legs = self.plane(z, self.world.uav_radius_m + TIGHT_MARGIN_M).path(p, q)
         return legs
 
     def connect(self, p: np.ndarray, q: np.ndarray) -> list[np.ndarray] | None:
@@ -413,7 +413,7 @@ class CoveragePlanner(BaseAgent):
         world, grid, cam = context.world, context.grid, context.sensor.camera
         p = self.params
         lo, hi = np.asarray(context.mapping.low, float), np.asarray(context.mapping.high, float)
-        inflate = world.uav_radius + p.margin_m
+        inflate = world.uav_radius_m + p.margin_m
         router = _Router(world, h, inflate, p.polygon_sides, lo, hi, transit=True)
         plane = router.main
 
@@ -499,7 +499,7 @@ class CoveragePlanner(BaseAgent):
         gx, gy = np.meshgrid(np.arange(lo[0], hi[0] + 1e-9, p.repair_step_m),
                              np.arange(lo[1], hi[1] + 1e-9, p.repair_step_m))
         cand = np.stack([gx.ravel(), gy.ravel()], axis=1)
-        cand = cand[router.plane(h, context.world.uav_radius + TIGHT_MARGIN_M).free(cand)]
+        cand = cand[router.plane(h, context.world.uav_radius_m + TIGHT_MARGIN_M).free(cand)]
         out: list[np.ndarray] = []
         cur = coverage_route[-1]
         while len(out) < p.max_repairs and len(cand) and not seen.all():

@@ -28,8 +28,8 @@ def random_waypoints(instance, rng, max_tries: int = 200) -> np.ndarray:
     pts = [instance.start.copy()]
     length = 0.0
     while length < need:
-        lo = np.array([b.x_min, b.y_min, w.min_height])
-        hi = np.array([b.x_max, b.y_max, w.max_height])
+        lo = np.array([b.x_min, b.y_min, w.min_height_m])
+        hi = np.array([b.x_max, b.y_max, w.max_height_m])
         cand = lo + rng.random((max_tries, 3)) * (hi - lo)
         ok = w.points_visible_from(pts[-1], cand)
         if not ok.any():

@@ -259,8 +259,8 @@ def bench_camera() -> dict:
     inst = build("green_blobs_camera", 0)
     cam, grid, world = inst.sensor, inst.grid, inst.world
     rng = np.random.default_rng(0)
-    lo = [grid.x_min + 1, grid.y_min + 1, world.min_height]
-    hi = [grid.x_max - 1, grid.y_max - 1, world.max_height]
+    lo = [grid.x_min + 1, grid.y_min + 1, world.min_height_m]
+    hi = [grid.x_max - 1, grid.y_max - 1, world.max_height_m]
     poses = rng.uniform(lo, hi, (40, 3))
     cam.frame(poses[0], grid, world, inst.truth)  # imports, builds and caches the scene
     t0 = time.perf_counter()
@@ -284,7 +284,7 @@ def bench_camera() -> dict:
     pc = people.sensor
     sim = Sensor(camera=pc.camera, noise=pc.noise, classifier=pc.classifier, measurement=pc.measurement,
                  frequency_hz=pc.frequency_hz)  # the simulated sensor of the same scenario
-    free = poses[people.world.signed_distance(poses) > people.world.uav_radius]
+    free = poses[people.world.signed_distance(poses) > people.world.uav_radius_m]
     args = (people.grid, people.world, people.obstacle_mask)
     shot_ms = _best_ms(lambda: [pc.shot(p, *args) for p in free], repeats=3) / len(free)
     sim_ms = _best_ms(lambda: [sim.shot(p, *args) for p in free], repeats=3) / len(free)
@@ -293,7 +293,7 @@ def bench_camera() -> dict:
     ray_ms, df_ms = [], []
     with Scene(tall.world) as sight:
         for p in rng.uniform(lo, hi, (20, 3)):
-            if tall.world.signed_distance(p[None])[0] < tall.world.uav_radius:
+            if tall.world.signed_distance(p[None])[0] < tall.world.uav_radius_m:
                 continue
             t1 = time.perf_counter()
             sight.line_of_sight(p, tall.grid.centers3d)

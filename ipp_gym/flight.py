@@ -105,8 +105,8 @@ def contact_time(traj: Trajectory, world: "World", others: Teammates | None = No
     with ``others``, also a teammate closer than twice the radius, checked on the same grid
     of sample times (without bisection) until the longest of the flights ends, the UAV
     hovering at its end point after ``traj``. None if nothing is touched."""
-    r = world.uav_radius
-    t = first_contact(traj, world.signed_distance, r, CONTACT_DT_S, z_min=world.min_height, z_max=world.max_height)
+    r = world.uav_radius_m
+    t = first_contact(traj, world.signed_distance, r, CONTACT_DT_S, z_min=world.min_height_m, z_max=world.max_height_m)
     if not others:
         return t
     horizon = max(traj.duration, others.horizon_s)
@@ -137,7 +137,7 @@ def sample_clearance(traj: Trajectory, world: "World", *, t_contact: float | Non
         times, pts = times[:k], pts[:k]
     d = world.signed_distance(pts)
     if band:
-        b = np.minimum(pts[:, 2] - world.min_height, world.max_height - pts[:, 2]) + world.uav_radius
+        b = np.minimum(pts[:, 2] - world.min_height_m, world.max_height_m - pts[:, 2]) + world.uav_radius_m
         d = np.minimum(d, b)
     if others:
         d = np.minimum(d, others.clearance(times, pts))
@@ -302,7 +302,7 @@ def fly_team(states: Sequence[State], waypoints: Sequence[np.ndarray], *, remain
     reaches_budget = longest >= remaining_s - _BUDGET_TOL_S
     events = {i: c[4] for i, c in enumerate(cut_plans) if c[4] is not None}
     sample_times, samples = _sample_positions(cuts, horizon)
-    t_pair, pair = _first_separation_loss(cuts, sample_times, samples, 2 * world.uav_radius)
+    t_pair, pair = _first_separation_loss(cuts, sample_times, samples, 2 * world.uav_radius_m)
     t_event = min(list(events.values()) + ([t_pair] if t_pair is not None else []), default=None)
     hit: set[int] = set()
     if t_event is not None:

@@ -32,8 +32,8 @@ Occupancy grid (:class:`OccupancyGridMap`)
     Independent Bernoulli cells in log-odds (3.4, 3.5), updated by l ← l + logit(P(t | z, h))
     (4.4) with the classifier's inverse model. As in the thesis's released code the prior
     term of 4.4 is not subtracted: the inverse model is relative to an uninformed 0.5 while
-    the map starts at ``prior`` (0.1; 0.02 under buildings) — subtracting logit(0.1) would
-    make a "no target" reading raise the belief. Log-odds are clamped to ±``clamp``.
+    the map starts at ``prior_mean`` (0.1; 0.02 under buildings) — subtracting logit(0.1) would
+    make a "no target" reading raise the belief. Log-odds are clamped to ±``clamp_logodds``.
     Entropy (3.6, with the sign that makes it positive) is in nats. The predicted update
     takes each cell's most probable reading (z = 1 where p > 0.5) as 5.4 describes.
 """
@@ -386,10 +386,10 @@ class OccupancyGridMap:
         grid: the field.
         model: the default inverse model, for looks that carry none (a sensor's shots and
             measurements carry their own).
-        prior: prior occupancy probability (0.1 in the thesis).
+        prior_mean: prior occupancy probability (0.1 in the thesis; ``map.prior_mean``).
         obstacle_mask: optional bool (n,): cells under buildings.
         obstacle_prior: their probability (0.02, as the released code).
-        clamp: log-odds are kept within ±clamp.
+        clamp_logodds: log-odds are kept within ±clamp_logodds (``map.og.clamp_logodds``).
     """
 
     uncertainty_kind = "entropy"
@@ -398,19 +398,19 @@ class OccupancyGridMap:
         self,
         grid: Grid,
         model: InverseSensorModel | None = None,
-        prior: float = 0.1,
+        prior_mean: float = 0.1,
         obstacle_mask: np.ndarray | None = None,
         obstacle_prior: float = 0.02,
-        clamp: float = 6.0,
+        clamp_logodds: float = 6.0,
     ) -> None:
-        if not _finite_logodds(prior):
-            raise ValueError(f"OccupancyGridMap.prior must be in (0, 1), got {prior}")
-        if not clamp > 0:
-            raise ValueError(f"OccupancyGridMap.clamp must be > 0, got {clamp}")
+        if not _finite_logodds(prior_mean):
+            raise ValueError(f"OccupancyGridMap.prior_mean must be in (0, 1), got {prior_mean}")
+        if not clamp_logodds > 0:
+            raise ValueError(f"OccupancyGridMap.clamp_logodds must be > 0, got {clamp_logodds}")
         self.grid = grid
         self.model = model
-        self.clamp = float(clamp)
-        self._logodds = np.full(grid.n, _logit(prior))
+        self.clamp = float(clamp_logodds)
+        self._logodds = np.full(grid.n, _logit(prior_mean))
         if obstacle_mask is not None:
             self._logodds[np.asarray(obstacle_mask, dtype=bool)] = _logit(np.clip(obstacle_prior, 1e-6, 1 - 1e-6))
         np.clip(self._logodds, -self.clamp, self.clamp, out=self._logodds)
@@ -451,8 +451,8 @@ class OccupancyGridMap:
     def from_config(cls, cfg, grid: Grid, obstacle_mask: np.ndarray | None) -> "OccupancyGridMap":
         """The prior of a scenario's ``map`` section (``type: og``, parameters in ``map.og``);
         the inverse model comes with each measurement."""
-        return cls(grid, prior=cfg.prior_mean, obstacle_mask=obstacle_mask,
-                   obstacle_prior=cfg.obstacle_prior, clamp=cfg.og.clamp_logodds)
+        return cls(grid, prior_mean=cfg.prior_mean, obstacle_mask=obstacle_mask,
+                   obstacle_prior=cfg.obstacle_prior, clamp_logodds=cfg.og.clamp_logodds)
 
     def mean_image(self) -> np.ndarray:
         return self.grid.to_image(self.mean)

@@ -36,25 +36,26 @@ class World:
     Attributes:
         bounds: the field and the world's height.
         obstacles: boxes, spheres and cylinders.
-        min_height, max_height: the flight band [m] (a limit, not an obstacle).
-        uav_radius: radius of the smallest sphere enclosing the UAV [m].
+        min_height_m, max_height_m: the flight band [m] (a limit, not an obstacle); the
+            scenario's ``flight.min_height_m`` and ``flight.max_height_m``.
+        uav_radius_m: radius of the smallest sphere enclosing the UAV [m] (``flight.uav_radius_m``).
     """
 
     bounds: Bounds
     obstacles: tuple[Obstacle, ...] = ()
-    min_height: float = 2.0
-    max_height: float = 26.0
-    uav_radius: float = 0.5
+    min_height_m: float = 2.0
+    max_height_m: float = 26.0
+    uav_radius_m: float = 0.5
     _boxes: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
-        if not 0 <= self.min_height < self.max_height:
+        if not 0 <= self.min_height_m < self.max_height_m:
             raise ValueError(
-                f"World needs 0 <= min_height < max_height, got {self.min_height}, {self.max_height}"
+                f"World needs 0 <= min_height_m < max_height_m, got {self.min_height_m}, {self.max_height_m}"
             )
-        if not self.uav_radius > 0:
-            raise ValueError(f"World.uav_radius must be > 0, got {self.uav_radius}")
+        if not self.uav_radius_m > 0:
+            raise ValueError(f"World.uav_radius_m must be > 0, got {self.uav_radius_m}")
         object.__setattr__(self, "_boxes", (_pack_boxes(self.obstacles, False), _pack_boxes(self.obstacles, True)))
 
     # ------------------------------------------------------------------ distances
@@ -86,12 +87,12 @@ class World:
 
     def is_clear(self, points: np.ndarray, radius: float | None = None) -> np.ndarray:
         """True where a UAV of ``radius`` (default: the UAV's) centred at the point is clear."""
-        r = self.uav_radius if radius is None else radius
+        r = self.uav_radius_m if radius is None else radius
         return self.signed_distance(points) >= r
 
     def in_flight_band(self, points: np.ndarray) -> np.ndarray:
         p = as_points(points)
-        return (p[:, 2] >= self.min_height - 1e-9) & (p[:, 2] <= self.max_height + 1e-9)
+        return (p[:, 2] >= self.min_height_m - 1e-9) & (p[:, 2] <= self.max_height_m + 1e-9)
 
     # ------------------------------------------------------------------ visibility
     def line_of_sight(self, origin: np.ndarray, targets: np.ndarray) -> np.ndarray:
@@ -126,7 +127,7 @@ class World:
         d0 = self.sight_distance(o[None, :])[0]
         if d0 < _TRACE_EPS:
             # Alg. 1, line 3: start just outside the obstacle the camera touches.
-            t[:] = self.uav_radius
+            t[:] = self.uav_radius_m
         active = np.ones(m, dtype=bool)
         zero = length < _GROUND_TOL
         visible[zero] = True
@@ -180,7 +181,7 @@ class World:
         seg = g - o
         length = np.linalg.norm(seg, axis=1)
         direction = seg / np.maximum(length, 1e-12)[:, None]
-        r = self.uav_radius
+        r = self.uav_radius_m
         t = np.zeros(m)
         active = self.signed_distance(g) >= r
         active &= self.signed_distance(o[None, :])[0] >= r
@@ -207,7 +208,7 @@ class World:
         return self.sight_distance(pts) < 0
 
     def with_obstacles(self, extra: Sequence[Obstacle]) -> "World":
-        return World(self.bounds, self.obstacles + tuple(extra), self.min_height, self.max_height, self.uav_radius)
+        return World(self.bounds, self.obstacles + tuple(extra), self.min_height_m, self.max_height_m, self.uav_radius_m)
 
 
 def _pack_boxes(obstacles, opaque_only: bool):

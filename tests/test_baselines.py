@@ -189,7 +189,7 @@ def _horizontal_clearance(p, boxes):
 
 
 def _obstacle_free(ctx):
-    world = World(ctx.world.bounds, (), ctx.world.min_height, ctx.world.max_height, ctx.world.uav_radius)
+    world = World(ctx.world.bounds, (), ctx.world.min_height_m, ctx.world.max_height_m, ctx.world.uav_radius_m)
     return dataclasses.replace(ctx, world=world, obstacle_mask=np.zeros_like(ctx.obstacle_mask))
 
 
@@ -201,7 +201,7 @@ def test_routes_around_13m_boxes_at_10m_and_over_them_at_20m():
     assert np.allclose(agent10.route[1:, 2], 10.0)  # all at 10 m: around, not over
     pts10 = route_samples(agent10.route, 10.0, step=0.25)
     clearance = np.array([_horizontal_clearance(p, boxes) for p in pts10])
-    assert clearance.min() >= ctx.world.uav_radius + TIGHT_MARGIN_M - 1e-6
+    assert clearance.min() >= ctx.world.uav_radius_m + TIGHT_MARGIN_M - 1e-6
     free10 = make_agent("coverage", altitude_m=10)
     free10.reset(_obstacle_free(ctx), seed)
     crossing = route_samples(free10.route, 10.0, step=0.25)
@@ -220,7 +220,7 @@ def test_hops_over_13m_boxes_only_into_walled_in_pockets():
     agent, ctx = planned("random_small_15", seed=1, altitude_m=10)  # a pocket walled in at 10 m
     r = agent.route[agent.coverage_start:]
     z = np.unique(np.round(r[:, 2], 9))
-    hop = 13.0 + ctx.world.uav_radius + agent.params.margin_m + 0.05
+    hop = 13.0 + ctx.world.uav_radius_m + agent.params.margin_m + 0.05
     assert np.allclose(z, [10.0, hop])
     for a, b in zip(r[:-1], r[1:]):
         if abs(a[2] - b[2]) > 1e-9:
@@ -248,7 +248,7 @@ def test_blocked_vertical_leg_routes_at_the_start_height_first():
     assert np.allclose(r[k:, 2], 10.0)
     sphere = ctx.world.obstacles[2]
     pts = route_samples(r, 10.0, step=0.1)
-    assert sphere.signed_distance(pts).min() >= ctx.world.uav_radius + agent.params.margin_m - 1e-6
+    assert sphere.signed_distance(pts).min() >= ctx.world.uav_radius_m + agent.params.margin_m - 1e-6
     assert covered_fraction(agent, ctx) == 1.0
 
 
@@ -258,7 +258,7 @@ def _assert_safe(run: dict) -> None:
     assert run["truncated"]
     assert all(row["collisions"] == 0 for row in run["curve"])
     world = run["world"]
-    assert world.signed_distance(run["path"]).min() >= world.uav_radius - 1e-9
+    assert world.signed_distance(run["path"]).min() >= world.uav_radius_m - 1e-9
 
 
 @pytest.mark.parametrize("scenario, seed, budget, h", [
@@ -365,7 +365,7 @@ def _caged(half: float):
             size = np.full(3, 2 * half + 2 * t)
             size[axis] = t
             walls.append(Box(center, size))
-    world = World(ctx.world.bounds, tuple(walls), ctx.world.min_height, ctx.world.max_height, ctx.world.uav_radius)
+    world = World(ctx.world.bounds, tuple(walls), ctx.world.min_height_m, ctx.world.max_height_m, ctx.world.uav_radius_m)
     return dataclasses.replace(ctx, world=world)
 
 

@@ -114,8 +114,8 @@ def test_action_mapping_round_trip_and_bounds():
     m = env.planning_context().mapping
     w = m.to_waypoints(np.array([-1, -1, -1, 1, 1, 1.0]))
     w_world = env.instance.world
-    assert w[0, 2] == pytest.approx(w_world.min_height + 0.05) and w[1, 2] == pytest.approx(w_world.max_height - 0.05)
-    assert w[0, 0] == pytest.approx(w_world.bounds.x_min + w_world.uav_radius + 0.1)
+    assert w[0, 2] == pytest.approx(w_world.min_height_m + 0.05) and w[1, 2] == pytest.approx(w_world.max_height_m - 0.05)
+    assert w[0, 0] == pytest.approx(w_world.bounds.x_min + w_world.uav_radius_m + 0.1)
     a = np.array([0.3, -0.2, 0.7, -0.5, 0.1, 0.0], dtype=np.float32)
     np.testing.assert_allclose(m.to_action(m.to_waypoints(a)), a, atol=1e-6)
 
@@ -144,7 +144,7 @@ def test_scripted_flight_in_two_buildings_keeps_clear():
         assert not term, f"scripted flight touched something at {info['path'][-1]}"
         here = env.planning_context().position.copy()
         done = trunc
-    assert min_clear >= world.uav_radius
+    assert min_clear >= world.uav_radius_m
     assert info["remaining_s"] == 0.0 and info["elapsed_s"] == pytest.approx(env.instance.budget_s)
     assert info["collisions"] == 0
 
@@ -160,7 +160,7 @@ def test_plan_into_a_building_stops_at_contact():
     assert term and not trunc
     end = info["path"][-1]
     clearance = world.signed_distance(end[None])[0]
-    assert abs(clearance - world.uav_radius) <= 0.01  # stopped at the contact point (on its safe side)
+    assert abs(clearance - world.uav_radius_m) <= 0.01  # stopped at the contact point (on its safe side)
     assert end[0] < -5.0 + 1e-9  # nothing passes through walls
     assert info["reward_terms"]["collision"] == -1.0 and r < 0
     assert info["collisions"] == 1

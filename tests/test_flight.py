@@ -59,7 +59,7 @@ def test_flight_into_a_wall_stops_before_the_contact():
     assert tc is not None and 0.0 < tc < flight.plan.duration
     assert flight.t_flown == max(tc - CONTACT_BACKOFF_S, 0.0)
     assert flight.flown.duration == pytest.approx(flight.t_flown, abs=1e-12)
-    r = ctx.world.uav_radius
+    r = ctx.world.uav_radius_m
     end = flight.end_state.position
     assert abs(ctx.world.signed_distance(end[None])[0] - r) <= 0.01 and end[0] < -5.0
     # the clearance samples run up to the contact's, no further
@@ -88,7 +88,7 @@ def test_the_env_flies_what_the_context_predicts():
         assert info["elapsed_s"] == pytest.approx(ctx.elapsed_s + flight.t_flown, abs=1e-12)
         np.testing.assert_array_equal(env.planning_context().position, flight.end_state.position)
         assert env.planning_context().sensor_phase_s == flight.next_phase_s
-        terms = ctx.objective.score(before, flight.shots, flight.clearance, ctx.world.uav_radius, flight.t_flown,
+        terms = ctx.objective.score(before, flight.shots, flight.clearance, ctx.world.uav_radius_m, flight.t_flown,
                                     contact=flight.contact)
         t = info["reward_terms"]
         assert t["collision"] == terms["collision"] and t["flight_time"] == terms["flight_time"]
@@ -110,7 +110,7 @@ def test_planner_view_flies_through_the_contact():
     # the band term: the band distance plus the radius, below the radius outside the band
     w = ctx.world
     _, pts = on.flown.sample(CONTACT_DT_S)
-    band = np.minimum(pts[:, 2] - w.min_height, w.max_height - pts[:, 2]) + w.uav_radius
+    band = np.minimum(pts[:, 2] - w.min_height_m, w.max_height_m - pts[:, 2]) + w.uav_radius_m
     np.testing.assert_array_equal(sample_clearance(on.flown, w, band=True),
                                   np.minimum(sample_clearance(on.flown, w), band))
 
@@ -132,7 +132,7 @@ def test_teammates_stop_a_flight_through_the_same_model():
     flight = ctx.flight(wps)
     assert flight.terminated and flight.t_contact == ctx.first_contact(flight.plan)
     end = flight.end_state.position
-    assert np.linalg.norm(end - p1) >= 2 * ctx.world.uav_radius - 0.1
+    assert np.linalg.norm(end - p1) >= 2 * ctx.world.uav_radius_m - 0.1
 
 
 def test_fly_team_stops_everyone_at_a_pair_contact():
@@ -149,7 +149,7 @@ def test_fly_team_stops_everyone_at_a_pair_contact():
                     grid=inst.grid, obstacle_mask=inst.obstacle_mask, phases=[0.0, 0.0],
                     speed_mps=inst.config.flight.speed_mps, accel_mps2=inst.config.flight.accel_mps2)
     assert all(f.terminated and f.contact == "teammate" and f.t_flown == team.t_stop for f in team.flights)
-    assert team.min_separation_m < 2 * inst.world.uav_radius + 0.05
+    assert team.min_separation_m < 2 * inst.world.uav_radius_m + 0.05
 
 
 def _obj_and_map(**kw):

@@ -107,7 +107,7 @@ def test_copy_is_independent():
 
 def test_occupancy_update_and_probabilities_in_unit_interval():
     model = InverseSensorModel()
-    og = OccupancyGridMap(SMALL, model, prior=0.1, clamp=6.0)
+    og = OccupancyGridMap(SMALL, model, prior_mean=0.1, clamp_logodds=6.0)
     assert np.allclose(og.mean, 0.1)
     og.update(Measurement(np.array([0, 1]), np.array([1.0, 0.0]), 15.0))
     l0 = np.log(0.1 / 0.9)
@@ -128,7 +128,7 @@ def test_occupancy_update_and_probabilities_in_unit_interval():
 
 def test_occupancy_predicted_uses_most_probable_reading_and_gain_is_entropy_drop():
     model = InverseSensorModel()
-    og = OccupancyGridMap(SMALL, model, prior=0.1)
+    og = OccupancyGridMap(SMALL, model, prior_mean=0.1)
     og.update(Measurement(np.array([5]), np.array([1.0]), 15.0))
     og.update(Measurement(np.array([5]), np.array([1.0]), 15.0))  # p(5) > 0.5 now
     assert og.mean[5] > 0.5
@@ -144,5 +144,5 @@ def test_occupancy_predicted_uses_most_probable_reading_and_gain_is_entropy_drop
 def test_obstacle_prior_in_og():
     mask = np.zeros(SMALL.n, bool)
     mask[3] = True
-    og = OccupancyGridMap(SMALL, InverseSensorModel(), prior=0.1, obstacle_mask=mask, obstacle_prior=0.02)
+    og = OccupancyGridMap(SMALL, InverseSensorModel(), prior_mean=0.1, obstacle_mask=mask, obstacle_prior=0.02)
     assert og.mean[3] == pytest.approx(0.02) and og.mean[2] == pytest.approx(0.1)

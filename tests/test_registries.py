@@ -137,7 +137,7 @@ def test_a_map_type_from_outside_runs_an_episode(tmp_path):
 
             @classmethod
             def from_config(cls, cfg, grid, obstacle_mask):
-                return cls(grid, prior=cfg.prior_mean, obstacle_mask=obstacle_mask, obstacle_prior=cfg.obstacle_prior)
+                return cls(grid, prior_mean=cfg.prior_mean, obstacle_mask=obstacle_mask, obstacle_prior=cfg.obstacle_prior)
 
             def update(self, measurement):
                 type(self).updates += 1

@@ -165,7 +165,7 @@ def test_ray_test_visibility_agrees_with_the_distance_field():
             for _ in range(3):
                 while True:
                     pose = rng.uniform([-14, -14, 2], [14, 14, 26])
-                    if world.signed_distance(pose[None])[0] > world.uav_radius:
+                    if world.signed_distance(pose[None])[0] > world.uav_radius_m:
                         break
                 df = world.line_of_sight(pose, GRID.centers3d)
                 rays = scene.line_of_sight(pose, GRID.centers3d)

@@ -100,7 +100,7 @@ def test_danger_zone_is_solid_but_transparent():
 
 
 def test_points_visible_from_respects_radius():
-    w = World(B, (Box([0, 0, 13], [4, 4, 26]),), uav_radius=0.5)
+    w = World(B, (Box([0, 0, 13], [4, 4, 26]),), uav_radius_m=0.5)
     ok = w.points_visible_from([-8, 0, 10], [[8, 0, 10], [-8, 8, 10], [-8, 0, 20]])
     assert ok.tolist() == [False, True, True]
     # Parallel to the y = 2 face: 0.4 m of clearance is too little for a 0.5 m radius, 0.6 m is enough.

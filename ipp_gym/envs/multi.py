@@ -65,8 +65,8 @@ def starts_for(inst: Instance, n: int, spacing: float) -> np.ndarray:
         if len(out) == n:
             break
         p = start + np.array([0.0, off, 0.0])
-        if inst.world.signed_distance(p[None])[0] >= inst.world.uav_radius + 0.1 and all(
-            np.linalg.norm(p - q) >= 2 * inst.world.uav_radius + 0.5 for q in out
+        if inst.world.signed_distance(p[None])[0] >= inst.world.uav_radius_m + 0.1 and all(
+            np.linalg.norm(p - q) >= 2 * inst.world.uav_radius_m + 0.5 for q in out
         ):
             out.append(p)
     if len(out) < n:
@@ -93,7 +93,7 @@ class TeamPlanningContext(PlanningContext):
     @property
     def other_bodies(self) -> Teammates:
         """The teammates' planned flights and positions (:class:`ipp_gym.flight.Teammates`)."""
-        return Teammates(tuple(self.teammates), tuple(self.teammate_positions), self.world.uav_radius)
+        return Teammates(tuple(self.teammates), tuple(self.teammate_positions), self.world.uav_radius_m)
 
 
 class MultiSearchEnv(ParallelEnv):
@@ -187,8 +187,8 @@ class MultiSearchEnv(ParallelEnv):
         self._mapping = WaypointMapping.for_world(inst.world)
         self._objective = Objective.from_config(inst.config.objective)
         b = inst.world.bounds
-        self._pose_lo = np.array([b.x_min, b.y_min, inst.world.min_height])
-        self._pose_hi = np.array([b.x_max, b.y_max, inst.world.max_height])
+        self._pose_lo = np.array([b.x_min, b.y_min, inst.world.min_height_m])
+        self._pose_hi = np.array([b.x_max, b.y_max, inst.world.max_height_m])
         self._belief = inst.new_belief()
         self._unc_scale = self._belief.uncertainty_scale
         starts = starts_for(inst, self.n_uavs, self.start_spacing_m)
@@ -241,7 +241,7 @@ class MultiSearchEnv(ParallelEnv):
         for a in live:
             f = flights[a]
             t_own = min(f.flown.duration, t_stop)
-            terms = self._objective.score(None, f.shots, f.clearance, inst.world.uav_radius,
+            terms = self._objective.score(None, f.shots, f.clearance, inst.world.uav_radius_m,
                                           t_own if self.n_uavs == 1 else t_stop, information=info_gain[a],
                                           contact=f.contact, charged_time_s=t_stop)
             rewards[a] = float(terms.pop("total"))

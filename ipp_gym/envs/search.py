@@ -64,9 +64,9 @@ class WaypointMapping:
     @classmethod
     def for_world(cls, world: World) -> "WaypointMapping":
         b = world.bounds
-        m = world.uav_radius + WALL_MARGIN_M
-        low = np.array([b.x_min + m, b.y_min + m, world.min_height + BAND_MARGIN_M])
-        high = np.array([b.x_max - m, b.y_max - m, world.max_height - BAND_MARGIN_M])
+        m = world.uav_radius_m + WALL_MARGIN_M
+        low = np.array([b.x_min + m, b.y_min + m, world.min_height_m + BAND_MARGIN_M])
+        high = np.array([b.x_max - m, b.y_max - m, world.max_height_m - BAND_MARGIN_M])
         return cls(low, high)
 
     def to_waypoints(self, action: np.ndarray) -> np.ndarray:
@@ -278,8 +278,8 @@ class SearchEnv(gym.Env):
         self._mapping = WaypointMapping.for_world(inst.world)
         self._objective = Objective.from_config(inst.config.objective)
         b = inst.world.bounds
-        self._pose_lo = np.array([b.x_min, b.y_min, inst.world.min_height])
-        self._pose_hi = np.array([b.x_max, b.y_max, inst.world.max_height])
+        self._pose_lo = np.array([b.x_min, b.y_min, inst.world.min_height_m])
+        self._pose_hi = np.array([b.x_max, b.y_max, inst.world.max_height_m])
 
     # ------------------------------------------------------------------ gym API
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -327,7 +327,7 @@ class SearchEnv(gym.Env):
         flight = self.planning_context(copy_belief=False).flight(waypoints)
         # information of the shots on the belief before them, then fuse the readings
         gain = fuse_shots(self._objective, self._belief, flight.shots, inst, self.np_random)
-        terms = self._objective.score(None, flight.shots, flight.clearance, inst.world.uav_radius, flight.t_flown,
+        terms = self._objective.score(None, flight.shots, flight.clearance, inst.world.uav_radius_m, flight.t_flown,
                                       information=gain, contact=flight.contact)
         reward = terms.pop("total")
         self._elapsed += flight.t_flown

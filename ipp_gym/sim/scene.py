@@ -252,7 +252,7 @@ class Scene:
         The pybullet counterpart of :meth:`World.line_of_sight` (Alg. 1): a ray from the
         camera to each target, stopped :data:`GROUND_TOL_M` short of it, is blocked when it
         hits any body (only opaque obstacles have collision shapes). A camera inside or
-        touching an obstacle starts its rays ``uav_radius`` out, as Alg. 1 line 3 does.
+        touching an obstacle starts its rays ``uav_radius_m`` out, as Alg. 1 line 3 does.
         """
         o = np.asarray(origin, dtype=float).reshape(3)
         g = as_points(targets)
@@ -265,7 +265,7 @@ class Scene:
         direction = seg / np.maximum(length, 1e-12)[:, None]
         start = np.repeat(o[None, :], len(g), axis=0)
         if self.world.sight_distance(o[None, :])[0] < 1e-4:
-            start = start + direction * self.world.uav_radius
+            start = start + direction * self.world.uav_radius_m
         end = g - direction * GROUND_TOL_M
         short = length <= GROUND_TOL_M
         body, _ = self.ray_test(start, end)
