@@ -100,15 +100,15 @@ def inflated_polygons(world, height: float, inflate: float, sides: int = 12) -> 
             lo, hi = ob.lower[:2] - inflate, ob.upper[:2] + inflate
             polys.append(np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]]))
         elif isinstance(ob, Sphere):
-            dz = abs(height - ob.center[2])
-            rho2 = (ob.radius + inflate) ** 2 - dz**2
+            dz = abs(height - ob.center_m[2])
+            rho2 = (ob.radius_m + inflate) ** 2 - dz**2
             if rho2 <= 0:
                 continue
-            polys.append(ob.center[:2] + math.sqrt(rho2) * stretch * unit)
+            polys.append(ob.center_m[:2] + math.sqrt(rho2) * stretch * unit)
         elif isinstance(ob, Cylinder):
             if ob.z_max <= height - inflate or ob.z_min >= height + inflate:
                 continue
-            polys.append(ob.center_xy + (ob.radius + inflate) * stretch * unit)
+            polys.append(ob.center_m + (ob.radius_m + inflate) * stretch * unit)
         else:  # pragma: no cover - World only holds these three
             raise TypeError(f"unknown obstacle type {type(ob).__name__}")
     return polys

@@ -272,7 +272,7 @@ class BoxObstacle(ObstacleConfig):
     opaque: bool = Field(True, description="blocks the camera's view")
 
     def to_geometry(self) -> geometry.Box:
-        return geometry.Box(center=np.array(self.center_m), size=np.array(self.size_m),
+        return geometry.Box(center_m=np.array(self.center_m), size_m=np.array(self.size_m),
                             opaque=self.opaque)
 
     def xy_extent_m(self) -> tuple[Vec2, Vec2]:
@@ -293,7 +293,7 @@ class SphereObstacle(ObstacleConfig):
     opaque: bool = Field(True, description="blocks the camera's view")
 
     def to_geometry(self) -> geometry.Sphere:
-        return geometry.Sphere(center=np.array(self.center_m), radius=self.radius_m,
+        return geometry.Sphere(center_m=np.array(self.center_m), radius_m=self.radius_m,
                                opaque=self.opaque)
 
     def xy_extent_m(self) -> tuple[Vec2, Vec2]:
@@ -321,7 +321,7 @@ class CylinderObstacle(ObstacleConfig):
     opaque: bool = Field(False, description="blocks the camera's view (a danger zone does not)")
 
     def to_geometry(self) -> geometry.Cylinder:
-        return geometry.Cylinder(center_xy=np.array(self.center_m), radius=self.radius_m,
+        return geometry.Cylinder(center_m=np.array(self.center_m), radius_m=self.radius_m,
                                  z_min=0.0, z_max=self.height_m, opaque=self.opaque)
 
     def xy_extent_m(self) -> tuple[Vec2, Vec2]:

@@ -90,33 +90,33 @@ class Box:
     """An axis-aligned box (a building).
 
     Attributes:
-        center: (x, y, z) of the box centre [m].
-        size: full edge lengths (sx, sy, sz) [m], all > 0.
+        center_m: (x, y, z) of the box centre [m].
+        size_m: full edge lengths (sx, sy, sz) [m], all > 0.
         opaque: whether it blocks the view.
     """
 
-    center: np.ndarray
-    size: np.ndarray
+    center_m: np.ndarray
+    size_m: np.ndarray
     opaque: bool = True
     kind: str = field(default="box", init=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "center", _vec(self.center, 3, "Box.center"))
-        object.__setattr__(self, "size", _vec(self.size, 3, "Box.size"))
-        if np.any(self.size <= 0):
-            raise ValueError(f"Box.size must be > 0, got {self.size.tolist()}")
+        object.__setattr__(self, "center_m", _vec(self.center_m, 3, "Box.center_m"))
+        object.__setattr__(self, "size_m", _vec(self.size_m, 3, "Box.size_m"))
+        if np.any(self.size_m <= 0):
+            raise ValueError(f"Box.size_m must be > 0, got {self.size_m.tolist()}")
 
     @property
     def lower(self) -> np.ndarray:
-        return self.center - self.size / 2
+        return self.center_m - self.size_m / 2
 
     @property
     def upper(self) -> np.ndarray:
-        return self.center + self.size / 2
+        return self.center_m + self.size_m / 2
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         p = as_points(points)
-        q = np.abs(p - self.center) - self.size / 2
+        q = np.abs(p - self.center_m) - self.size_m / 2
         return np.linalg.norm(np.maximum(q, 0.0), axis=1) + np.minimum(q.max(axis=1), 0.0)
 
     def xy_extent(self) -> tuple[np.ndarray, np.ndarray]:
@@ -137,31 +137,31 @@ class Sphere:
     """A sphere (a tree's crown).
 
     Attributes:
-        center: (x, y, z) [m].
-        radius: [m], > 0.
+        center_m: (x, y, z) [m].
+        radius_m: [m], > 0.
         opaque: whether it blocks the view.
     """
 
-    center: np.ndarray
-    radius: float
+    center_m: np.ndarray
+    radius_m: float
     opaque: bool = True
     kind: str = field(default="sphere", init=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "center", _vec(self.center, 3, "Sphere.center"))
-        if not float(self.radius) > 0:
-            raise ValueError(f"Sphere.radius must be > 0, got {self.radius}")
-        object.__setattr__(self, "radius", float(self.radius))
+        object.__setattr__(self, "center_m", _vec(self.center_m, 3, "Sphere.center_m"))
+        if not float(self.radius_m) > 0:
+            raise ValueError(f"Sphere.radius_m must be > 0, got {self.radius_m}")
+        object.__setattr__(self, "radius_m", float(self.radius_m))
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         p = as_points(points)
-        return np.linalg.norm(p - self.center, axis=1) - self.radius
+        return np.linalg.norm(p - self.center_m, axis=1) - self.radius_m
 
     def xy_extent(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.center[:2] - self.radius, self.center[:2] + self.radius
+        return self.center_m[:2] - self.radius_m, self.center_m[:2] + self.radius_m
 
     def z_extent(self) -> tuple[float, float]:
-        return float(self.center[2] - self.radius), float(self.center[2] + self.radius)
+        return float(self.center_m[2] - self.radius_m), float(self.center_m[2] + self.radius_m)
 
     def __eq__(self, other: object) -> bool:
         return _eq(self, other)
@@ -175,39 +175,39 @@ class Cylinder:
     """A vertical capped cylinder (a danger zone, or a round tower if opaque).
 
     Attributes:
-        center_xy: (x, y) of the axis [m].
-        radius: [m], > 0.
+        center_m: (x, y) of the axis [m].
+        radius_m: [m], > 0.
         z_min, z_max: bottom and top [m], z_min < z_max.
         opaque: whether it blocks the view; a danger zone does not (default False).
     """
 
-    center_xy: np.ndarray
-    radius: float
+    center_m: np.ndarray
+    radius_m: float
     z_min: float
     z_max: float
     opaque: bool = False
     kind: str = field(default="cylinder", init=False)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "center_xy", _vec(self.center_xy, 2, "Cylinder.center_xy"))
-        if not float(self.radius) > 0:
-            raise ValueError(f"Cylinder.radius must be > 0, got {self.radius}")
+        object.__setattr__(self, "center_m", _vec(self.center_m, 2, "Cylinder.center_m"))
+        if not float(self.radius_m) > 0:
+            raise ValueError(f"Cylinder.radius_m must be > 0, got {self.radius_m}")
         if not float(self.z_min) < float(self.z_max):
             raise ValueError(f"Cylinder needs z_min < z_max, got {self.z_min}, {self.z_max}")
-        object.__setattr__(self, "radius", float(self.radius))
+        object.__setattr__(self, "radius_m", float(self.radius_m))
         object.__setattr__(self, "z_min", float(self.z_min))
         object.__setattr__(self, "z_max", float(self.z_max))
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
         p = as_points(points)
-        radial = np.linalg.norm(p[:, :2] - self.center_xy, axis=1) - self.radius
+        radial = np.linalg.norm(p[:, :2] - self.center_m, axis=1) - self.radius_m
         zc = (self.z_min + self.z_max) / 2
         vertical = np.abs(p[:, 2] - zc) - (self.z_max - self.z_min) / 2
         d = np.stack([radial, vertical], axis=1)
         return np.linalg.norm(np.maximum(d, 0.0), axis=1) + np.minimum(d.max(axis=1), 0.0)
 
     def xy_extent(self) -> tuple[np.ndarray, np.ndarray]:
-        return self.center_xy - self.radius, self.center_xy + self.radius
+        return self.center_m - self.radius_m, self.center_m + self.radius_m
 
     def z_extent(self) -> tuple[float, float]:
         return self.z_min, self.z_max

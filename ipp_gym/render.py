@@ -31,9 +31,9 @@ def _obstacle_patches(ax, world) -> None:
             lo, hi = ob.xy_extent()
             ax.add_patch(Rectangle(lo, *(hi - lo), fill=False, ec="k", lw=1.2, hatch="//"))
         elif isinstance(ob, Sphere):
-            ax.add_patch(Circle(ob.center[:2], ob.radius, fill=False, ec="darkgreen", lw=1.2))
+            ax.add_patch(Circle(ob.center_m[:2], ob.radius_m, fill=False, ec="darkgreen", lw=1.2))
         elif isinstance(ob, Cylinder):
-            ax.add_patch(Circle(ob.center_xy, ob.radius, fill=False, ec="red" if not ob.opaque else "k",
+            ax.add_patch(Circle(ob.center_m, ob.radius_m, fill=False, ec="red" if not ob.opaque else "k",
                                 lw=1.2, ls="--" if not ob.opaque else "-"))
 
 
@@ -151,14 +151,14 @@ def search_figure(instance, belief, path: np.ndarray, shots: np.ndarray, title: 
             u = np.linspace(0, 2 * np.pi, 24)
             if isinstance(ob, Sphere):
                 v = np.linspace(0, np.pi, 12)
-                x = ob.center[0] + ob.radius * np.outer(np.cos(u), np.sin(v))
-                y = ob.center[1] + ob.radius * np.outer(np.sin(u), np.sin(v))
-                z = ob.center[2] + ob.radius * np.outer(np.ones_like(u), np.cos(v))
+                x = ob.center_m[0] + ob.radius_m * np.outer(np.cos(u), np.sin(v))
+                y = ob.center_m[1] + ob.radius_m * np.outer(np.sin(u), np.sin(v))
+                z = ob.center_m[2] + ob.radius_m * np.outer(np.ones_like(u), np.cos(v))
                 color = (0.1, 0.5, 0.1, 0.35)
             else:
                 zz = np.array([ob.z_min, ob.z_max])
-                x = ob.center_xy[0] + ob.radius * np.outer(np.cos(u), np.ones(2))
-                y = ob.center_xy[1] + ob.radius * np.outer(np.sin(u), np.ones(2))
+                x = ob.center_m[0] + ob.radius_m * np.outer(np.cos(u), np.ones(2))
+                y = ob.center_m[1] + ob.radius_m * np.outer(np.sin(u), np.ones(2))
                 z = np.outer(np.ones_like(u), zz)
                 color = (0.9, 0.2, 0.2, 0.15) if not ob.opaque else (0.5, 0.5, 0.5, 0.35)
             ax3.plot_surface(x, y, z, color=color, lw=0)

@@ -109,7 +109,7 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
             keep_uncovered_xy=fixed_targets,
         )
         if not ro.opaque:
-            boxes = tuple(Box(b.center, b.size, opaque=False) for b in boxes)
+            boxes = tuple(Box(b.center_m, b.size_m, opaque=False) for b in boxes)
         obstacles.extend(boxes)
     world = World(bounds, tuple(obstacles), fl.min_height_m, fl.max_height_m, fl.uav_radius_m)
     obstacle_mask = world.obstacle_mask(grid.centers)

@@ -215,7 +215,7 @@ def _pack_boxes(obstacles, opaque_only: bool):
     boxes = [ob for ob in obstacles if isinstance(ob, Box) and (ob.opaque or not opaque_only)]
     if not boxes:
         return None
-    return np.stack([b.center for b in boxes]), np.stack([b.size / 2 for b in boxes])
+    return np.stack([b.center_m for b in boxes]), np.stack([b.size_m / 2 for b in boxes])
 
 
 def _segment_hits(ob: Obstacle, a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -224,10 +224,10 @@ def _segment_hits(ob: Obstacle, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if isinstance(ob, Box):
         return _slab_hits(a, d, ob.lower, ob.upper)
     if isinstance(ob, Sphere):
-        f = a - ob.center
+        f = a - ob.center_m
         qa = np.einsum("ij,ij->i", d, d)
         qb = 2 * np.einsum("ij,ij->i", f, d)
-        qc = np.einsum("ij,ij->i", f, f) - ob.radius**2
+        qc = np.einsum("ij,ij->i", f, f) - ob.radius_m**2
         return _quadratic_hits(qa, qb, qc)
     if isinstance(ob, Cylinder):
         # Clip to the slab z_min..z_max, then test the 2D disc on the clipped part.
@@ -235,11 +235,11 @@ def _segment_hits(ob: Obstacle, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         hi = np.array([np.inf, np.inf, ob.z_max])
         t0, t1 = _slab_interval(a, d, lo, hi)
         ok = t0 <= t1
-        fa = a[:, :2] - ob.center_xy
+        fa = a[:, :2] - ob.center_m
         dd = d[:, :2]
         qa = np.einsum("ij,ij->i", dd, dd)
         qb = 2 * np.einsum("ij,ij->i", fa, dd)
-        qc = np.einsum("ij,ij->i", fa, fa) - ob.radius**2
+        qc = np.einsum("ij,ij->i", fa, fa) - ob.radius_m**2
         disc = qb**2 - 4 * qa * qc
         with np.errstate(invalid="ignore", divide="ignore"):
             sq = np.sqrt(np.maximum(disc, 0))
@@ -325,7 +325,7 @@ def random_boxes(
             )
         cx = rng.uniform(bounds.x_min + sx / 2, bounds.x_max - sx / 2)
         cy = rng.uniform(bounds.y_min + sy / 2, bounds.y_max - sy / 2)
-        box = Box(center=[cx, cy, height / 2], size=[sx, sy, height])
+        box = Box(center_m=[cx, cy, height / 2], size_m=[sx, sy, height])
         if any(box.signed_distance(np.asarray(p)[None, :])[0] < r for p, r in keep_clear):
             continue
         lo_b, hi_b = box.xy_extent()

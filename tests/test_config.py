@@ -130,7 +130,7 @@ def test_to_geometry():
     ]})
     box, sphere, cyl = cfg.obstacle_geometries()
     assert isinstance(box, geometry.Box) and box.opaque
-    assert isinstance(sphere, geometry.Sphere) and sphere.radius == 2
+    assert isinstance(sphere, geometry.Sphere) and sphere.radius_m == 2
     assert isinstance(cyl, geometry.Cylinder) and not cyl.opaque
     assert (cyl.z_min, cyl.z_max) == (0.0, 20.0)
     assert box.signed_distance(np.array([[5.0, 5.0, 13.0]]))[0] == pytest.approx(-2.0)

@@ -82,8 +82,8 @@ def test_an_obstacle_primitive_from_outside_validates_and_blocks_flight(tmp_path
             opaque: bool = True
 
             def to_geometry(self):
-                return Box(center=np.array([*self.center_m, self.height_m / 2]),
-                           size=np.array([self.side_m, self.side_m, self.height_m]), opaque=self.opaque)
+                return Box(center_m=np.array([*self.center_m, self.height_m / 2]),
+                           size_m=np.array([self.side_m, self.side_m, self.height_m]), opaque=self.opaque)
 
             def xy_extent_m(self):
                 (x, y), h = self.center_m, self.side_m / 2

@@ -10,7 +10,7 @@ B = Bounds(-15, 15, -15, 15, 26)
 
 
 def test_box_distance_hand_values():
-    box = Box(center=[0, 0, 13], size=[10, 4, 26])  # the building of Fig. 3.1
+    box = Box(center_m=[0, 0, 13], size_m=[10, 4, 26])  # the building of Fig. 3.1
     pts = np.array([
         [0, 0, 13],      # centre: 2 m from the nearest face (y = ±2)
         [8, 0, 13],      # 3 m outside the x face
@@ -24,9 +24,9 @@ def test_box_distance_hand_values():
 
 
 def test_sphere_and_cylinder_distance_hand_values():
-    s = Sphere(center=[1, 2, 5], radius=2)
+    s = Sphere(center_m=[1, 2, 5], radius_m=2)
     np.testing.assert_allclose(s.signed_distance([[1, 2, 5], [1, 2, 10], [4, 6, 5]]), [-2, 3, 3], atol=1e-12)
-    c = Cylinder(center_xy=[0, 0], radius=3, z_min=0, z_max=10)
+    c = Cylinder(center_m=[0, 0], radius_m=3, z_min=0, z_max=10)
     pts = [[0, 0, 5], [5, 0, 5], [0, 0, 12], [6, 8, 14], [2, 0, 9.5]]
     np.testing.assert_allclose(c.signed_distance(pts), [-3, 2, 2, np.hypot(7, 4), -0.5], atol=1e-12)
 

@@ -206,20 +206,20 @@ class Scene:
         c = self.client
         colour = BODY_COLOURS[ob.kind]
         if isinstance(ob, Box):
-            half = (ob.size / 2).tolist()
+            half = (ob.size_m / 2).tolist()
             col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
             vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=colour, physicsClientId=c)
-            pos = ob.center.tolist()
+            pos = ob.center_m.tolist()
         elif isinstance(ob, Sphere):
-            col = p.createCollisionShape(p.GEOM_SPHERE, radius=ob.radius, physicsClientId=c)
-            vis = p.createVisualShape(p.GEOM_SPHERE, radius=ob.radius, rgbaColor=colour, physicsClientId=c)
-            pos = ob.center.tolist()
+            col = p.createCollisionShape(p.GEOM_SPHERE, radius=ob.radius_m, physicsClientId=c)
+            vis = p.createVisualShape(p.GEOM_SPHERE, radius=ob.radius_m, rgbaColor=colour, physicsClientId=c)
+            pos = ob.center_m.tolist()
         elif isinstance(ob, Cylinder):
             length = ob.z_max - ob.z_min
-            col = p.createCollisionShape(p.GEOM_CYLINDER, radius=ob.radius, height=length, physicsClientId=c)
-            vis = p.createVisualShape(p.GEOM_CYLINDER, radius=ob.radius, length=length, rgbaColor=colour,
+            col = p.createCollisionShape(p.GEOM_CYLINDER, radius=ob.radius_m, height=length, physicsClientId=c)
+            vis = p.createVisualShape(p.GEOM_CYLINDER, radius=ob.radius_m, length=length, rgbaColor=colour,
                                       physicsClientId=c)
-            pos = [float(ob.center_xy[0]), float(ob.center_xy[1]), (ob.z_min + ob.z_max) / 2]
+            pos = [float(ob.center_m[0]), float(ob.center_m[1]), (ob.z_min + ob.z_max) / 2]
         else:  # pragma: no cover - geometry has no other primitive
             raise TypeError(f"unknown obstacle type {type(ob).__name__}")
         return p.createMultiBody(baseMass=0, baseCollisionShapeIndex=col, baseVisualShapeIndex=vis,
