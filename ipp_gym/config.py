@@ -30,6 +30,8 @@ from pydantic import AfterValidator, Field, PlainValidator, SerializeAsAny, Vali
 from ipp_gym import geometry, objectives, sensors
 from ipp_gym.maps import MAP_TYPES
 from ipp_gym.registry import Registry
+from ipp_gym.world import band_problem
+from ipp_gym.sim import camera as sim_camera
 from ipp_gym.sim.camera import DETECTOR_DEFAULTS, detector_measurement_problem  # no pybullet at import
 from ipp_gym.configio import (  # noqa: F401  (re-exported: the public config API in one place)
     CONFIG_KIND_GROUP,
@@ -114,16 +116,13 @@ _N_CHECK_HEIGHTS = 2001
 Range2 = tuple[float, float]
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
-PositiveFloat = Annotated[float, Field(gt=0)]
-Probability = Annotated[float, Field(ge=0, le=1)]
-PositiveVec2 = tuple[PositiveFloat, PositiveFloat]
-PositiveVec3 = tuple[PositiveFloat, PositiveFloat, PositiveFloat]
-FovAngle = Annotated[float, Field(gt=0, lt=180)]
+from ipp_gym.configio import FovAngle, NonNegativeFloat, PositiveFloat, PositiveVec2, PositiveVec3, Probability  # noqa: E402
 
 
 def _check_range(value: Range2, what: str) -> Range2:
-    if not value[0] < value[1]:
-        raise ValueError(f"{what} must be [min, max] with min < max (got {fmt(value)})")
+    problem = geometry.range_problem(value)
+    if problem:
+        raise ValueError(f"{what} {problem}")
     return value
 
 
@@ -180,14 +179,14 @@ class FieldConfig(StrictModel):
 class FlightConfig(StrictModel):
     """Flight limits, start and budget (thesis ch. 6 "flight parameters")."""
 
-    min_height_m: float = Field(2.0, ge=0, description="lowest flight height")
+    min_height_m: NonNegativeFloat = Field(2.0, description="lowest flight height")
     max_height_m: float = Field(26.0, gt=0, description="highest flight height")
     ceiling_m: float | None = Field(
         None, gt=0,
         description="world height for obstacles (default: max_height_m); obstacles may "
                     "not exceed it",
     )
-    uav_radius_m: float = Field(0.5, gt=0, description="radius of the sphere enclosing the UAV")
+    uav_radius_m: PositiveFloat = Field(0.5, description="radius of the sphere enclosing the UAV")
     start_m: Vec3 = Field((-10.0, 0.0, 13.0), description="start position (x, y, z)")
     speed_mps: float = Field(5.0, gt=0, description="reference speed of the trajectory")
     accel_mps2: float = Field(3.0, gt=0, description="reference acceleration")
@@ -199,13 +198,9 @@ class FlightConfig(StrictModel):
     @model_validator(mode="after")
     def _heights(self) -> FlightConfig:
         errors = []
-        if not self.min_height_m < self.max_height_m:
-            errors.append((
-                ("min_height_m",),
-                f"must be < max_height_m ({fmt(self.max_height_m)}) "
-                f"(got {fmt(self.min_height_m)}): inverted flight heights",
-                self.min_height_m,
-            ))
+        band = band_problem(self.min_height_m, self.max_height_m)
+        if band:
+            errors.append((("min_height_m",), band, self.min_height_m))
         elif not self.min_height_m - _EPS_M <= self.start_m[2] <= self.max_height_m + _EPS_M:
             errors.append((
                 ("start_m",),
@@ -423,7 +418,7 @@ HSV = tuple[Hue, Byte, Byte]
 class DetectorConfig(StrictModel):
     """The camera's OpenCV detector (``sensor.type: camera``; ``ipp_gym.sim.camera.Detector``)."""
 
-    type: Literal["green", "people"] | None = Field(
+    type: sim_camera.DetectorType | None = Field(
         None,
         description="green: HSV threshold, reading = fraction of green pixels per cell "
                     "(continuous, needs sensor.measurement gaussian); people: marker colour "
@@ -432,19 +427,19 @@ class DetectorConfig(StrictModel):
     )
     hsv_lower: HSV | None = Field(None, description="inclusive lower HSV bound; null: the type's default")
     hsv_upper: HSV | None = Field(None, description="inclusive upper HSV bound; null: the type's default")
-    opening_px: int | None = Field(
-        None, ge=0, le=31, description="opening kernel size in pixels (0: none); null: the type's default")
-    min_fraction: float = Field(0.3, gt=0, le=1, description="people: share of a cell's pixels that must detect")
+    opening_px: sim_camera.OpeningPx | None = Field(
+        None, description="opening kernel size in pixels (0: none); null: the type's default")
+    min_fraction: sim_camera.MinFraction = Field(0.3, description="people: share of a cell's pixels that must detect")
 
 
 class CameraConfig(StrictModel):
     """The rendering camera of ``sensor.type: camera`` (pybullet + OpenCV, the ``sim`` extra)."""
 
-    resolution_px: tuple[Annotated[int, Field(ge=8, le=4096)], Annotated[int, Field(ge=8, le=4096)]] = Field(
-        (240, 320), description="image (columns along x, rows along y)")
-    texels_per_cell: int = Field(16, ge=1, le=64, description="ground-texture texels along a cell edge")
-    image_noise_std: float = Field(0.0, ge=0, description="Gaussian noise on the RGB values (0-255) before detection")
-    visibility: Literal["distance_field", "ray_test"] = Field(
+    resolution_px: sim_camera.ResolutionPx = Field((240, 320), description="image (columns along x, rows along y)")
+    texels_per_cell: sim_camera.TexelsPerCell = Field(16, description="ground-texture texels along a cell edge")
+    image_noise_std: sim_camera.ImageNoiseStd = Field(
+        0.0, description="Gaussian noise on the RGB values (0-255) before detection")
+    visibility: sim_camera.Visibility = Field(
         "distance_field", description="line of sight of the predicted shots: the World's distance field "
                                       "or pybullet ray tests")
     detector: DetectorConfig = DetectorConfig()
@@ -464,7 +459,7 @@ class SensorConfig(StrictModel):
                                  "drawn from the models; camera: rendered images")
     fov_deg: tuple[FovAngle, FovAngle] = Field((45.0, 60.0), description="full FoV angles")
     frequency_hz: PositiveFloat = Field(0.15, description="measurement frequency")
-    measurement: Literal["detections", "gaussian"] = Field(
+    measurement: sensors.MeasurementKind = Field(
         "detections",
         description="detections: binary readings (classifier draws, or the camera's people "
                     "detector); gaussian: continuous readings (truth + N(0, sigma^2(h)), or the "
@@ -472,7 +467,7 @@ class SensorConfig(StrictModel):
     )
     noise: sensors.GaussianNoise = sensors.GaussianNoise()
     classifier: sensors.InverseSensorModel = sensors.InverseSensorModel()
-    pixel_consensus: int = Field(1, ge=1, description="ground pixels a cell needs to be updated (camera, 4.1)")
+    pixel_consensus: sim_camera.PixelConsensus = Field(1, description="ground pixels a cell needs to be updated (camera, 4.1)")
     camera: CameraConfig = CameraConfig()
 
     @model_validator(mode="after")

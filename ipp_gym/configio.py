@@ -24,16 +24,24 @@ import typing
 from collections.abc import Mapping
 from importlib.metadata import entry_points
 from pathlib import Path
-from typing import Any, Literal
+from functools import lru_cache
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ipp_gym.resources import configs_root
 
 __all__ = [
+    "FovAngle",
+    "NonNegativeFloat",
+    "PositiveFloat",
+    "PositiveVec2",
+    "PositiveVec3",
+    "Probability",
+    "check",
     "CONFIG_KINDS",
     "CONFIG_KIND_GROUP",
     "FOLDER_KINDS",
@@ -57,6 +65,31 @@ __all__ = [
     "validate_file",
     "with_overrides",
 ]
+
+
+#: Constrained value types: each range rule written once, used by the config fields and by
+#: the runtime constructors (through :func:`check`) alike.
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegativeFloat = Annotated[float, Field(ge=0)]
+Probability = Annotated[float, Field(ge=0, le=1)]
+PositiveVec2 = tuple[PositiveFloat, PositiveFloat]
+PositiveVec3 = tuple[PositiveFloat, PositiveFloat, PositiveFloat]
+FovAngle = Annotated[float, Field(gt=0, lt=180)]
+
+
+@lru_cache(maxsize=None)
+def _adapter(tp: Any) -> TypeAdapter:
+    return TypeAdapter(tp)
+
+
+def check(value: Any, tp: Any, what: str) -> Any:
+    """``value`` validated against the constrained type ``tp`` (the one a config field of
+    the same parameter uses); a ValueError naming ``what`` and the rule when it breaks it."""
+    try:
+        return _adapter(tp).validate_python(value)
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        raise ValueError(f"{what}: {err['msg'][:1].lower() + err['msg'][1:]} (got {value!r})") from None
 
 
 class ConfigError(ValueError):

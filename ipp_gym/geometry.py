@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ipp_gym.configio import PositiveFloat, PositiveVec3, check
+
 __all__ = ["Bounds", "Box", "Sphere", "Cylinder", "Obstacle", "as_points"]
 
 
@@ -38,6 +40,14 @@ def _vec(values, n: int, name: str) -> np.ndarray:
     return arr
 
 
+def range_problem(value: tuple[float, float]) -> str | None:
+    """Why ``[min, max]`` is not an interval with min < max, or None (the one place the
+    rule is written: field extents, bounds, target regions)."""
+    if value[0] < value[1]:
+        return None
+    return f"must be [min, max] with min < max (got ({value[0]:.6g}, {value[1]:.6g}))"
+
+
 @dataclass(frozen=True)
 class Bounds:
     """The flyable field: x and y limits of the ground plane and the world's height.
@@ -54,10 +64,11 @@ class Bounds:
     z_max: float
 
     def __post_init__(self) -> None:
-        if not (self.x_min < self.x_max and self.y_min < self.y_max):
-            raise ValueError(f"Bounds need x_min < x_max and y_min < y_max, got {self}")
-        if not self.z_max > 0:
-            raise ValueError(f"Bounds.z_max must be > 0, got {self.z_max}")
+        for what, lo, hi in (("x", self.x_min, self.x_max), ("y", self.y_min, self.y_max)):
+            problem = range_problem((lo, hi))
+            if problem:
+                raise ValueError(f"Bounds {what}: {problem}")
+        check(self.z_max, PositiveFloat, "Bounds.z_max")
 
     @property
     def center_xy(self) -> np.ndarray:
@@ -103,8 +114,7 @@ class Box:
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vec(self.center_m, 3, "Box.center_m"))
         object.__setattr__(self, "size_m", _vec(self.size_m, 3, "Box.size_m"))
-        if np.any(self.size_m <= 0):
-            raise ValueError(f"Box.size_m must be > 0, got {self.size_m.tolist()}")
+        check(tuple(float(v) for v in self.size_m), PositiveVec3, "Box.size_m")
 
     @property
     def lower(self) -> np.ndarray:
@@ -149,8 +159,7 @@ class Sphere:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vec(self.center_m, 3, "Sphere.center_m"))
-        if not float(self.radius_m) > 0:
-            raise ValueError(f"Sphere.radius_m must be > 0, got {self.radius_m}")
+        check(float(self.radius_m), PositiveFloat, "Sphere.radius_m")
         object.__setattr__(self, "radius_m", float(self.radius_m))
 
     def signed_distance(self, points: np.ndarray) -> np.ndarray:
@@ -190,8 +199,7 @@ class Cylinder:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "center_m", _vec(self.center_m, 2, "Cylinder.center_m"))
-        if not float(self.radius_m) > 0:
-            raise ValueError(f"Cylinder.radius_m must be > 0, got {self.radius_m}")
+        check(float(self.radius_m), PositiveFloat, "Cylinder.radius_m")
         if not float(self.z_min) < float(self.z_max):
             raise ValueError(f"Cylinder needs z_min < z_max, got {self.z_min}, {self.z_max}")
         object.__setattr__(self, "radius_m", float(self.radius_m))

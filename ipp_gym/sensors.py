@@ -28,12 +28,12 @@ Thesis 3.4 and 4.1.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any, Callable, Literal
 
 import numpy as np
 from pydantic import Field
 
-from ipp_gym.configio import StrictModel
+from ipp_gym.configio import FovAngle, PositiveFloat, StrictModel, check
 from ipp_gym.grid import Grid
 from ipp_gym.registry import Registry
 from ipp_gym.world import World
@@ -48,6 +48,10 @@ __all__ = [
     "SENSOR_TYPES",
     "simulated_sensor",
 ]
+
+
+#: how readings are simulated (a scenario's ``sensor.measurement``)
+MeasurementKind = Literal["detections", "gaussian"]
 
 
 @dataclass(frozen=True)
@@ -102,9 +106,7 @@ class Camera:
     fov_deg: tuple[float, float] = (45.0, 60.0)
 
     def __post_init__(self) -> None:
-        fx, fy = self.fov_deg
-        if not (0 < fx < 180 and 0 < fy < 180):
-            raise ValueError(f"Camera.fov_deg must be in (0, 180), got {self.fov_deg}")
+        check(tuple(self.fov_deg), tuple[FovAngle, FovAngle], "Camera.fov_deg")
 
     def half_extent(self, height: float) -> tuple[float, float]:
         """Half widths (along x, along y) of the footprint at ``height`` [m]."""
@@ -255,10 +257,8 @@ class Sensor:
     frequency_hz: float = 0.15
 
     def __post_init__(self) -> None:
-        if self.measurement not in ("detections", "gaussian"):
-            raise ValueError(f"Sensor.measurement must be 'detections' or 'gaussian', got {self.measurement!r}")
-        if not self.frequency_hz > 0:
-            raise ValueError(f"Sensor.frequency_hz must be > 0, got {self.frequency_hz}")
+        check(self.measurement, MeasurementKind, "Sensor.measurement")
+        check(self.frequency_hz, PositiveFloat, "Sensor.frequency_hz")
 
     @property
     def period_s(self) -> float:

@@ -20,6 +20,7 @@ from typing import Sequence
 
 import numpy as np
 
+from ipp_gym.configio import NonNegativeFloat, PositiveFloat, check
 from ipp_gym.geometry import Bounds, Box, Cylinder, Obstacle, Sphere, as_points
 
 __all__ = ["World", "random_boxes"]
@@ -27,6 +28,14 @@ __all__ = ["World", "random_boxes"]
 _TRACE_EPS = 1e-4  # [m] a ray closer than this to an opaque surface has hit it
 _GROUND_TOL = 1e-2  # [m] a hit this close to the ground is the ground point itself
 _MAX_TRACE_STEPS = 96
+
+
+def band_problem(min_height_m: float, max_height_m: float) -> str | None:
+    """Why ``[min_height_m, max_height_m]`` is no flight band, or None (the one place the
+    rule is written: the World and the scenario's ``flight`` section)."""
+    if min_height_m < max_height_m:
+        return None
+    return f"must be < max_height_m ({max_height_m:.6g}) (got {min_height_m:.6g}): inverted flight heights"
 
 
 @dataclass(frozen=True)
@@ -50,12 +59,11 @@ class World:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
-        if not 0 <= self.min_height_m < self.max_height_m:
-            raise ValueError(
-                f"World needs 0 <= min_height_m < max_height_m, got {self.min_height_m}, {self.max_height_m}"
-            )
-        if not self.uav_radius_m > 0:
-            raise ValueError(f"World.uav_radius_m must be > 0, got {self.uav_radius_m}")
+        check(self.min_height_m, NonNegativeFloat, "World.min_height_m")
+        problem = band_problem(self.min_height_m, self.max_height_m)
+        if problem:
+            raise ValueError(f"World.min_height_m {problem}")
+        check(self.uav_radius_m, PositiveFloat, "World.uav_radius_m")
         object.__setattr__(self, "_boxes", (_pack_boxes(self.obstacles, False), _pack_boxes(self.obstacles, True)))
 
     # ------------------------------------------------------------------ distances

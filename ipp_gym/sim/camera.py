@@ -39,10 +39,12 @@ explicitly. The module registers the sensor type ``camera`` (:data:`~ipp_gym.sen
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Annotated, Literal
 
 import numpy as np
+from pydantic import Field
 
+from ipp_gym.configio import check
 from ipp_gym.geometry import Bounds
 from ipp_gym.grid import Grid
 from ipp_gym.sensors import SENSOR_TYPES, Camera, GaussianNoise, InverseSensorModel, Measurement, Sensor, Shot
@@ -147,6 +149,19 @@ class PinholeCamera:
         return far * n / (far - (far - n) * d)
 
 
+#: The camera's constrained settings, each rule written once: used by :class:`Detector` and
+#: :class:`CameraSensor` (through :func:`~ipp_gym.configio.check`) and by the scenario's
+#: ``sensor.camera`` section.
+DetectorType = Literal["green", "people"]
+MinFraction = Annotated[float, Field(gt=0, le=1)]
+OpeningPx = Annotated[int, Field(ge=0, le=31)]
+ResolutionPx = tuple[Annotated[int, Field(ge=8, le=4096)], Annotated[int, Field(ge=8, le=4096)]]
+PixelConsensus = Annotated[int, Field(ge=1)]
+TexelsPerCell = Annotated[int, Field(ge=1, le=64)]
+ImageNoiseStd = Annotated[float, Field(ge=0)]
+Visibility = Literal["distance_field", "ray_test"]
+
+
 def detector_measurement_problem(detector_type: str, measurement: str) -> str | None:
     """Why a detector type cannot give a sensor's kind of readings, or None (the one place
     the rule is written: the green detector's fractions are continuous, ``gaussian``; the
@@ -178,14 +193,13 @@ class Detector:
     min_fraction: float = 0.3
 
     def __post_init__(self) -> None:
-        if self.type not in DETECTOR_DEFAULTS:
-            raise ValueError(f"Detector.type must be one of {sorted(DETECTOR_DEFAULTS)}, got {self.type!r}")
+        check(self.type, DetectorType, "Detector.type")
+        check(self.min_fraction, MinFraction, "Detector.min_fraction")
         d = DETECTOR_DEFAULTS[self.type]
         for name in ("hsv_lower", "hsv_upper", "opening_px"):
             if getattr(self, name) is None:
                 object.__setattr__(self, name, d[name])
-        if not 0.0 < self.min_fraction <= 1.0:
-            raise ValueError(f"Detector.min_fraction must be in (0, 1], got {self.min_fraction}")
+        check(self.opening_px, OpeningPx, "Detector.opening_px")
 
     @property
     def continuous(self) -> bool:
@@ -271,14 +285,11 @@ class CameraSensor(Sensor):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.pixel_consensus < 1:
-            raise ValueError(f"CameraSensor.pixel_consensus must be >= 1, got {self.pixel_consensus}")
-        if self.texels_per_cell < 1:
-            raise ValueError(f"CameraSensor.texels_per_cell must be >= 1, got {self.texels_per_cell}")
-        if not self.image_noise_std >= 0:
-            raise ValueError(f"CameraSensor.image_noise_std must be >= 0, got {self.image_noise_std}")
-        if self.visibility not in ("distance_field", "ray_test"):
-            raise ValueError(f"CameraSensor.visibility must be 'distance_field' or 'ray_test', got {self.visibility!r}")
+        check(tuple(self.resolution_px), ResolutionPx, "CameraSensor.resolution_px")
+        check(self.pixel_consensus, PixelConsensus, "CameraSensor.pixel_consensus")
+        check(self.texels_per_cell, TexelsPerCell, "CameraSensor.texels_per_cell")
+        check(self.image_noise_std, ImageNoiseStd, "CameraSensor.image_noise_std")
+        check(self.visibility, Visibility, "CameraSensor.visibility")
         problem = detector_measurement_problem(self.detector.type, self.measurement)
         if problem:
             raise ValueError(f"CameraSensor: {problem}")
