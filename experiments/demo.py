@@ -25,7 +25,7 @@ def random_waypoints(instance, rng, max_tries: int = 200) -> np.ndarray:
     w = instance.world
     b = w.bounds
     need = instance.budget_s * instance.config.flight.speed_mps
-    pts = [instance.start.copy()]
+    pts = [instance.start_m.copy()]
     length = 0.0
     while length < need:
         lo = np.array([b.x_min, b.y_min, w.min_height_m])

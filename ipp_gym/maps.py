@@ -45,6 +45,7 @@ from typing import Iterable, Protocol, Sequence, runtime_checkable
 import numpy as np
 from scipy.linalg import blas, lapack
 
+from ipp_gym.configio import PositiveFloat, check
 from ipp_gym.grid import Grid
 from ipp_gym.registry import Registry
 from ipp_gym.sensors import GaussianNoise, InverseSensorModel, Measurement, Shot
@@ -405,8 +406,7 @@ class OccupancyGridMap:
     ) -> None:
         if not _finite_logodds(prior_mean):
             raise ValueError(f"OccupancyGridMap.prior_mean must be in (0, 1), got {prior_mean}")
-        if not clamp_logodds > 0:
-            raise ValueError(f"OccupancyGridMap.clamp_logodds must be > 0, got {clamp_logodds}")
+        check(clamp_logodds, PositiveFloat, "OccupancyGridMap.clamp_logodds")
         self.grid = grid
         self.model = model
         self.clamp = float(clamp_logodds)

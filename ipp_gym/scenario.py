@@ -37,7 +37,7 @@ class Instance:
         target_cells: flat cell indices of each target.
         obstacle_mask: (n,) cells under opaque obstacles (never measured, low prior).
         sensor: camera, noise and classifier models.
-        start: (3,) start position [m].
+        start_m: (3,) start position [m] (``flight.start_m``).
         budget_s: flight-time budget [s].
     """
 
@@ -48,7 +48,7 @@ class Instance:
     target_cells: list[np.ndarray]
     obstacle_mask: np.ndarray
     sensor: Sensor
-    start: np.ndarray
+    start_m: np.ndarray
     budget_s: float
     seed: int | None = None
     _belief_template: BeliefMap | None = field(default=None, repr=False)
@@ -139,7 +139,7 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
         target_cells=target_cells,
         obstacle_mask=obstacle_mask,
         sensor=make_sensor(cfg),
-        start=start,
+        start_m=start,
         budget_s=float(fl.budget_s),
         seed=seed if isinstance(seed, int) else None,
     )

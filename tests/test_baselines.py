@@ -59,7 +59,7 @@ def context_for(scenario: str, seed: int = 0, overrides: dict | None = None) -> 
     fl = cfg.flight
     return PlanningContext(
         world=inst.world, grid=inst.grid, sensor=inst.sensor, objective=None, belief=None,
-        state=State(position=inst.start.copy()), remaining_s=inst.budget_s, elapsed_s=0.0,
+        state=State(position=inst.start_m.copy()), remaining_s=inst.budget_s, elapsed_s=0.0,
         sensor_phase_s=0.0, n_waypoints=2, speed_mps=fl.speed_mps, accel_mps2=fl.accel_mps2,
         mapping=WaypointMapping.for_world(inst.world), obstacle_mask=inst.obstacle_mask,
     )

@@ -14,7 +14,7 @@ from ipp_gym.scenario import build
 def test_every_scenario_builds(name):
     inst = build(name, seed=0)
     assert inst.truth.shape == (inst.grid.n,)
-    assert inst.world.signed_distance(inst.start[None])[0] >= inst.world.uav_radius_m
+    assert inst.world.signed_distance(inst.start_m[None])[0] >= inst.world.uav_radius_m
     belief = inst.new_belief()
     expect = GaussianProcessMap if inst.config.map.type == "gp" else OccupancyGridMap
     assert isinstance(belief, expect)

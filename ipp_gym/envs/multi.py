@@ -54,7 +54,7 @@ __all__ = ["MultiSearchEnv", "TeamPlanningContext", "starts_for"]
 def starts_for(inst: Instance, n: int, spacing: float) -> np.ndarray:
     """Start positions: the scenario's start for UAV 0, the others ``spacing`` apart along y
     (alternating sides), each clear of obstacles by the UAV radius and inside the field."""
-    start = np.asarray(inst.start, dtype=float)
+    start = np.asarray(inst.start_m, dtype=float)
     out = [start]
     k = 1
     offsets = []

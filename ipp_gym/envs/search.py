@@ -299,17 +299,17 @@ class SearchEnv(gym.Env):
         self._instance = inst
         self._episode_models()
         self._belief = inst.new_belief()
-        self._state = State(position=inst.start.copy())
+        self._state = State(position=inst.start_m.copy())
         self._elapsed = 0.0
         self._phase = 0.0
         self._collisions = 0
         self._done = False
-        self._path = [inst.start.copy()]
+        self._path = [inst.start_m.copy()]
         self._shot_poses: list[np.ndarray] = []
         self._unc_scale = self._belief.uncertainty_scale
         self._metrics = inst.metrics(self._belief)
         info = {**self._metrics, "collisions": 0, "elapsed_s": 0.0, "remaining_s": inst.budget_s,
-                "path": inst.start[None, :].copy(), "shot_poses": np.zeros((0, 3)), "action_clipped": False,
+                "path": inst.start_m[None, :].copy(), "shot_poses": np.zeros((0, 3)), "action_clipped": False,
                 "waypoints": np.zeros((0, 3)), "reward_terms": {"information": 0.0, "collision": 0.0, "flight_time": 0.0}}
         return self._observe(), info
 
