@@ -34,9 +34,17 @@ class Agent(Protocol):
 
 
 class BaseAgent:
-    """A convenient base: keeps a seeded generator in ``self.rng`` and a ``name``."""
+    """A convenient base: keeps a seeded generator in ``self.rng`` and a ``name``.
+
+    ``finished`` (optional on any agent, False here): True once the agent has ended its
+    mission — it has landed. The rollout then stops the episode before the budget is spent:
+    a landed UAV takes no more pictures (the released code's landing stops the map updates,
+    tmplanner_continuous/src/node/tmplanner_node.cpp ``landCallback``), and the curve's last
+    value holds to the end of the budget in every report statistic.
+    """
 
     name = "agent"
+    finished = False
 
     def __init__(self, name: str | None = None) -> None:
         if name is not None:

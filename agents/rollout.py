@@ -14,7 +14,7 @@ import numpy as np
 
 from ipp_gym.metrics import map_metric_names
 
-__all__ = ["run_episode", "METRIC_KEYS", "metric_keys", "curve_row", "timed"]
+__all__ = ["run_episode", "METRIC_KEYS", "metric_keys", "curve_row", "timed", "TIME_AXES"]
 
 
 def metric_keys() -> tuple[str, ...]:
@@ -27,12 +27,15 @@ def metric_keys() -> tuple[str, ...]:
 METRIC_KEYS = metric_keys()
 
 
-def curve_row(info: dict, reward: float = 0.0, plan_s: float = 0.0, keys: tuple[str, ...] | None = None) -> dict:
-    """One row of a metric curve: the flight time so far (``t_s``), the metrics of ``info``
-    (:func:`metric_keys`), the step's ``reward`` and the decision's wall time ``plan_s``."""
+def curve_row(info: dict, reward: float = 0.0, plan_s: float = 0.0, keys: tuple[str, ...] | None = None,
+              max_height_m: float | None = None) -> dict:
+    """One row of a metric curve: the time so far (``t_s``: the env's ``elapsed_s``, flight
+    time, or run time when the UAV hovers while it plans), the metrics of ``info``
+    (:func:`metric_keys`), the step's ``reward``, the decision's wall time ``plan_s`` and the
+    highest point flown so far ``max_height_m``."""
     keys = metric_keys() if keys is None else keys
     return {"t_s": float(info.get("elapsed_s", 0.0)), **{k: info.get(k) for k in keys},
-            "reward": float(reward), "plan_s": plan_s}
+            "reward": float(reward), "plan_s": plan_s, "max_height_m": max_height_m}
 
 
 def timed(fn, *args):
@@ -48,33 +51,69 @@ def _context(env):
     return fn() if fn is not None else None
 
 
-def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: int = 10_000) -> dict[str, Any]:
+#: what a curve's time axis counts: ``flight`` — flight time only (planning is free);
+#: ``run`` — run time: the UAV hovers in place while the agent plans (for the decision's
+#: measured wall time), its camera taking shots on its schedule, and the budget counts it,
+#: as the released code logs and budgets its runs (tmplanner_continuous/src/tmplanner.cpp,
+#: ``updateMap`` logs each metric at ``ros::Time::now() - initial_run_time``;
+#: ``isBudgetSpent`` compares the same clock).
+TIME_AXES = ("flight", "run")
+
+
+def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: int = 10_000,
+                time_axis: str = "flight") -> dict[str, Any]:
     """Fly ``agent`` in ``env`` for one episode.
 
+    Args:
+        time_axis: ``flight`` or ``run`` (:data:`TIME_AXES`); ``run`` needs an env with
+            ``hover(duration_s)`` (:meth:`ipp_gym.envs.search.SearchEnv.hover`). Run-time
+            curves depend on the machine's speed: they are not bit-reproducible.
+
     Returns:
-        A dict with ``curve`` (a list of per-step rows: ``t_s`` flight time, the metrics of
-        :func:`metric_keys`, ``reward``, ``plan_s`` the agent's wall time for that decision),
-        ``path`` (N, 3), ``shot_poses`` (M, 3), ``terminated``, ``truncated``, ``steps``,
-        ``return``, ``plan_s_total``.
+        A dict with ``curve`` (a list of per-step rows: ``t_s`` flight (or run) time, the
+        metrics of :func:`metric_keys`, ``reward``, ``plan_s`` the agent's wall time for that
+        decision, ``max_height_m``), ``path`` (N, 3), ``shot_poses`` (M, 3), ``terminated``,
+        ``truncated``, ``landed`` (the agent reported ``finished`` before the budget was
+        spent: the episode stopped there), ``steps``, ``return``, ``plan_s_total``.
     """
+    if time_axis not in TIME_AXES:
+        raise ValueError(f"time_axis must be one of {TIME_AXES}, got {time_axis!r}")
+    base = getattr(env, "unwrapped", env)
+    if time_axis == "run" and not callable(getattr(base, "hover", None)):
+        raise ValueError(f"time_axis 'run' needs an env with hover(duration_s); {type(base).__name__} has none")
     obs, info = env.reset(seed=seed, options=options)
     agent.reset(_context(env), seed)
     keys = metric_keys()
-    rows = [curve_row(info, keys=keys)]
     path = [np.asarray(info["path"], dtype=float).reshape(-1, 3)]
+    top = float(path[0][:, 2].max())
+    rows = [curve_row(info, keys=keys, max_height_m=top)]
     shots = []
     total = 0.0
     terminated = truncated = False
     steps = 0
     plan_total = 0.0
+    landed = False
     while not (terminated or truncated) and steps < max_steps:
+        if getattr(agent, "finished", False):  # the agent has landed: no more flight, no more pictures
+            landed = True
+            break
         action, plan_s = timed(agent.act, obs, _context(env))
         plan_total += plan_s
+        if time_axis == "run":
+            hover = base.hover(plan_s)
+            shots.append(np.asarray(hover["shot_poses"], dtype=float).reshape(-1, 3))
+            if hover["truncated"]:  # the budget ran out while it planned
+                truncated = True
+                steps += 1
+                rows.append(curve_row(hover, 0.0, plan_s, keys, max_height_m=top))
+                break
         obs, reward, terminated, truncated, info = env.step(action)
         steps += 1
         total += float(reward)
-        rows.append(curve_row(info, reward, plan_s, keys))
-        path.append(np.asarray(info["path"], dtype=float).reshape(-1, 3)[1:])
+        flown = np.asarray(info["path"], dtype=float).reshape(-1, 3)
+        top = max(top, float(flown[:, 2].max()))
+        rows.append(curve_row(info, reward, plan_s, keys, max_height_m=top))
+        path.append(flown[1:])
         shots.append(np.asarray(info["shot_poses"], dtype=float).reshape(-1, 3))
     return {
         "curve": rows,
@@ -82,6 +121,7 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
         "shot_poses": np.concatenate(shots) if shots else np.zeros((0, 3)),
         "terminated": bool(terminated),
         "truncated": bool(truncated),
+        "landed": landed,
         "steps": steps,
         "return": total,
         "plan_s_total": plan_total,

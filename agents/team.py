@@ -91,9 +91,10 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
     obs, infos = env.reset(seed=seed)
     team.reset(env, seed)
     keys = metric_keys()
-    curve = [curve_row(next(iter(infos.values())), keys=keys)]
     coll = {a: 0 for a in infos}
     paths = {a: [np.asarray(infos[a]["path"], dtype=float).reshape(-1, 3)] for a in infos}
+    top = max(float(p[0][:, 2].max()) for p in paths.values())
+    curve = [curve_row(next(iter(infos.values())), keys=keys, max_height_m=top)]
     min_sep = np.inf
     collided = False
     steps = 0
@@ -108,11 +109,13 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
         collided |= any(terms.values())
         truncated = any(truncs.values())
         for a in infos:
-            paths[a].append(np.asarray(infos[a]["path"], dtype=float).reshape(-1, 3)[1:])
+            flown = np.asarray(infos[a]["path"], dtype=float).reshape(-1, 3)
+            top = max(top, float(flown[:, 2].max()))
+            paths[a].append(flown[1:])
         min_sep = min([min_sep] + [float(infos[a].get("min_separation_m", np.inf)) for a in infos])
         r = float(sum(rewards.values()))
         total += r
-        row = curve_row(next(iter(infos.values())), r, plan_s, keys)
+        row = curve_row(next(iter(infos.values())), r, plan_s, keys, max_height_m=top)
         for a in infos:  # a terminated UAV's count stays in ``coll`` after it leaves
             coll[a] = int(infos[a]["collisions"])
         row["collisions"] = sum(coll.values())

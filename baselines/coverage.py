@@ -43,17 +43,58 @@ Start
 Safety
     Every graph edge and every leg of the route is checked with
     ``world.points_visible_from`` (the UAV's sphere swept along the segment) while the
-    route is built, every route leg in both directions at the end (an AssertionError if
-    one failed: a construction bug); an unreachable coverage point is skipped (listed in
-    ``skipped``). ``act`` checks each leg once more as the env will fly it
+    route is built, every leg flown (``waypoints``) in both directions at the end (an
+    AssertionError if one failed: a construction bug); an unreachable coverage point is
+    skipped (listed in ``skipped``). ``act`` checks each leg once more as the env will fly it
     (:func:`ipp_gym.baselines.random_sampling.checked_leg`: the float32 action mapped back to
     metres, the env's own plan and contact check). Should the UAV not be at rest (an env
     that chains plans through their full end state), it first hovers for one step; should
     a leg still fail, it goes on to the next route point that is safe, then hovers: it
     never flies a leg the world rejects.
 
-When the route is done and budget remains, the coverage part is flown back in reverse,
-then forward again, and so on. Nothing is random: the seed is accepted and unused.
+Passes and the end of the route
+    The thesis flies the lawnmower once, from and back to the same point: "The start and
+    end locations of the UAV are set to be (−10m,0m,h) for both the cases, where h is the
+    altitude at which coverage is done" (thesis 6.5.2, thesis.txt l. 1753-1755), and "Multiple
+    measurements at same location is crucial towards increasing the accuracy of the
+    detection, which a coverage planner lacks" (l. 1768-1769). The released code does the
+    same: ``tmPlanner::setupPlanner`` (tmplanner_continuous/src/tmplanner.cpp, branch
+    ``optimization_method == "coverage_planning"``) asks the external
+    ``/mav_coverage_planning/plan_path`` service for one path with ``start_pose`` =
+    ``goal_pose`` = ``initial_position`` (tmplanner_continuous/parameters/coverage_goals.yaml
+    and the call in src/test/simulate_coverage_planner.py: both (−10, 0, 13)), and
+    ``tmPlanner::createNewPlan`` flies its sampled points one by one
+    (``coverage_point++``) with no wrap-around: the path is never repeated. So by default
+    (``passes=1``, ``return_to_start=True``) the UAV flies (``waypoints``): the way onto the
+    altitude, one coverage pass (tracks, then the repairs), then the way back — routed like
+    every other connection (:class:`_Router`) — to the point above the start at the
+    altitude, ``(x0, y0, h)``: (−10, 0, h) for the scenarios' start (−10, 0, 13). (The
+    track pattern itself came from the external ``mav_coverage_planning`` package, which
+    the repository does not include; the tracks above are this module's own.) Where that
+    point is not free (an obstacle under the start reaches the altitude) the UAV returns
+    to where it reached the altitude (the end of the way up or down; a reconstruction);
+    where no path gets back, it ends where the pass ended (a warning). ``passes=k`` flies
+    the coverage part k times, alternating direction (forward, reversed, forward, ...)
+    before returning (a benchmark variant, not the thesis's). ``passes=None`` is the
+    previous behaviour, kept for reproducing earlier numbers: when the pass is done the
+    coverage part is flown back in reverse, then forward again, and so on until the budget
+    ends (``return_to_start`` is then never reached).
+
+After the route (reconstruction)
+    With ``land=True`` (the default) the UAV lands once back at the end point: the agent
+    reports ``finished`` and the rollout ends the episode there (:class:`BaseAgent`), so no
+    picture is taken after the route — the thesis's "multiple measurements at same location
+    ... which a coverage planner lacks" (l. 1768-1769). The released code does not say what
+    follows the goal: its ``createNewPlan`` indexes ``sampled_plan.points[coverage_point]``
+    past the end of the path unchecked, its landing plan (``tmPlannerNode::landCallback``,
+    which stops the map updates) is only sent when ``createNewPlan`` returns false, which
+    the coverage branch never does, and the trial ends on the time budget
+    (``tmPlannerNode::planningTimerCallback``: ``isBudgetSpent`` → exit) or when
+    simulate_coverage_planner.py shuts the launch files down. Landing is therefore a
+    reconstruction of the thesis's "start and end locations". With ``land=False`` the UAV
+    hovers at the end point until the budget ends, its camera shooting at the sensor
+    frequency (repeated looks of the footprint under it). Nothing is random: the seed is
+    accepted and unused.
 """
 
 from __future__ import annotations
@@ -334,8 +375,18 @@ class CoveragePlanner(BaseAgent):
     obstacles it cannot fly over (see the module docstring).
 
     Attributes (after :meth:`reset`):
-        route: (N, 3) the waypoints, start first; consecutive points are straight legs.
-        coverage_start: index in ``route`` of the first coverage point (ping-pong from it).
+        route: (N, 3) the planned route, start first: the way onto the altitude and one
+            coverage pass (tracks, then repairs); consecutive points are straight legs.
+            ``route[coverage_start:]`` is the pass (the same for every ``passes``).
+        waypoints: (M, 3) what is flown, in order, start first; consecutive points are
+            straight legs. With a finite ``passes``: ``route``, the further passes
+            (alternately reversed), then the way back to ``goal``; the UAV hovers after its
+            last point. With ``passes=None``: ``route`` itself, flown back and forth
+            (ping-pong from ``coverage_start``) until the budget ends.
+        coverage_start: index in ``route`` (and ``waypoints``) of the first coverage point.
+        pass_end: index of the last point of the first pass, ``len(route) - 1``.
+        goal: (3,) the end point the route returns to, or None (``passes=None``,
+            ``return_to_start=False``, or no path back).
         track_x: (T,) x of the tracks [m]; spacing_m: the track spacing [m].
         altitude: the altitude flown [m] (the parameter, clamped to the flyable band).
         skipped: coverage points no collision-free path reaches.
@@ -360,12 +411,28 @@ class CoveragePlanner(BaseAgent):
                                      description="[m] lattice step of the repair visits' candidates")
         region_x_m: tuple[float, float] | None = Field(
             None, description="[m] cover only this x range of the field (a team divides the field in strips)")
+        passes: int | None = Field(
+            1, ge=1, le=1000,
+            description="coverage passes, alternating direction (thesis: 1, l. 1753-1755, 1768-1769; the "
+                        "released code never repeats its path); None: repeat until the budget ends (the "
+                        "previous behaviour)")
+        return_to_start: bool = Field(
+            True, description="after the last pass, route back to (x0, y0, h) above the start (thesis: start = "
+                              "end = (-10, 0, h), l. 1753-1755; coverage_goals.yaml: goal_pose = start_pose); "
+                              "Unused when passes is None")
+        land: bool = Field(
+            True, description="land once the route is done: the episode ends there and no more pictures are taken "
+                              "(a reconstruction of the thesis's end location); false: hover until the budget ends")
 
     def __init__(self, params: Params | None = None) -> None:
         super().__init__()
         self.params = params if params is not None else self.Params()
         self.route = np.zeros((0, 3))
+        self.waypoints = np.zeros((0, 3))
         self.coverage_start = 0
+        self.pass_end = 0
+        self.goal: np.ndarray | None = None
+        self._router: _Router | None = None
         self.track_x = np.zeros(0)
         self.spacing_m = float("nan")
         self.altitude = float("nan")
@@ -396,18 +463,49 @@ class CoveragePlanner(BaseAgent):
             route, k0 = self._plan(context, h, start)
             if route is None:
                 route, k0 = start[None, :], 0
-        self.route = route
         self.coverage_start = k0
+        self.pass_end = len(route) - 1
         self.altitude = h
-        self._check_route(context.world)
+        self.goal = None
         n = len(route)
-        forward = list(range(1, n))
-        back = list(range(n - 2, k0 - 1, -1))
-        self._cycle = (back + list(range(k0 + 1, n))) if n - k0 > 1 else []
-        self._order = forward
+        self.route = route
+        if self.params.passes is None:  # the previous behaviour: ping-pong until the budget ends
+            self.waypoints = route
+            back = list(range(n - 2, k0 - 1, -1))
+            self._cycle = (back + list(range(k0 + 1, n))) if n - k0 > 1 else []
+        else:
+            self.waypoints = self._unrolled(route, k0, h, start)
+            self._cycle = []
+        self._check_route(context.world)
+        self._order = list(range(1, len(self.waypoints)))
         self._k = 0
         self.n_settles = 0
         self.n_unsafe = 0
+
+    def _unrolled(self, route: np.ndarray, k0: int, h: float, start: np.ndarray) -> np.ndarray:
+        """``route`` (the way up and one pass) with the coverage part ``route[k0:]`` flown
+        ``passes`` times, alternating direction, then (``return_to_start``) the way back to
+        the point above the start at ``h`` (or, where it is not free, to where the route
+        reached ``h``): the whole route flown."""
+        pts = [q for q in route]
+        part = route[k0:]
+        for i in range(1, self.params.passes):
+            seq = part[::-1] if i % 2 else part
+            pts.extend(seq[1:])
+        if self.params.return_to_start and len(part):
+            router = self._router
+            goal = np.array([start[0], start[1], h])
+            if not router.main.free(goal[None, :2])[0]:  # where the route reached the altitude
+                goal = route[int(np.argmax(np.abs(route[:, 2] - h) < _MERGE_M))]
+            legs = router.connect(pts[-1], goal)
+            if legs is None:
+                warnings.warn(f"no collision-free way back from {np.round(pts[-1], 3).tolist()} to "
+                              f"{np.round(goal, 3).tolist()}; the route ends where the last pass ends",
+                              RuntimeWarning, stacklevel=3)
+            else:
+                pts.extend(legs)
+                self.goal = np.asarray(goal, dtype=float).copy()
+        return _dedupe(np.array(pts))
 
     def _plan(self, context, h: float, start: np.ndarray):
         world, grid, cam = context.world, context.grid, context.sensor.camera
@@ -415,6 +513,7 @@ class CoveragePlanner(BaseAgent):
         lo, hi = np.asarray(context.mapping.low, float), np.asarray(context.mapping.high, float)
         inflate = world.uav_radius_m + p.margin_m
         router = _Router(world, h, inflate, p.polygon_sides, lo, hi, transit=True)
+        self._router = router
         plane = router.main
 
         # tracks along y, spaced by the footprint width
@@ -553,8 +652,8 @@ class CoveragePlanner(BaseAgent):
         return None
 
     def _check_route(self, world) -> None:
-        """Every leg, both ways, must be collision free (true by construction)."""
-        r = self.route
+        """Every leg flown, both ways, must be collision free (true by construction)."""
+        r = self.waypoints
         for a, b in zip(r[:-1], r[1:]):
             ok_ab = world.points_visible_from(a, b[None])[0]
             ok_ba = world.points_visible_from(b, a[None])[0]
@@ -569,8 +668,15 @@ class CoveragePlanner(BaseAgent):
             return None
         return self._cycle[(self._k - len(self._order)) % len(self._cycle)]
 
+    @property
+    def finished(self) -> bool:
+        """True once the route is flown and the planner lands (``land``; never with
+        ``passes=None``, whose route repeats until the budget ends)."""
+        return bool(self.params.land and self.params.passes is not None and len(self.waypoints) >= 2
+                    and self._target_index() is None)
+
     def act(self, observation: Any, context: Any) -> np.ndarray:
-        if len(self.route) < 2:
+        if len(self.waypoints) < 2:
             return hover_action(context)
         # the planned leg; a settling hover first if the UAV is not at rest; should a leg
         # ever fail as flown, the next route point that is safe
@@ -579,7 +685,7 @@ class CoveragePlanner(BaseAgent):
             i = self._target_index()
             if i is None:
                 break
-            target = self.route[i]
+            target = self.waypoints[i]
             if np.linalg.norm(target - context.position) < _MERGE_M:
                 self._k += 1
                 continue

@@ -20,6 +20,9 @@ claims to test::
     claims:
       - {better: ipp, than: [coverage_10m, random], metric: rse, at: final}
       - {lower_std: ipp, than: random, metric: rse, at: auc}
+      - {lower_band_std: ipp, than: random, metric: rse, at: final_half}   # the thesis's "average std"
+      - {equivalent: ipp, to: coverage_10m, margin: 0.05, metric: rse, at: {window: [0, 30]}}
+      - {equals: ipp, value: 0, metric: collisions}
     quick: {trials: 4, budget_s: 150}     # `ipp-gym run fig6_11 --quick`
 
 Teams: ``n_uavs: [1, 2, 4]`` flies every agent as a team of each size (the multi-UAV env,
@@ -28,6 +31,10 @@ is the single-UAV env itself). The results and the claims then name each agent p
 size, ``<agent>_x<N>`` (``ipp_x4``); with the default ``n_uavs: [1]`` the names stay as they
 are. ``faster: ipp_x4, than: ipp_x1, ratio: 0.5`` claims that A reaches B's final value of
 the metric in less than ``ratio`` of B's flight time.
+
+Claim kinds (:class:`Claim`; docs/claims.md gives each with its statistic and the thesis
+sentence it serves): ``better``, ``lower_std``, ``faster``, ``equivalent``, ``lower_band_std``
+(A against ``than``) and ``equals``, ``below``, ``above``, ``decreasing``, ``increasing`` (A alone).
 
 The quick variant is the same file run with ``--quick``: :meth:`ExperimentConfig.quick_variant`
 applies the block and names the result ``<name>_quick`` (its own results folder).
@@ -41,6 +48,7 @@ the entry point ``experiment`` of the group ``ipp_gym.config_kinds`` (pyproject.
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -57,6 +65,10 @@ __all__ = [
     "ExperimentConfig",
     "ScenarioRef",
     "Claim",
+    "Window",
+    "CLAIM_KINDS",
+    "PAIRED_KINDS",
+    "SINGLE_KINDS",
     "QuickConfig",
     "METRICS",
     "LOWER_IS_BETTER",
@@ -109,62 +121,226 @@ class ScenarioRef(StrictModel):
         return Path(self.name).stem if _looks_like_path(self.name) else self.name
 
 
-class Claim(StrictModel):
-    """A thesis claim to test on the results.
+#: every claim kind: the ones that compare an agent with others (``than``) first
+PAIRED_KINDS = ("better", "lower_std", "faster", "equivalent", "lower_band_std")
+#: the kinds about one agent alone (no ``than``)
+SINGLE_KINDS = ("equals", "below", "above", "decreasing", "increasing")
+CLAIM_KINDS = PAIRED_KINDS + SINGLE_KINDS
+#: the string forms of a claim's ``at``
+AT_NAMES = ("final", "auc", "final_half", "max", "min", "mean")
+#: the ``at`` forms that are windows of flight time (what ``lower_band_std`` averages over)
+WINDOW_ATS = ("auc", "final_half")
 
-    ``better: A, than: [B, C]`` — A's metric is better (lower for rse/trace/entropy/collisions,
-    higher for targets_found/precision/recall/reward) than each of B, C: one-sided
-    Mann–Whitney U. ``lower_std: A, than: B`` — A's metric spreads less than B's: one-sided
-    Brown–Forsythe (Levene's test about the median). ``at``: ``final`` (the value at the end of
-    the flight), ``auc`` (the time average of the curve over the budget), or a flight time in
-    seconds. A name is an agent (compared within each scenario, or only ``scenario``) or
-    ``scenario/agent`` to compare across scenarios. ``faster: A, than: B, ratio: r`` — A's
-    curve reaches B's final value in less than ``r`` × B's flight time: per seed (A and B
-    paired by seed) the ratio t_A / T_B, where t_A is the first flight time at which A's
-    metric is at least as good as B's final value (infinite if never) and T_B is B's flight
-    time; a one-sided Wilcoxon signed-rank test of the ratios against ``r``. ``at`` does not
-    apply.
+
+def _a(kind: str) -> str:
+    """``a 'better'`` / ``an 'equals'``."""
+    return f"{'an' if kind[0] in 'aeiou' else 'a'} '{kind}'"
+
+
+class Window(StrictModel):
+    """``at: {window: [t0, t1]}``: the time average of the step curve over [t0, t1] s."""
+
+    window: tuple[float, float]
+
+    @property
+    def t0(self) -> float:
+        return float(self.window[0])
+
+    @property
+    def t1(self) -> float:
+        return float(self.window[1])
+
+
+def _parse_at(v: Any) -> Any:
+    """A claim's ``at`` checked and normalised (one clean message instead of a union's three)."""
+    if v is None or isinstance(v, Window):
+        return v
+    if isinstance(v, str):
+        if v in AT_NAMES:
+            return v
+        raise ValueError(f"unknown 'at' {v!r}: one of {', '.join(AT_NAMES)}, a flight time in seconds "
+                         "or {window: [t0, t1]}")
+    if isinstance(v, bool):
+        raise ValueError("must be a name, a flight time in seconds or {window: [t0, t1]}")
+    if isinstance(v, (int, float)):
+        v = float(v)
+        if not math.isfinite(v) or v < 0:
+            raise ValueError(f"a flight time must be >= 0 (got {v:g})")
+        return v
+    if isinstance(v, dict):
+        if set(v) != {"window"}:
+            raise ValueError(f"a window is {{window: [t0, t1]}} (got keys {', '.join(map(str, v))})")
+        w = v["window"]
+        if (not isinstance(w, (list, tuple)) or len(w) != 2
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in w)):
+            raise ValueError(f"window: must be two flight times [t0, t1] in seconds (got {w!r})")
+        t0, t1 = float(w[0]), float(w[1])
+        if not (math.isfinite(t0) and math.isfinite(t1)):
+            raise ValueError(f"window: the times must be finite (got [{t0:g}, {t1:g}])")
+        if t0 < 0:
+            raise ValueError(f"window: t0 must be >= 0 (got [{t0:g}, {t1:g}])")
+        if t0 >= t1:
+            raise ValueError(f"window: t0 must be < t1 (got [{t0:g}, {t1:g}])")
+        return Window(window=(t0, t1))
+    raise ValueError(f"must be a name, a flight time in seconds or {{window: [t0, t1]}} (got {v!r})")
+
+
+class Claim(StrictModel):
+    """A thesis claim to test on the results (docs/claims.md has every kind with the thesis
+    sentence it serves).
+
+    A name is an agent (compared within each scenario, or only ``scenario``) or
+    ``scenario/agent`` to compare across scenarios. Exactly one kind key is given; its value
+    is the claim's subject A.
+
+    Comparisons of A with each agent of ``than`` (``to`` is an alias of ``than``):
+
+    - ``better: A, than: [B, C]`` — A's metric is better (lower for rse/trace/entropy/collisions,
+      higher for targets_found/precision/recall/reward, or ``direction``) than each of B, C:
+      one-sided Mann–Whitney U on the per-trial values.
+    - ``lower_std: A, than: B`` — A's *per-trial values* (at ``at``) spread less than B's:
+      one-sided Brown–Forsythe (Levene's test about the median). With ``at: auc`` that is the
+      spread of the trials' time averages, which is **not** the thesis's "average standard
+      deviation" (the across-seed std of the curves at each time, averaged over time): that
+      is ``lower_band_std``.
+    - ``lower_band_std: A, than: B`` — the thesis's average standard deviation: per agent the
+      across-seed std (ddof 1) of the metric at each time of a common grid, averaged over the
+      window ``at`` (omitted or ``auc``: the whole flight [0, budget]; ``final_half``; or
+      ``{window: [t0, t1]}``; a single time, ``final``, ``max``, ``min`` or ``mean`` is an
+      error). Statistic band_std(A) − band_std(B); a one-sided permutation test over seeds
+      (``permutations`` relabellings drawn with ``numpy.random.default_rng(seed)``).
+    - ``equivalent: A, than: B, margin: m`` — A and B are the same within ±m (the metric's
+      units; required, > 0): two one-sided Welch t-tests (TOST), p the larger of the two.
+    - ``faster: A, than: B, ratio: r`` — A's curve reaches B's final value in less than ``r`` ×
+      B's flight time: per seed (A and B paired by seed) the ratio t_A / T_B, where t_A is the
+      first flight time at which A's metric is at least as good as B's final value (infinite
+      if never) and T_B is B's flight time; a one-sided Wilcoxon signed-rank test of the
+      ratios against ``r``. ``at`` does not apply.
+
+    Claims about A alone (no ``than``), checked on every trial, no p-value except the trend's:
+
+    - ``equals: A, value: v`` (optional ``tolerance``) — every trial's value is v (within the
+      tolerance; exactly when none is given).
+    - ``below: A, threshold: x`` / ``above: A, threshold: x`` — every trial's value is strictly
+      below / above x.
+    - ``decreasing: A`` / ``increasing: A`` — in every trial the final value is lower / higher
+      than the value at t = 0, with a one-sided Wilcoxon signed-rank test of final − initial
+      (``at`` does not apply).
+
+    ``at`` (default ``final``): ``final`` (the value at the end of the flight), ``auc`` (the time
+    average of the step curve over [0, budget]), ``final_half`` (its time average over
+    [budget/2, budget]), ``{window: [t0, t1]}`` (over [t0, t1] s), ``max`` / ``min`` (the curve's
+    largest / smallest value over the flight), ``mean`` (the mean over the decisions' rows, e.g.
+    per-decision planning time), or a flight time in seconds (the value then). A claim is
+    supported when its test's p < ``alpha``; ``text`` holds the thesis's words.
     """
 
     better: str | None = None
     lower_std: str | None = None
     faster: str | None = None
+    equivalent: str | None = None
+    lower_band_std: str | None = None
+    equals: str | None = None
+    below: str | None = None
+    above: str | None = None
+    decreasing: str | None = None
+    increasing: str | None = None
     ratio: float = Field(0.5, gt=0, le=1, description="(faster) the fraction of the other's flight time")
-    than: tuple[str, ...] = Field(min_length=1)
+    than: tuple[str, ...] = Field((), description="the agents A is compared with (alias: to)")
+    margin: float | None = Field(None, gt=0, description="(equivalent) the equivalence margin, in the metric's units")
+    value: float | None = Field(None, description="(equals) the value every trial must have")
+    tolerance: float | None = Field(None, ge=0, description="(equals) allowed |value - v| (default: exact)")
+    threshold: float | None = Field(None, description="(below, above) the bound every trial must be strictly beyond")
+    seed: int = Field(0, ge=0, description="(lower_band_std) seed of the permutation test's generator")
+    permutations: int = Field(9999, ge=99, le=1_000_000, description="(lower_band_std) relabellings drawn")
     metric: MetricName | None = Field(None, description="default: the experiment's first metric")
-    at: Literal["final", "auc"] | float = "final"
+    at: Literal["final", "auc", "final_half", "max", "min", "mean"] | float | Window | None = Field(
+        None, description="where the per-trial value is taken; default: final (lower_band_std: the whole flight)")
     scenario: str | None = Field(None, description="a scenario label; default: every scenario")
     alpha: float = Field(0.05, gt=0, lt=1, description="significance level")
     direction: Literal["lower", "higher"] | None = Field(None, description="default: from the metric")
     text: str = Field("", description="the claim in the thesis's words")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _to_alias(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "to" in data:
+            data = dict(data)
+            if "than" in data:
+                raise_errors([(("to",), "give 'than' or its alias 'to', not both", data["to"])])
+            data["than"] = data.pop("to")
+        return data
 
     @field_validator("than", mode="before")
     @classmethod
     def _listify(cls, v: Any) -> Any:
         return [v] if isinstance(v, str) else v
 
-    @field_validator("at")
+    @field_validator("at", mode="before")
     @classmethod
     def _at(cls, v: Any) -> Any:
-        if isinstance(v, float) and v < 0:
-            raise ValueError(f"a flight time must be >= 0 (got {v:g})")
-        return v
+        return _parse_at(v)
 
     @model_validator(mode="after")
     def _one_kind(self) -> "Claim":
-        given = [k for k in ("better", "lower_std", "faster") if getattr(self, k) is not None]
+        given = [k for k in CLAIM_KINDS if getattr(self, k) is not None]
         if len(given) != 1:
-            raise_errors([((), "a claim needs exactly one of 'better', 'lower_std' or 'faster'"
-                     + (f" (got {', '.join(given)})" if given else ""), None)])
+            raise_errors([((), "a claim needs exactly one of 'better', 'lower_std' or 'faster' (A against 'than'), "
+                           "of 'equivalent' or 'lower_band_std' (also against 'than'), or of 'equals', 'below', "
+                           "'above', 'decreasing' or 'increasing' (A alone)"
+                           + (f" (got {', '.join(given)})" if given else ""), None)])
+        kind = given[0]
+        errors: list[tuple[tuple, str, Any]] = []
+        if kind in PAIRED_KINDS and not self.than:
+            errors.append((("than",), f"{_a(kind)} claim needs 'than' (the agents {self.subject!r} is compared with)",
+                           None))
+        if kind in SINGLE_KINDS and self.than:
+            errors.append((("than",), f"{_a(kind)} claim is about {self.subject!r} alone: 'than' does not apply",
+                           list(self.than)))
+        only = {"margin": ("equivalent",), "value": ("equals",), "tolerance": ("equals",),
+                "threshold": ("below", "above")}
+        for name, kinds in only.items():
+            if getattr(self, name) is not None and kind not in kinds:
+                errors.append(((name,), f"applies to {' and '.join(repr(k) for k in kinds)} claims only "
+                               f"(this is {_a(kind)} claim)", getattr(self, name)))
+        if kind == "equivalent" and self.margin is None:
+            errors.append((("margin",), "an 'equivalent' claim needs 'margin' (> 0, in the metric's units): "
+                           "how far apart the means may be and still count as the same", None))
+        if kind == "equals" and self.value is None:
+            errors.append((("value",), "an 'equals' claim needs 'value'", None))
+        if kind in ("below", "above") and self.threshold is None:
+            errors.append((("threshold",), f"{_a(kind)} claim needs 'threshold'", None))
+        if kind in ("decreasing", "increasing") and self.at is not None:
+            errors.append((("at",), f"{_a(kind)} claim compares the final value with the value at t = 0: "
+                           "'at' does not apply", self.at))
+        if kind == "lower_band_std" and self.at is not None and not self.is_window(self.at):
+            errors.append((("at",), "a 'lower_band_std' claim averages the band over a window: leave 'at' out "
+                           "or give auc (the whole flight), final_half or {window: [t0, t1]}", self.at))
+        raise_errors(errors)
         return self
+
+    @staticmethod
+    def is_window(at: Any) -> bool:
+        """Whether ``at`` is a window of flight time (``auc``, ``final_half``, ``{window: ...}``)."""
+        return isinstance(at, Window) or (isinstance(at, str) and at in WINDOW_ATS)
 
     @property
     def kind(self) -> str:
-        return "better" if self.better is not None else "lower_std" if self.lower_std is not None else "faster"
+        """The claim's kind: one of :data:`CLAIM_KINDS`."""
+        return next(k for k in CLAIM_KINDS if getattr(self, k) is not None)
 
     @property
     def subject(self) -> str:
+        """A: the agent (or ``scenario/agent``) the claim is about."""
         return getattr(self, self.kind)
+
+    @property
+    def at_or_default(self) -> str | float | Window:
+        """``at``, or its default for the kind: ``final`` (``auc``, the whole flight, for
+        ``lower_band_std``)."""
+        if self.at is not None:
+            return self.at
+        return "auc" if self.kind == "lower_band_std" else "final"
 
 
 class QuickConfig(StrictModel):
@@ -195,6 +371,9 @@ class ExperimentConfig(StrictModel):
     quick: QuickConfig | None = None
     n_uavs: tuple[int, ...] = Field((1,), min_length=1, description="team sizes: every agent flies as a team of each")
     start_spacing_m: float = Field(3.0, gt=0, le=50, description="(teams) distance between the UAVs' starts [m]")
+    time_axis: Literal["flight", "run"] = Field(
+        "flight", description="flight: curves and budget count flight time; run: run time, the UAV hovering (camera "
+                              "on) while it plans, as the released code logs its curves (machine-dependent)")
 
     @model_validator(mode="before")
     @classmethod
@@ -268,6 +447,8 @@ class ExperimentConfig(StrictModel):
                 errors.append((("n_uavs", i), "a team has 1 to 16 UAVs", n))
             elif n in self.n_uavs[:i]:
                 errors.append((("n_uavs", i), "repeats a team size", n))
+        if self.time_axis == "run" and any(int(n) != 1 for n in self.n_uavs):
+            errors.append((("time_axis",), "run time is supported for single UAVs only (n_uavs: [1])", self.time_axis))
         names = [a.name for a in self.agents]
         for i, n in enumerate(names):
             if n in names[:i]:

@@ -12,9 +12,11 @@ Layout of a results folder (``<results>/<experiment>/``)::
     <scenario>/<agent>/seed_0007.json    the sidecar: status, wall time, versions, configs, error
     report/                              what ``ipp-gym report`` writes (plots, report.md)
 
-Curve columns (:data:`COLUMNS`): ``step``, ``t_s`` (flight time), ``rse``, ``trace``,
-``entropy``, ``targets_found``, ``targets_total``, ``precision``, ``recall``, ``collisions``,
-``plan_s`` (the agent's wall time for the decision that led to the row), ``reward``. Floats
+Curve columns (:data:`COLUMNS`): ``step``, ``t_s`` (flight time; run time, planning
+included, with the experiment's ``time_axis: run``), ``rse``, ``trace``, ``entropy``,
+``targets_found``, ``targets_total``, ``precision``, ``recall``, ``collisions``, ``plan_s``
+(the agent's wall time for the decision that led to the row), ``reward``, ``max_height_m``
+(the highest point flown so far). Floats
 are written with ``repr`` (they read back bit for bit); a metric the map does not have is
 empty.
 
@@ -89,8 +91,8 @@ __all__ = [
 
 def columns() -> tuple[str, ...]:
     """The curve CSV's columns: ``step``, ``t_s``, every map metric registered in
-    :data:`ipp_gym.metrics.METRICS`, ``collisions``, ``plan_s``, ``reward``."""
-    return ("step", "t_s") + map_metric_names() + ("collisions", "plan_s", "reward")
+    :data:`ipp_gym.metrics.METRICS`, ``collisions``, ``plan_s``, ``reward``, ``max_height_m``."""
+    return ("step", "t_s") + map_metric_names() + ("collisions", "plan_s", "reward", "max_height_m")
 
 
 #: the columns of the built-in metrics (see :func:`columns`)
@@ -121,6 +123,7 @@ class Trial:
     n_waypoints: int = 2
     n_uavs: int = 1
     start_spacing_m: float = 3.0
+    time_axis: str = "flight"
 
     @property
     def stem(self) -> Path:
@@ -132,13 +135,16 @@ class Trial:
                 "n_waypoints": self.n_waypoints, "schema": SCHEMA_VERSION}
         if self.n_uavs != 1:  # a single UAV's fingerprint is what it was before teams
             data.update(n_uavs=self.n_uavs, start_spacing_m=self.start_spacing_m)
+        if self.time_axis != "flight":  # a flight-time trial's fingerprint is what it was before run time
+            data.update(time_axis=self.time_axis)
         blob = json.dumps(data, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()
 
     def payload(self) -> dict:
         return {"experiment": self.experiment, "scenario": self.scenario, "agent": self.agent, "seed": self.seed,
                 "scenario_config": self.scenario_config, "agent_config": self.agent_config,
-                "n_waypoints": self.n_waypoints, "n_uavs": self.n_uavs, "start_spacing_m": self.start_spacing_m}
+                "n_waypoints": self.n_waypoints, "n_uavs": self.n_uavs, "start_spacing_m": self.start_spacing_m,
+                "time_axis": self.time_axis}
 
     def __str__(self) -> str:
         return f"{self.scenario}/{self.agent}/seed {self.seed}"
@@ -151,7 +157,7 @@ def plan_trials(exp: ExperimentConfig) -> list[Trial]:
         cfg = exp.scenario_config(i)
         scen.append((ref.key, cfg.model_dump(mode="json"), cfg.flight.control_points - 1))
     agents = [(label, a.model_dump(mode="json"), n) for label, a, n in exp.teams()]
-    return [Trial(exp.name, label, name, int(seed), scfg, acfg, nwp, n, float(exp.start_spacing_m))
+    return [Trial(exp.name, label, name, int(seed), scfg, acfg, nwp, n, float(exp.start_spacing_m), exp.time_axis)
             for seed in exp.trial_seeds() for (label, scfg, nwp) in scen for (name, acfg, n) in agents]
 
 
@@ -177,7 +183,7 @@ def run_trial(payload: dict) -> dict:
             env = SearchEnv(cfg, n_waypoints=payload["n_waypoints"])
             agent = make_agent(acfg["type"], name=acfg["name"], **acfg.get("params", {}))
             with threadpool_limits(limits=1):
-                res = run_episode(env, agent, seed=int(payload["seed"]))
+                res = run_episode(env, agent, seed=int(payload["seed"]), time_axis=payload.get("time_axis", "flight"))
         else:
             env = MultiSearchEnv(cfg, n_uavs=n_uavs, n_waypoints=payload["n_waypoints"],
                                  start_spacing_m=float(payload.get("start_spacing_m", 3.0)))

@@ -24,8 +24,16 @@ t-test on the absolute deviations from each group's median (its square is Levene
 sided (A's deviations smaller). A claim is *supported* when p < alpha (0.05 unless the claim
 says otherwise); each line gives the test, the statistic, p and the sample sizes. The
 values compared are taken ``at`` the end of the flight (``final``), as the time average
-over the budget (``auc``), or at a given flight time. Partial results (missing or errored
-trials) are reported and tested as they are, and the report says so.
+over the budget (``auc``), or at a given flight time. ``lower_std`` is the spread of those
+per-trial numbers; the thesis's "average standard deviation" is a different statistic, the
+across-seed std at each time averaged over time: ``lower_band_std`` (:func:`band_std`). The
+other kinds (docs/claims.md): ``equivalent`` (TOST with a stated margin), ``lower_band_std``
+(a permutation test over seeds), ``equals`` / ``below`` / ``above`` (every trial checked),
+``decreasing`` / ``increasing`` (every trial, and a Wilcoxon signed-rank test), ``faster``;
+``at`` may also be a window (``final_half``, ``{window: [t0, t1]}``), ``max``, ``min`` or
+``mean`` (over the decisions). The table also gives each agent's band std over the whole
+flight per metric. Partial results (missing or errored trials) are reported and tested as
+they are, and the report says so.
 """
 
 from __future__ import annotations
@@ -40,12 +48,13 @@ from typing import Any
 
 import numpy as np
 
-from ipp_gym.experiments.config import Claim, ExperimentConfig
+from ipp_gym.experiments.config import Claim, ExperimentConfig, Window
 from ipp_gym.experiments.harness import atomic_write, read_curve
 from ipp_gym.metrics import METRICS, lower_is_better
 
-__all__ = ["Results", "TrialData", "load_results", "step_values", "claim_lines", "ClaimResult", "write_report",
-           "summary_table"]
+__all__ = ["Results", "TrialData", "load_results", "step_values", "step_integral", "trial_value", "window_bounds",
+           "window_mean", "band_grid", "band_matrix", "band_std", "band_std_permutation", "claim_lines", "ClaimResult",
+           "write_report", "summary_table"]
 
 GRID_POINTS = 601
 
@@ -148,13 +157,111 @@ def step_integral(t: np.ndarray, v: np.ndarray, end: float) -> float:
     return float(np.sum(v * np.diff(edges)))
 
 
-def trial_value(tr: TrialData, metric: str, at: str | float, budget: float) -> float:
+def window_bounds(at: Any, budget: float) -> tuple[float, float] | None:
+    """The window of flight time [t0, t1] that ``at`` averages over (None: ``at`` is not a
+    window): ``auc`` → [0, budget], ``final_half`` → [budget/2, budget], ``{window: [t0, t1]}``."""
+    if isinstance(at, Window):
+        return at.t0, at.t1
+    if at == "auc":
+        return 0.0, float(budget)
+    if at == "final_half":
+        return float(budget) / 2, float(budget)
+    return None
+
+
+def window_mean(t: np.ndarray, v: np.ndarray, t0: float, t1: float) -> float:
+    """The time average of the step function through (t, v) over [t0, t1] (the last value held
+    past the curve's end): (∫_0^t1 − ∫_0^t0) / (t1 − t0)."""
+    return (step_integral(t, v, t1) - step_integral(t, v, t0)) / (t1 - t0)
+
+
+def trial_value(tr: TrialData, metric: str, at: Any, budget: float) -> float:
+    """One trial's value of ``metric`` at ``at`` (see :class:`Claim`): ``final``; ``auc`` (the time
+    average over [0, budget]); ``final_half`` / ``{window: [t0, t1]}`` (the time average over
+    that window); ``max`` / ``min`` (over the curve's rows); ``mean`` (over the decisions' rows,
+    i.e. every row after the t = 0 one, which no decision led to); a flight time (the value then)."""
     t, v = tr.curve["t_s"], tr.curve[metric]
-    if at == "final":
+    if at is None or at == "final":
         return float(v[-1])
     if at == "auc":
         return step_integral(t, v, budget) / budget
+    win = window_bounds(at, budget)
+    if win is not None:
+        return window_mean(t, v, *win)
+    if at in ("max", "min"):
+        finite = v[np.isfinite(v)]
+        if finite.size == 0:
+            return float("nan")
+        return float(finite.max() if at == "max" else finite.min())
+    if at == "mean":
+        rows = v[1:] if v.size > 1 else v
+        return float(np.mean(rows))
     return float(step_values(t, v, np.array([float(at)]))[0])
+
+
+def band_grid(t0: float, t1: float) -> np.ndarray:
+    """The common time grid a band is sampled on: :data:`GRID_POINTS` times from t0 to t1 (the
+    plots' grid when the window is the whole flight)."""
+    return np.linspace(float(t0), float(t1), GRID_POINTS)
+
+
+def band_matrix(trials: list[TrialData], metric: str, t0: float, t1: float) -> np.ndarray:
+    """Every trial's step curve on :func:`band_grid` (one row a trial)."""
+    grid = band_grid(t0, t1)
+    if not trials:
+        return np.zeros((0, grid.size))
+    return np.array([step_values(tr.curve["t_s"], tr.curve[metric], grid) for tr in trials])
+
+
+def band_std(trials: list[TrialData], metric: str, t0: float, t1: float) -> float:
+    """The thesis's "average standard deviation" of a set of flights: the across-trial (seed)
+    standard deviation (ddof 1) of ``metric`` at each time of a common grid over [t0, t1]
+    (:func:`band_grid`, each curve held as a step function), averaged over the grid — the mean
+    half-width of the plot's ±1 std band over that window. NaN with fewer than two trials.
+
+    This is not the spread of the trials' time averages (``lower_std`` with ``at: auc``): a
+    band can be wide at every time while the trials' averages agree, and the reverse."""
+    if len(trials) < 2:
+        return float("nan")
+    return float(np.mean(np.std(band_matrix(trials, metric, t0, t1), axis=0, ddof=1)))
+
+
+def band_std_permutation(ya: np.ndarray, yb: np.ndarray, permutations: int = 9999,
+                         seed: int = 0) -> tuple[float, float, int]:
+    """One-sided permutation test that the band std of the trials ``ya`` (rows: trials, columns:
+    grid times) is lower than that of ``yb``: the statistic is band_std(A) − band_std(B); the
+    two groups' trials are pooled and relabelled at random (``permutations`` times, with
+    ``numpy.random.default_rng(seed)``; group sizes kept), and p = (k + 1) / (N + 1) with k the
+    relabellings whose statistic is at most the observed one. Returns (statistic, p, k)."""
+    na, nb = len(ya), len(yb)
+    y = np.vstack([ya, yb]).astype(float)
+    y = y - y.mean(axis=0)  # centred: the sums of squares below lose nothing to cancellation
+    y2 = y * y
+    tot1, tot2 = y.sum(axis=0), y2.sum(axis=0)
+    n = na + nb
+
+    def stat(mask: np.ndarray) -> np.ndarray:  # mask: (batch, n) 0/1, ones for group A
+        s1, s2 = mask @ y, mask @ y2
+        va = np.maximum(s2 - s1 * s1 / na, 0.0) / (na - 1)
+        r1, r2 = tot1 - s1, tot2 - s2
+        vb = np.maximum(r2 - r1 * r1 / nb, 0.0) / (nb - 1)
+        return np.sqrt(va).mean(axis=1) - np.sqrt(vb).mean(axis=1)
+
+    ident = np.zeros((1, n))
+    ident[0, :na] = 1.0
+    observed = float(stat(ident)[0])
+    tol = 1e-9 * max(float(np.abs(y).max(initial=0.0)), 1e-300)  # ties (e.g. the identity relabelling)
+    rng = np.random.default_rng(seed)
+    k, done, batch = 0, 0, 1000
+    base = np.arange(n)
+    while done < permutations:
+        m = min(batch, permutations - done)
+        idx = rng.permuted(np.tile(base, (m, 1)), axis=1)[:, :na]
+        mask = np.zeros((m, n))
+        np.put_along_axis(mask, idx, 1.0, axis=1)
+        k += int(np.count_nonzero(stat(mask) <= observed + tol))
+        done += m
+    return observed, (k + 1) / (permutations + 1), k
 
 
 def time_all_found(tr: TrialData) -> float | None:
@@ -170,52 +277,94 @@ def time_all_found(tr: TrialData) -> float | None:
 class ClaimResult:
     claim: Claim
     subject: tuple[str, str]
-    other: tuple[str, str]
+    other: tuple[str, str] | None  # None: a claim about the subject alone (equals, below, ...)
     metric: str
     status: str            # "supported", "not supported", "cannot test"
     test: str
     p: float | None
     statistic: float | None
-    n: tuple[int, int]
+    n: tuple[int, ...]     # trials (A, B); (A,) for a claim about A alone
     detail: str
+    window: tuple[float, float] | None = None  # the window [t0, t1] s the values average over, if any
+    values: dict[str, float] = field(default_factory=dict)  # the numbers a document may quote
 
     @property
     def supported(self) -> bool:
         return self.status == "supported"
 
+    def _at_words(self) -> str:
+        c = self.claim
+        at = c.at_or_default
+        if at == "final":
+            return "at the end"
+        if at == "auc":
+            return "time-averaged over the flight"
+        if at == "max":
+            return "at its maximum over the flight"
+        if at == "min":
+            return "at its minimum over the flight"
+        if at == "mean":
+            return "averaged over the decisions"
+        if at == "final_half" and self.window is not None:
+            return f"time-averaged over the final half [{self.window[0]:g}, {self.window[1]:g}] s"
+        if isinstance(at, Window):
+            return f"time-averaged over [{at.t0:g}, {at.t1:g}] s"
+        return f"at t = {float(at):g} s"
+
     def line(self, multi_scenario: bool) -> str:
         c = self.claim
-        same = self.subject[0] == self.other[0]
-        if same:
+        if self.other is None:
+            sa, sb = ("/".join(self.subject) if "/" in c.subject else self.subject[1]), ""
+            where = f" on {self.subject[0]}" if multi_scenario and "/" not in c.subject else ""
+        elif self.subject[0] == self.other[0]:
             sa, sb = self.subject[1], self.other[1]
             where = f" on {self.subject[0]}" if multi_scenario else ""
         else:
             sa, sb = "/".join(self.subject), "/".join(self.other)
             where = ""
-        at = ("at the end" if c.at == "final" else "time-averaged over the flight" if c.at == "auc"
-              else f"at t = {float(c.at):g} s")
-        if c.kind == "better":
-            lower = (c.direction or ("lower" if lower_is_better(self.metric) else "higher")) == "lower"
-            what = f"{sa} has {'lower' if lower else 'higher'} {self.metric} than {sb} {at}{where}"
-        elif c.kind == "faster":
-            what = (f"{sa} reaches {sb}'s final {self.metric} in less than {c.ratio:g} of {sb}'s flight time"
-                    f"{where}")
+        at = self._at_words()
+        m = self.metric
+        kind = c.kind
+        if kind == "better":
+            lower = (c.direction or ("lower" if lower_is_better(m) else "higher")) == "lower"
+            what = f"{sa} has {'lower' if lower else 'higher'} {m} than {sb} {at}{where}"
+        elif kind == "faster":
+            what = f"{sa} reaches {sb}'s final {m} in less than {c.ratio:g} of {sb}'s flight time{where}"
+        elif kind == "lower_std":
+            what = f"{sa} spreads less in {m} than {sb} {at}{where}"
+        elif kind == "lower_band_std":
+            over = at.replace("time-averaged ", "")
+            what = f"{sa} has a lower average standard deviation of {m} than {sb} {over}{where}"
+        elif kind == "equivalent":
+            what = f"{sa} and {sb} have the same {m} within ±{c.margin:g} {at}{where}"
+        elif kind == "equals":
+            tol = f" (± {c.tolerance:g})" if c.tolerance else ""
+            what = f"{sa} has {m} = {c.value:g}{tol} {at} in every trial{where}"
+        elif kind in ("below", "above"):
+            what = f"{sa} has {m} {kind} {c.threshold:g} {at} in every trial{where}"
         else:
-            what = f"{sa} spreads less in {self.metric} than {sb} {at}{where}"
+            what = f"{sa}'s {m} {'de' if kind == 'decreasing' else 'in'}creases over the flight in every trial{where}"
         words = f" (thesis: \"{c.text}\")" if c.text else ""
         if self.p is not None and self.statistic is not None:
-            sym = {"better": "U", "faster": "W"}.get(c.kind, "t")
+            sym = {"better": "U", "faster": "W", "decreasing": "W", "increasing": "W",
+                   "lower_band_std": "Δ"}.get(kind, "t")
             stats = f"{self.test}, {sym} = {self.statistic:.4g}, p = {self.p:.3g}, "
         else:
             stats = f"{self.test}, "
-        n = f"n = {self.n[0]} paired seeds" if c.kind == "faster" else f"n = {self.n[0]} vs {self.n[1]}"
+        if kind == "faster":
+            n = f"n = {self.n[0]} paired seeds"
+        elif self.other is None:
+            n = f"n = {self.n[0]} trials"
+        else:
+            n = f"n = {self.n[0]} vs {self.n[1]}"
         return (f"**{self.status.upper()}** — {what}{words}: {stats}{n}"
                 f"{'; ' + self.detail if self.detail else ''}")
 
 
-def _resolve_groups(res: Results, claim: Claim) -> list[tuple[tuple[str, str], tuple[str, str]]]:
+def _resolve_groups(res: Results, claim: Claim) -> list[tuple[tuple[str, str], tuple[str, str] | None]]:
+    """The (A, B) groups a claim compares, per scenario; (A, None) for a claim about A alone."""
     labels = [claim.scenario] if claim.scenario else [s.key for s in res.experiment.scenarios]
-    pairs = []
+    pairs: list[tuple[tuple[str, str], tuple[str, str] | None]] = []
 
     def group(ref: str, scen: str) -> tuple[str, str]:
         if "/" in ref:
@@ -225,12 +374,19 @@ def _resolve_groups(res: Results, claim: Claim) -> list[tuple[tuple[str, str], t
 
     explicit = "/" in claim.subject and all("/" in t for t in claim.than)
     for scen in labels[:1] if explicit else labels:
+        if not claim.than:
+            pairs.append((group(claim.subject, scen), None))
         for other in claim.than:
             pairs.append((group(claim.subject, scen), group(other, scen)))
     return pairs
 
 
 def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str, float | None, float | None, str]:
+    """``better`` (one-sided Mann–Whitney U) and ``lower_std`` (one-sided Brown–Forsythe) on the
+    per-trial values ``a``, ``b``. ``lower_std`` compares the spread of one number per trial
+    (with ``at: auc`` the trials' time averages); the thesis's "average standard deviation"
+    is the across-seed std at each time averaged over time, which is ``lower_band_std``
+    (:func:`band_std`, :func:`band_std_permutation`)."""
     from scipy import stats
 
     if claim.kind == "better":
@@ -255,6 +411,102 @@ def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str,
         warnings.simplefilter("ignore", RuntimeWarning)
         r = stats.ttest_ind(za, zb, equal_var=True, alternative="less")
     return test, float(r.statistic), float(r.pvalue), detail
+
+
+def _test_equivalent(claim: Claim, a: np.ndarray, b: np.ndarray) -> tuple[str, float | None, float | None, str, dict]:
+    """TOST: H0 |mean_a − mean_b| ≥ m against |·| < m, as two one-sided Welch t-tests
+    (mean_a − mean_b > −m and < +m); p is the larger of the two, t the binding side's."""
+    from scipy import stats
+
+    m = float(claim.margin)
+    test = f"TOST (two one-sided Welch t-tests, margin ±{m:g})"
+    if len(a) < 2 or len(b) < 2:
+        return test, None, None, "needs at least 2 trials a side", {}
+    d = float(a.mean() - b.mean())
+    values = {"mean_a": float(a.mean()), "mean_b": float(b.mean()), "mean_difference": d, "margin": m}
+    detail = f"mean difference {d:.4g} (margin ±{m:g}), mean {a.mean():.4g} vs {b.mean():.4g}"
+    if a.std() == 0 and b.std() == 0:  # no spread: the t statistics are infinite; decide on d alone
+        p = 0.0 if abs(d) < m else 1.0
+        return test, float("inf") if p == 0 else float("-inf"), p, detail + "; no spread in either group: " \
+            "decided on the difference alone", values
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        lo = stats.ttest_ind(a + m, b, equal_var=False, alternative="greater")  # mean_a − mean_b > −m
+        hi = stats.ttest_ind(a - m, b, equal_var=False, alternative="less")     # mean_a − mean_b < +m
+    p_lo, p_hi = float(lo.pvalue), float(hi.pvalue)
+    binding = lo if p_lo >= p_hi else hi
+    values.update(p_lower=p_lo, p_upper=p_hi)
+    detail += f"; p of the two sides {p_lo:.3g} (> −{m:g}) and {p_hi:.3g} (< +{m:g})"
+    return test, float(binding.statistic), max(p_lo, p_hi), detail, values
+
+
+def _check_all(claim: Claim, vals: np.ndarray, seeds: list[int]) -> tuple[str, str, str, dict]:
+    """equals / below / above: (status, test, detail, values), every trial checked."""
+    kind = claim.kind
+    n = len(vals)
+    if kind == "equals":
+        tol = float(claim.tolerance or 0.0)
+        test = "per-trial check" + (f" (tolerance {tol:g})" if tol else " (exact)")
+        err = np.abs(vals - float(claim.value))
+        bad = ~(err <= tol)  # NaN breaks it
+        worst = int(np.nanargmax(np.where(np.isfinite(err), err, np.inf))) if n else -1
+    else:
+        x = float(claim.threshold)
+        test = "per-trial check (strict)"
+        bad = ~(vals < x) if kind == "below" else ~(vals > x)
+        score = np.where(np.isfinite(vals), vals, np.inf if kind == "below" else -np.inf)
+        worst = (int(np.argmax(score)) if kind == "below" else int(np.argmin(score))) if n else -1
+    k = int(bad.sum())
+    if n == 0:
+        return "cannot test", test, "no trials", {}
+    values = {"breaking": k, "worst": float(vals[worst]), "worst_seed": int(seeds[worst])}
+    worst_text = f"{vals[worst]:.4g} (seed {seeds[worst]})"
+    if k:
+        detail = f"{k} of {n} trial(s) break it (worst: {worst_text})"
+    else:
+        detail = f"no trial breaks it ({'largest deviation' if kind == 'equals' else 'closest'}: {worst_text})"
+    nonfinite = int((~np.isfinite(vals)).sum())
+    if nonfinite:
+        detail += f"; {nonfinite} trial(s) have no finite value"
+    return ("not supported" if k else "supported"), test, detail, values
+
+
+def _test_trend(claim: Claim, initial: np.ndarray, final: np.ndarray) -> tuple[str, float | None, float | None, str, dict]:
+    """decreasing / increasing: every trial's final value below (above) its value at t = 0, and a
+    one-sided Wilcoxon signed-rank test of final − initial. Returns (status, stat, p, detail, values);
+    the test's name is :data:`TREND_TEST`."""
+    from scipy import stats
+
+    down = claim.kind == "decreasing"
+    diff = final - initial
+    n = len(diff)
+    if n == 0:
+        return "cannot test", None, None, "no trials", {}
+    ok = (diff < 0) if down else (diff > 0)
+    k = int(ok.sum())
+    values = {"trials_ok": k, "median_change": float(np.nanmedian(diff))}
+    detail = (f"{k} of {n} trial(s) {'de' if down else 'in'}crease; median change (final − initial) "
+              f"{np.nanmedian(diff):.4g}")
+    every = k == n
+    nonzero = int(np.count_nonzero(diff[np.isfinite(diff)]))
+    stat = p = None
+    if n >= 2 and nonzero >= 1 and np.all(np.isfinite(diff)):
+        r = stats.wilcoxon(diff, alternative="less" if down else "greater", zero_method="wilcox")
+        stat, p = float(r.statistic), float(r.pvalue)
+    floor = 0.5 ** nonzero  # the exact test's smallest p (every difference of one sign)
+    if p is not None and floor < claim.alpha:
+        status = "supported" if every and p < claim.alpha else "not supported"
+    else:
+        status = "supported" if every else "not supported"
+        if p is not None:
+            detail += (f"; with {nonzero} trial(s) p cannot go below {floor:.3g}: decided on every trial "
+                       f"{'de' if down else 'in'}creasing alone")
+        else:
+            detail += "; too few trials for the signed-rank test: decided on every trial alone"
+    return status, stat, p, detail, values
+
+
+TREND_TEST = "every trial, and one-sided Wilcoxon signed-rank of final − initial"
 
 
 def time_to_reach(t: np.ndarray, v: np.ndarray, target: float, lower: bool = True) -> float:
@@ -316,12 +568,73 @@ def _test_faster(claim: Claim, ratios: np.ndarray) -> tuple[str, float | None, f
     return test, float(r.statistic), float(r.pvalue), detail
 
 
+def _status(p: float | None, alpha: float) -> str:
+    if p is None or not math.isfinite(p):
+        return "cannot test"
+    return "supported" if p < alpha else "not supported"
+
+
+def _band_claim(res: Results, claim: Claim, metric: str, ga: tuple[str, str], gb: tuple[str, str]) -> ClaimResult:
+    """``lower_band_std``: both groups' band std over one window (the shorter budget's, when the
+    scenarios differ) and the permutation test of their difference."""
+    budget = min(res.budgets.get(ga[0], 1.0), res.budgets.get(gb[0], 1.0))
+    t0, t1 = window_bounds(claim.at_or_default, budget)
+    ta, tb = res.trials.get(ga, []), res.trials.get(gb, [])
+    ya, yb = band_matrix(ta, metric, t0, t1), band_matrix(tb, metric, t0, t1)
+    test = f"one-sided permutation test over seeds ({claim.permutations} relabellings, seed {claim.seed})"
+    n = (len(ta), len(tb))
+    if len(ta) < 2 or len(tb) < 2:
+        return ClaimResult(claim, ga, gb, metric, "cannot test", test, None, None, n,
+                           "needs at least 2 trials a side", (t0, t1))
+    bsa, bsb = band_std(ta, metric, t0, t1), band_std(tb, metric, t0, t1)
+    values = {"band_std_a": bsa, "band_std_b": bsb}
+    detail = f"band std {bsa:.4g} vs {bsb:.4g} (the across-seed std averaged over [{t0:g}, {t1:g}] s)"
+    if not (np.all(np.isfinite(ya)) and np.all(np.isfinite(yb))):
+        return ClaimResult(claim, ga, gb, metric, "cannot test", test, None, None, n,
+                           detail + "; the curves have missing values", (t0, t1), values)
+    stat, p, _ = band_std_permutation(ya, yb, claim.permutations, claim.seed)
+    floor = 1.0 / math.comb(n[0] + n[1], n[0])  # fewer distinct relabellings than that many p-values
+    if floor >= claim.alpha:
+        detail += f"; with {n[0]} vs {n[1]} trials p cannot really go below {floor:.3g}: too few to support it"
+    if claim.alpha != 0.05:
+        detail += f"; alpha {claim.alpha:g}"
+    status = _status(p, claim.alpha)
+    if floor >= claim.alpha and status == "supported":
+        status = "not supported"
+    return ClaimResult(claim, ga, gb, metric, status, test, p, stat, n, detail, (t0, t1), values)
+
+
+def _single_claim(res: Results, claim: Claim, metric: str, ga: tuple[str, str]) -> ClaimResult:
+    """A claim about one group alone: equals / below / above / decreasing / increasing."""
+    trs = res.trials.get(ga, [])
+    budget = res.budgets.get(ga[0], 1.0)
+    seeds = [tr.seed for tr in trs]
+    if claim.kind in ("decreasing", "increasing"):
+        initial = np.array([float(step_values(tr.curve["t_s"], tr.curve[metric], np.array([0.0]))[0])
+                            for tr in trs])
+        final = np.array([float(tr.curve[metric][-1]) for tr in trs])
+        status, stat, p, detail, values = _test_trend(claim, initial, final)
+        return ClaimResult(claim, ga, None, metric, status, TREND_TEST, p, stat, (len(trs),), detail, None, values)
+    at = claim.at_or_default
+    vals = np.array([trial_value(tr, metric, at, budget) for tr in trs], dtype=float)
+    status, test, detail, values = _check_all(claim, vals, seeds)
+    return ClaimResult(claim, ga, None, metric, status, test, None, None, (len(trs),), detail,
+                       window_bounds(at, budget), values)
+
+
 def claim_lines(res: Results) -> list[ClaimResult]:
-    """Every claim of the experiment tested on ``res``, one result per compared pair."""
+    """Every claim of the experiment tested on ``res``: one result per compared pair (per
+    scenario and agent for a claim about one agent)."""
     out = []
     for claim in res.experiment.claims:
         metric = res.experiment.metric_for(claim)
         for ga, gb in _resolve_groups(res, claim):
+            if gb is None:
+                out.append(_single_claim(res, claim, metric, ga))
+                continue
+            if claim.kind == "lower_band_std":
+                out.append(_band_claim(res, claim, metric, ga, gb))
+                continue
             if claim.kind == "faster":
                 lower = (claim.direction or ("lower" if lower_is_better(metric) else "higher")) == "lower"
                 ratios = np.array(list(reach_ratios(res.trials.get(ga, []), res.trials.get(gb, []), metric,
@@ -329,26 +642,30 @@ def claim_lines(res: Results) -> list[ClaimResult]:
                 test, stat, p, detail = _test_faster(claim, ratios)
                 mc = mean_curve_ratio(res, ga, gb, metric, lower)
                 detail = f"mean-curve ratio {mc:.3g}; " + detail
-                status = "cannot test" if p is None or not math.isfinite(p) else (
-                    "supported" if p < claim.alpha else "not supported")
+                status = _status(p, claim.alpha)
                 out.append(ClaimResult(claim, ga, gb, metric, status, test, p, stat, (len(ratios), len(ratios)),
                                        detail))
                 continue
+            at = claim.at_or_default
             vals = []
             for g in (ga, gb):
                 budget = res.budgets.get(g[0], 1.0)
-                vals.append(np.array([trial_value(tr, metric, claim.at, budget) for tr in res.trials.get(g, [])]))
+                vals.append(np.array([trial_value(tr, metric, at, budget) for tr in res.trials.get(g, [])]))
             a, b = vals
             a, b = a[np.isfinite(a)], b[np.isfinite(b)]
-            test, stat, p, detail = _test(claim, metric, a, b)
-            if p is None or not math.isfinite(p):
-                status = "cannot test"
-                p = None
+            values: dict[str, float] = {}
+            if claim.kind == "equivalent":
+                test, stat, p, detail, values = _test_equivalent(claim, a, b)
             else:
-                status = "supported" if p < claim.alpha else "not supported"
+                test, stat, p, detail = _test(claim, metric, a, b)
+            status = _status(p, claim.alpha)
+            if status == "cannot test":
+                p = None
             if p is not None and claim.alpha != 0.05:
                 detail += f"; alpha {claim.alpha:g}"
-            out.append(ClaimResult(claim, ga, gb, metric, status, test, p, stat, (len(a), len(b)), detail))
+            window = window_bounds(at, res.budgets.get(ga[0], 1.0))
+            out.append(ClaimResult(claim, ga, gb, metric, status, test, p, stat, (len(a), len(b)), detail,
+                                   window, values))
     return out
 
 
@@ -372,7 +689,7 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
     n_seeds = len(exp.trial_seeds())
     head = (["scenario"] if multi else []) + ["agent", "trials"]
     for m in exp.metrics:
-        head += [f"final {m}", f"AUC {m}"]
+        head += [f"final {m}", f"AUC {m}", f"band std {m}"]
     head += ["all targets found at [s]", "found all", "plan s / decision"]
     teams = any(n > 1 for _, _, n in exp.teams())
     if teams:
@@ -388,9 +705,11 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
         for m in exp.metrics:
             final = [tr.curve[m][-1] for tr in trs]
             auc = [step_integral(tr.curve["t_s"], tr.curve[m], budget) for tr in trs]
-            cells += [_pm(final), _pm(auc)]
+            bs = band_std(trs, m, 0.0, budget)
+            cells += [_pm(final), _pm(auc), f"{bs:.4g}" if math.isfinite(bs) else "–"]
             row[f"final_{m}"] = final
             row[f"auc_{m}"] = auc
+            row[f"band_std_{m}"] = bs if math.isfinite(bs) else None
         found = [time_all_found(tr) for tr in trs]
         hit = [f for f in found if f is not None]
         cells += [_pm(hit, 3) if hit else "–", f"{len(hit)}/{len(trs)}"]
@@ -547,7 +866,10 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
             md += [f"![{p.stem}]({p.name})", ""]
     md += [table, ""]
     md += ["Final and AUC: mean ± one standard deviation over trials; AUC is the area under the metric's step "
-           "curve from 0 to the budget (metric × seconds). \"All targets found at\": mean over the trials that found every target.", ""]
+           "curve from 0 to the budget (metric × seconds). Band std: the thesis's \"average standard deviation\" — the "
+           "across-trial standard deviation of the metric at each time of the plot's grid, averaged over the whole "
+           "flight (the mean half-width of the plotted band). \"All targets found at\": mean over the trials that "
+           "found every target.", ""]
     md += separation_lines(res)
     if claim_text:
         md += ["## Claims", ""] + [f"- {c}" for c in claim_text] + [""]
@@ -566,7 +888,9 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
                "errored": [list(e) for e in res.errored], "missing": [list(m) for m in res.missing],
                "rows": rows,
                "claims": [{"line": line, "status": c.status, "p": c.p, "test": c.test, "n": list(c.n),
-                           "subject": list(c.subject), "other": list(c.other), "metric": c.metric}
+                           "subject": list(c.subject), "other": list(c.other) if c.other else None,
+                           "metric": c.metric, "kind": c.claim.kind,
+                           "window": list(c.window) if c.window else None, "values": c.values}
                           for c, line in zip(claims, claim_text)]}
     atomic_write(out_dir / "summary.json", (json.dumps(summary, indent=1, default=float) + "\n").encode())
     return {"markdown": text, "table": table, "claims": claim_text, "claim_results": claims, "plots": plots,

@@ -465,8 +465,20 @@ class SensorConfig(StrictModel):
                     "detector); gaussian: continuous readings (truth + N(0, sigma^2(h)), or the "
                     "camera's green fraction)",
     )
-    noise: sensors.GaussianNoise = sensors.GaussianNoise()
-    classifier: sensors.InverseSensorModel = sensors.InverseSensorModel()
+    noise: sensors.GaussianNoise = Field(sensors.GaussianNoise(), description="sigma^2(h) (3.9) the GP map fuses "
+                                         "readings with (the map's side)")
+    classifier: sensors.InverseSensorModel = Field(
+        sensors.InverseSensorModel(), description="the inverse model (3.13-3.14) the OG map fuses detections with "
+                                                  "(the map's side); chapter 6's values by default")
+    detection_model: sensors.InverseSensorModel | None = Field(
+        sensors.InverseSensorModel(**sensors.YOLO_FIT),
+        description="the model the simulated detections are drawn from (the truth side; type simulated, "
+                    "measurement detections): by default the chapter-3 fit of YOLO (Fig. 3.14: p_max 0.95, "
+                    "p_min 0.1, h_opt_m 10, sigma_m 10, h_sat_m 20); null = the same as classifier")
+    miss_reading: sensors.MissReading = Field(
+        sensors.RELEASED_MISS_READING,
+        description="the reading of a cell without a detection: 12/255 as the released code's GP runs read it "
+                    "(tmplanner_continuous grid_map.cpp, updateMapFromImage); 0 = binary readings")
     pixel_consensus: sim_camera.PixelConsensus = Field(1, description="ground pixels a cell needs to be updated (camera, 4.1)")
     camera: CameraConfig = CameraConfig()
 
@@ -709,11 +721,11 @@ class ScenarioConfig(StrictModel):
                     errors.append((("truth_file",), "values must be finite and in [0, 1]",
                                    str(self.truth_file)))
 
-        problem = _forward_model_problem(self.sensor.classifier, fl.min_height_m,
-                                         fl.max_height_m)
-        if problem:
-            errors.append((("sensor", "classifier"), problem,
-                           self.sensor.classifier.model_dump()))
+        for name in ("classifier", "detection_model"):
+            model = getattr(self.sensor, name)
+            problem = None if model is None else _forward_model_problem(model, fl.min_height_m, fl.max_height_m)
+            if problem:
+                errors.append((("sensor", name), problem, model.model_dump()))
 
         needs = self.objective.term.needs
         have = getattr(MAP_TYPES.get(self.map.type), "uncertainty_kind", None)

@@ -104,6 +104,8 @@ register_metric("precision", lambda v: precision_recall(v.mean, v.truth, v.thres
 register_metric("recall", lambda v: precision_recall(v.mean, v.truth, v.threshold)[1], "Recall", False)
 register_metric("collisions", None, "Collisions", True)
 register_metric("reward", None, "Reward", False)
+register_metric("plan_s", None, "Planning time per decision (s)", True)
+register_metric("max_height_m", None, "Highest flight so far (m)", True)
 
 
 def map_metric_names() -> tuple[str, ...]:

@@ -6,7 +6,8 @@ flight time t is
     J = (k1·O + k2·C) / t            (``per_second=True``, as 5.1)
     J =  k1·O + k2·C                 (``per_second=False``)
 
-with k1 = ``info_weight`` and k2 = ``penalty_weight``. Every function here is pure: it
+with k1 = ``info_weight`` and k2 = ``penalty_sample_weight`` (``released`` penalty, 25 per
+sample) or ``penalty_weight`` (``worst`` penalty, 1e4). Every function here is pure: it
 reads a belief map and a plan's shots and clearances, and changes nothing.
 
 Information terms (:data:`OBJECTIVES`; adding one is one :func:`register_objective` call)
@@ -22,10 +23,39 @@ Information terms (:data:`OBJECTIVES`; adding one is one :func:`register_objecti
                      ``sigma2_cutoff`` contribute nothing (the thesis's "required level of
                      certainty"). EI and PI improve on the map's current maximum mean.
 
-Collision penalties (3.7, 3.8), on the signed distances d of the plan's samples, with r the
-UAV radius; a plan's penalty is that of its worst sample:
-    ``hard``      0 if d ≥ r else −1.
-    ``logistic``  −1 + 0.8·d if d ≤ r else 1/(1 + e^(−10(d − r))) − 1.
+Collision penalties (3.7, 3.8), on the signed distances d of the plan's clearance samples
+(:func:`ipp_gym.flight.sample_clearance`: every :data:`~ipp_gym.flight.CONTACT_DT_S` from
+t = 0), with r the UAV radius. Two aggregations (``penalty_aggregate``):
+
+``released`` (default) — the released code's, ``tmplanner_continuous/src/tmplanner.cpp``:
+    ``tmPlanner::optimizeControlPoses`` (the CMA-ES fitness; ``bayesianOptimizeControlPoses``
+    is the same) samples the candidate trajectory at ``obst_check_frequency = 4`` Hz (a local
+    constant there, not a ``parameters/tmplanner.yaml`` parameter) with
+    ``sampleWholeTrajectory`` (t = 0, 0.25, ... before the end), adds ``obstacleCost(dist,
+    "hard")`` of each sample's ESDF distance into ``dist_cost``, and returns
+    ``-(gain + dist_cost) / trajectory_.getMaxTime()``: the summed penalty is *added to the
+    information* and divided by the flight time, as 5.1 with k1 = 1. ``tmPlanner::obstacleCost``
+    is 25 times the per-sample value below ("hard": 0 if dist > 0.5 else −25; "logistic":
+    −25 + 20·dist if dist ≤ 0 else 25/(1 + e^(−10(dist − 0.5))) − 25), 0.5 m being r. Here
+    C = Σ_k c(d_k) over the clearance samples nearest the 4 Hz grid (``penalty_rate_hz``;
+    every 5th at the 0.05 s spacing, each within one clearance step of k/4 s), and
+    k2 = ``penalty_sample_weight`` = 25; with per-sample values
+        ``hard``      0 if d > r else −1 (so C = −(samples within r); d = r counts);
+        ``logistic``  −1 + 0.8·d if d ≤ 0 (inside the obstacle) else 1/(1 + e^(−10(d − r))) − 1
+                      (the logistic tail also between the surface and r, and a small negative
+                      value, not 0, farther out, rounding to 0 beyond d ≈ r + 3.7 m).
+    The released fitness calls only "hard" (its "logistic" branch is reached from
+    ``tmPlanner::testFunctions`` alone), and safety there does not rest on the weight:
+    ``tmPlanner::createNewPlan`` repeats the search until ``isCollisionFreeTrajectory`` (the
+    same 4 Hz samples, dist < 0.5) holds, as the IPP planner's retries do.
+``worst`` — the penalty of the plan's worst sample (all clearance samples), k2 =
+    ``penalty_weight`` = 1e4 (:func:`collision_penalty`, this project's earlier form):
+        ``hard``      0 if d ≥ r else −1.
+        ``logistic``  −1 + 0.8·d if d ≤ r else 1/(1 + e^(−10(d − r))) − 1.
+
+Both give −1 for a NaN clearance. The thesis (3.7, 3.8) defines the per-sample penalty
+only, with x_UAV/2 = r in both branches' thresholds; the released code moves the linear
+branch's threshold to the surface (dist ≤ 0) and counts d = r as a contact in the hard one.
 """
 
 from __future__ import annotations
@@ -38,12 +68,13 @@ from pydantic import AfterValidator, Field
 from scipy.special import ndtr
 
 from ipp_gym.configio import StrictModel
-from ipp_gym.flight import MIN_CHARGED_TIME_S
+from ipp_gym.flight import CONTACT_DT_S, MIN_CHARGED_TIME_S
 from ipp_gym.registry import Registry
 from ipp_gym.sensors import Shot
 
 __all__ = ["Objective", "HeightWeight", "InformationTerm", "OBJECTIVES", "register_objective", "collision_penalty",
-           "acquisition_values", "height_weight"]
+           "released_sample_penalty", "released_collision_penalty", "penalty_sample_indices", "acquisition_values",
+           "height_weight"]
 
 _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 
@@ -61,6 +92,43 @@ def collision_penalty(clearance: np.ndarray, radius: float, kind: str = "hard") 
         per = np.where(np.isnan(d), -1.0, per)
         return float(per.min())
     raise ValueError(f"unknown collision penalty {kind!r}; expected 'hard' or 'logistic'")
+
+
+def released_sample_penalty(clearance: np.ndarray, radius: float, kind: str = "hard") -> np.ndarray:
+    """Per-sample penalty of the released code's ``tmPlanner::obstacleCost`` over its weight
+    25 (``hard``: −1 where d ≤ r; ``logistic``: −1 + 0.8·d where d ≤ 0, the logistic tail
+    1/(1 + e^(−10(d − r))) − 1 elsewhere); −1 where d is NaN."""
+    d = np.asarray(clearance, dtype=float)
+    if kind == "hard":
+        return np.where(d > radius, 0.0, -1.0)  # NaN compares False: −1
+    if kind == "logistic":
+        with np.errstate(over="ignore", invalid="ignore"):
+            per = np.where(d <= 0.0, -1.0 + 0.8 * d, 1.0 / (1.0 + np.exp(-10.0 * (d - radius))) - 1.0)
+        return np.where(np.isnan(d), -1.0, per)
+    raise ValueError(f"unknown collision penalty {kind!r}; expected 'hard' or 'logistic'")
+
+
+def penalty_sample_indices(n: int, rate_hz: float, dt_s: float = CONTACT_DT_S) -> np.ndarray:
+    """Indices of the clearance samples (``n`` of them, ``dt_s`` apart from t = 0) nearest the
+    times k / ``rate_hz``, k = 0, 1, ... within the samples (each index once)."""
+    if n <= 0:
+        return np.zeros(0, dtype=int)
+    step = 1.0 / (float(rate_hz) * float(dt_s))  # clearance steps per penalty sample
+    if step <= 1.0:
+        return np.arange(n)
+    k = np.arange(int(np.floor((n - 1) / step + 1e-9)) + 1)
+    return np.unique(np.minimum(np.rint(k * step).astype(int), n - 1))
+
+
+def released_collision_penalty(clearance: np.ndarray, radius: float, kind: str = "hard", *,
+                               rate_hz: float = 4.0, dt_s: float = CONTACT_DT_S) -> float:
+    """The released code's ``dist_cost`` over its weight 25: the sum of
+    :func:`released_sample_penalty` over the clearance samples nearest the ``rate_hz`` grid
+    (:func:`penalty_sample_indices`); the clearance samples are ``dt_s`` apart from t = 0."""
+    d = np.asarray(clearance, dtype=float).reshape(-1)
+    if d.size == 0:
+        return 0.0
+    return float(released_sample_penalty(d[penalty_sample_indices(d.size, rate_hz, dt_s)], radius, kind).sum())
 
 
 def height_weight(h: float, center: float, width: float) -> float:
@@ -139,7 +207,13 @@ class Objective(StrictModel):
         sigma2_cutoff: variance below which a cell's acquisition is zero.
         height_weight: the 5.8 weighting (``center_m``, ``width_m``); None switches it off.
         penalty: ``hard`` (3.7) | ``logistic`` (3.8).
-        info_weight, penalty_weight: k1 and k2 of 5.1.
+        penalty_aggregate: ``released`` (the sum over samples at ``penalty_rate_hz``,
+            k2 = ``penalty_sample_weight``) | ``worst`` (the worst sample, k2 =
+            ``penalty_weight``); see the module doc.
+        penalty_rate_hz: the released form's sampling rate (the code's 4 Hz).
+        penalty_sample_weight: k2 of the released form: the weight of one sample (the code's 25).
+        info_weight: k1 of 5.1.
+        penalty_weight: k2 of 5.1 in the ``worst`` form.
         per_second: divide by the flight time (5.1).
     """
 
@@ -153,10 +227,23 @@ class Objective(StrictModel):
     sigma2_cutoff: float = Field(0.02, ge=0, description="acquisition is 0 where variance < this")
     height_weight: HeightWeight | None = HeightWeight()
     penalty: Literal["hard", "logistic"] = Field("hard", description="collision penalty 3.7 / 3.8")
+    penalty_aggregate: Literal["released", "worst"] = Field(
+        "released",
+        description="released: the penalty summed over the plan's samples at penalty_rate_hz, k2 = "
+                    "penalty_sample_weight (tmplanner_continuous/src/tmplanner.cpp, "
+                    "tmPlanner::optimizeControlPoses); worst: the worst sample's, k2 = penalty_weight")
+    penalty_rate_hz: float = Field(
+        4.0, gt=0,
+        description="(released) samples per second of the summed penalty: obst_check_frequency = 4 in "
+                    "tmPlanner::optimizeControlPoses (a constant there, not in parameters/tmplanner.yaml)")
+    penalty_sample_weight: float = Field(
+        25.0, ge=0,
+        description="(released) k2 of 5.1: the weight of one sample's penalty (tmPlanner::obstacleCost "
+                    "returns -25 per colliding sample)")
     info_weight: float = Field(1.0, ge=0, description="k1 of 5.1: weight of the information term")
     penalty_weight: float = Field(
         1.0e4, ge=0,
-        description="k2 of 5.1: weight of the collision penalty (<= 0); larger than any "
+        description="(worst) k2 of 5.1: weight of the collision penalty (<= 0); larger than any "
                     "plan's information on the thesis grid (the GP prior trace is ~2900), so "
                     "that no amount of information pays for a collision")
     per_second: bool = Field(True, description="divide by the plan's flight time, as 5.1 does")
@@ -213,12 +300,21 @@ class Objective(StrictModel):
         return total
 
     def collision(self, clearance: np.ndarray, radius: float) -> float:
-        """The collision penalty (3.7 or 3.8) of the clearance samples (their worst)."""
-        return collision_penalty(clearance, radius, self.penalty)
+        """The collision penalty C (3.7 or 3.8) of the clearance samples (every
+        :data:`~ipp_gym.flight.CONTACT_DT_S` from t = 0): the sum over those at
+        ``penalty_rate_hz`` (``released``) or their worst (``worst``), before k2."""
+        if self.penalty_aggregate == "worst":
+            return collision_penalty(clearance, radius, self.penalty)
+        return released_collision_penalty(clearance, radius, self.penalty, rate_hz=self.penalty_rate_hz)
+
+    @property
+    def collision_weight(self) -> float:
+        """k2 of 5.1: ``penalty_sample_weight`` (``released``) or ``penalty_weight`` (``worst``)."""
+        return self.penalty_sample_weight if self.penalty_aggregate == "released" else self.penalty_weight
 
     def combine(self, information: float, collision: float, flight_time_s: float) -> float:
-        """5.1: (k1·O + k2·C) / t, or without the division."""
-        value = self.info_weight * information + self.penalty_weight * collision
+        """5.1: (k1·O + k2·C) / t, or without the division (k2: :attr:`collision_weight`)."""
+        value = self.info_weight * information + self.collision_weight * collision
         if self.per_second:
             value /= max(float(flight_time_s), 1e-6)
         return float(value)
@@ -232,11 +328,12 @@ class Objective(StrictModel):
 
         * ``information``: the shots' information on ``belief`` (predicted), or the given
           ``information`` (the env's realised gain; ``belief`` is then not read);
-        * ``collision``: the penalty of the ``clearance`` samples, overridden by a
-          ``contact`` that ended the flight: ``"obstacle"`` — with the hard penalty at least
-          −1 (a contact between samples or a band exit counts all the same; the logistic
-          penalty stays that of the samples); ``"teammate"`` — at least the penalty at zero
-          clearance;
+        * ``collision``: the penalty C of the ``clearance`` samples (:meth:`collision`, before
+          k2), overridden by a ``contact`` that ended the flight: ``"obstacle"`` — with the
+          hard penalty at least −1, one colliding sample's worth in either aggregation (a
+          contact between the samples, or between the ``released`` form's 4 Hz samples, or a
+          band exit counts all the same; the logistic penalty stays that of the samples);
+          ``"teammate"`` — at least the penalty of one sample at zero clearance;
         * ``flight_time``: ``flight_time_s`` as given;
         * ``total``: :meth:`combine` dividing by ``charged_time_s`` (default
           ``flight_time_s``), at least :data:`~ipp_gym.flight.MIN_CHARGED_TIME_S`.

@@ -9,6 +9,13 @@ Thesis 3.4 and 4.1.
   map fuses readings with.
 * :class:`InverseSensorModel` — the classifier's P(target | z, h) (3.13, 3.14; 7.1–7.2 is
   the same form): what the occupancy map fuses.
+* Two models per sensor: the **detection model** the simulated readings are drawn from
+  (the truth side: what camera and detector really do) and the **classifier** / noise
+  model the map fuses with and the planner predicts with. By default the chapter-6
+  scenarios simulate the chapter-3 fit of YOLO (:data:`YOLO_FIT`, Fig. 3.14) and the
+  occupancy grid fuses with the chapter-6 inverse model, as the thesis ran them: its
+  detector was YOLO in Gazebo, its maps the models chapter 6 states. A scenario may set
+  them equal (``detection_model: null``) or apart on purpose (a mis-specified map).
 * Forward model for simulation. The map uses the inverse model, derived (in the thesis's
   code) against an uninformed prior of 0.5. A simulator needs the forward rates
   a(h) = P(z=1 | target, h) and b(h) = P(z=1 | no target, h). Bayes' rule under the 0.5
@@ -28,7 +35,7 @@ Thesis 3.4 and 4.1.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, Literal
+from typing import Annotated, Any, Callable, Literal
 
 import numpy as np
 from pydantic import Field
@@ -47,11 +54,15 @@ __all__ = [
     "Sensor",
     "SENSOR_TYPES",
     "simulated_sensor",
+    "YOLO_FIT",
+    "RELEASED_MISS_READING",
 ]
 
 
 #: how readings are simulated (a scenario's ``sensor.measurement``)
 MeasurementKind = Literal["detections", "gaussian"]
+#: the reading of a cell without a detection: in [0, 0.5) (an occupancy grid reads > 0.5 as a detection)
+MissReading = Annotated[float, Field(ge=0.0, lt=0.5)]
 
 
 @dataclass(frozen=True)
@@ -236,17 +247,45 @@ class InverseSensorModel(StrictModel):
         return (not bool(bad.any()), float(h[bad][0]) if bad.any() else None)
 
 
+#: The chapter-3 fit of the real detector (YOLO in Gazebo): Fig. 3.13's F1 curve fitted
+#: by 3.13-3.14 with P_max 0.95, P_min 0.1, h_opt 10 m, σ 10 m, h_sat 20 m (thesis.txt
+#: line 868, "Figure 3.14: Proposed height dependent inverse sensor model for YOLO").
+#: What the simulated detector of the chapter-6 scenarios draws from (the truth side).
+YOLO_FIT = dict(p_max=0.95, p_min=0.1, h_opt_m=10.0, sigma_m=10.0, h_sat_m=20.0)
+
+#: The released code's reading of a cell without a detection on a GP map: the image
+#: channel is filled with (unsigned int)(0.05·255) = 12 and a detection box with 255, and
+#: a cell reads the mean of its pixels / 255 (tmplanner_continuous/src/grid_map.cpp,
+#: ``GridMap::updateMapFromImage``, sensor_type "human"). A cell wholly outside any box
+#: reads 12/255 ≈ 0.047.
+RELEASED_MISS_READING = 12.0 / 255.0
+
+
 @dataclass(frozen=True)
 class Sensor:
     """A camera with its models and the way readings are simulated.
 
+    Two models, stated apart (the truth side and the map's side):
+
+    * ``detection_model`` — what the simulated detector really does: the binary readings
+      are drawn from its forward rates (None: the same as ``classifier``, a matched model);
+    * ``classifier`` and ``noise`` — what the map fuses with and the planner predicts with
+      (the OG's inverse model, the GP's σ²(h)). Every :class:`Shot` and
+      :class:`Measurement` carries these, never the detection model.
+
     Attributes:
         camera: the footprint.
         noise: σ²(h) the GP fuses readings with.
-        classifier: the inverse model the OG fuses and the detections are drawn from.
-        measurement: ``"detections"`` — binary readings z ~ Bernoulli(t·a(h) + (1−t)·b(h))
-            for a cell of truth t (what the thesis did with YOLO); ``"gaussian"`` — the
-            truth plus N(0, σ²(h)) (a continuous sensor such as the colour detector).
+        classifier: the inverse model the OG fuses with.
+        detection_model: the inverse model whose forward rates the detections are drawn
+            from; None = ``classifier``.
+        measurement: ``"detections"`` — binary detections d ~ Bernoulli(t·a(h) + (1−t)·b(h))
+            for a cell of truth t (what the thesis did with YOLO), read as 1 for a detection
+            and ``miss_reading`` otherwise; ``"gaussian"`` — the truth plus N(0, σ²(h)) (a
+            continuous sensor such as the colour detector).
+        miss_reading: the reading of a cell without a detection (0 = binary readings; the
+            released code's GP runs read 12/255, :data:`RELEASED_MISS_READING`). An
+            occupancy grid thresholds readings at 0.5, so it must stay below that.
         frequency_hz: shots per second.
     """
 
@@ -255,10 +294,18 @@ class Sensor:
     classifier: InverseSensorModel = InverseSensorModel()
     measurement: str = "detections"
     frequency_hz: float = 0.15
+    detection_model: InverseSensorModel | None = None
+    miss_reading: float = 0.0
 
     def __post_init__(self) -> None:
         check(self.measurement, MeasurementKind, "Sensor.measurement")
         check(self.frequency_hz, PositiveFloat, "Sensor.frequency_hz")
+        check(self.miss_reading, MissReading, "Sensor.miss_reading")
+
+    @property
+    def drawing_model(self) -> InverseSensorModel:
+        """The model the simulated detections are drawn from (the truth side)."""
+        return self.classifier if self.detection_model is None else self.detection_model
 
     @property
     def period_s(self) -> float:
@@ -276,9 +323,9 @@ class Sensor:
         """Simulate the readings of ``shot`` against the ground truth (n,) in [0, 1]."""
         t = np.asarray(truth, dtype=float)[shot.cells]
         if self.measurement == "detections":
-            a, b = self.classifier.forward_rates(shot.height)
+            a, b = self.drawing_model.forward_rates(shot.height)
             p = t * a + (1.0 - t) * b
-            values = (rng.random(t.shape) < p).astype(float)
+            values = np.where(rng.random(t.shape) < p, 1.0, float(self.miss_reading))
         else:
             sd = np.sqrt(self.noise.variance(shot.height))
             values = t + sd * rng.standard_normal(t.shape)
@@ -293,7 +340,8 @@ SENSOR_TYPES: Registry[Callable[[Any], Sensor]] = Registry("sensor type")
 def simulated_sensor(cfg) -> Sensor:
     """``sensor.type: simulated``: readings drawn from the models (thesis ch. 6)."""
     return Sensor(camera=Camera(tuple(float(a) for a in cfg.fov_deg)), noise=cfg.noise, classifier=cfg.classifier,
-                  measurement=cfg.measurement, frequency_hz=cfg.frequency_hz)
+                  measurement=cfg.measurement, frequency_hz=cfg.frequency_hz,
+                  detection_model=cfg.detection_model, miss_reading=cfg.miss_reading)
 
 
 SENSOR_TYPES.register("simulated", simulated_sensor)

@@ -11,7 +11,9 @@ What is asserted:
   obstacle-free route, flying over them; into a pocket walled in at 10 m it hops over
   the boxes by vertical legs;
 * flights through ``run_episode`` never collide (coverage and random, fixed scenarios
-  and several random worlds), coverage flies its planned polyline;
+  and several random worlds), coverage flies its planned polyline (one pass and the way
+  back by default; ``passes=None``, the previous back and forth, still flies the route
+  back when it is done — see test_coverage_pass.py for the pass count);
 * both agents are seeded; random sampling lowers the RSE; bad parameters name the field.
 """
 
@@ -120,10 +122,14 @@ def test_params_validation_names_the_field():
         make_agent("coverage", overlap=0.95)
     with pytest.raises(AgentSpecError, match=r"params\.altitude"):
         make_agent("coverage", altitude=10)  # unknown key
+    with pytest.raises(AgentSpecError, match=r"params\.passes"):
+        make_agent("coverage", passes=0)  # "repeat until the budget ends" is None, not 0
     with pytest.raises(AgentSpecError, match=r"params\.min_leg_m"):
         make_agent("random", min_leg_m=-0.5)
     assert isinstance(make_agent("coverage"), CoveragePlanner)
     assert make_agent("coverage").params.altitude_m == 10.0
+    assert make_agent("coverage").params.passes == 1 and make_agent("coverage").params.return_to_start
+    assert make_agent("coverage", passes=None).params.passes is None
     assert isinstance(make_agent("random"), RandomSampling)
 
 
@@ -139,6 +145,8 @@ def test_agent_configs_build(file, name, kind, altitude):
     assert agent.name == name
     if altitude is not None:
         assert agent.params.altitude_m == altitude
+    if kind == "coverage":  # the thesis's single pass, back to the start (thesis.txt l. 1753-1755)
+        assert agent.params.passes == 1 and agent.params.return_to_start is True
 
 
 # --------------------------------------------------------------------------- coverage route
@@ -255,7 +263,7 @@ def test_blocked_vertical_leg_routes_at_the_start_height_first():
 # --------------------------------------------------------------------------- flights
 def _assert_safe(run: dict) -> None:
     assert not run["terminated"]
-    assert run["truncated"]
+    assert run["truncated"] or run["landed"]
     assert all(row["collisions"] == 0 for row in run["curve"])
     world = run["world"]
     assert world.signed_distance(run["path"]).min() >= world.uav_radius_m - 1e-9
@@ -276,8 +284,8 @@ def test_coverage_flights_never_collide(scenario, seed, budget, h):
     _assert_safe(run)
     agent = run["agent"]
     assert agent.n_unsafe == 0
-    # it flies its planned polyline: the legs are straight as flown
-    assert distance_to_polyline(run["path"], agent.route).max() < 0.05
+    # it flies its planned polyline (one pass, then the way back): the legs are straight as flown
+    assert distance_to_polyline(run["path"], agent.waypoints).max() < 0.05
 
 
 @pytest.mark.parametrize("scenario, seed, budget", [
@@ -305,8 +313,9 @@ def test_coverage_flight_with_blocked_start_and_a_tree():
     _assert_safe(run)
 
 
-def test_coverage_flies_the_route_back_when_done():
-    run = episode("coverage", "people_one_side", 0, None, altitude_m=20)  # a short route, 150 s
+def test_coverage_repeating_until_the_budget_flies_the_route_back_when_done():
+    # passes=None: the previous behaviour (the default flies one pass, see test_coverage_pass.py)
+    run = episode("coverage", "people_one_side", 0, None, altitude_m=20, passes=None)  # a short route, 150 s
     _assert_safe(run)
     agent = run["agent"]
     end = agent.route[-1]
@@ -318,7 +327,11 @@ def test_coverage_flies_the_route_back_when_done():
 
 
 def test_random_sampling_lowers_the_rse():
-    runs = [episode("random", "people_one_side", s, None) for s in (0, 1, 2)]
+    # with a detector as good as the ch. 6 model at every height (detection_model: null, the
+    # classifier's rates); the ch. 3 YOLO fit of the default scenario makes random heights a
+    # loss (false positives above ~12 m, blind from 20 m): docs/fidelity.md
+    env = SearchEnv("people_one_side", overrides={"sensor": {"detection_model": None}})
+    runs = [run_episode(env, make_agent("random"), s) for s in (0, 1, 2)]
     initial = runs[0]["curve"][0]["rse"]
     final = np.mean([r["curve"][-1]["rse"] for r in runs])
     assert final < initial

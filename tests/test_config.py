@@ -92,7 +92,7 @@ def test_classifier_config_maps_onto_the_sensor_model():
 def test_scenario_specifics():
     main = load_scenario("people_one_side")
     assert (main.objective.type, main.objective.acquisition) == ("acquisition", "ucb")
-    assert len(main.targets) == 7 and all(t.xy_extent_m()[0][0] > 0 for t in main.targets)
+    assert len(main.targets) == 7 and all(t.xy_extent_m()[1][1] < 0 for t in main.targets)  # the released people: y < 0
     assert main.flight.budget_s == 150
     og = load_scenario("people_one_side_og")
     assert (og.map.type, og.objective.type) == ("og", "entropy")

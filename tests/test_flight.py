@@ -174,7 +174,10 @@ def test_score_contact_overrides_the_penalty():
     safe = np.array([3.0, 2.0])
     assert obj.score(m, [], safe, 0.5, 4.0)["collision"] == 0.0
     hit = obj.score(m, [], safe, 0.5, 4.0, contact="obstacle")
-    assert hit["collision"] == -1.0 and hit["total"] == pytest.approx(-1e4 / 4.0)
+    # the released code's aggregation (the default): one sample's worth, 25, per second of flight
+    assert hit["collision"] == -1.0 and hit["total"] == pytest.approx(-25.0 / 4.0)
+    worst, _ = _obj_and_map(penalty="hard", penalty_aggregate="worst")
+    assert worst.score(m, [], safe, 0.5, 4.0, contact="obstacle")["total"] == pytest.approx(-1e4 / 4.0)
     logistic, _ = _obj_and_map(penalty="logistic")
     plain = logistic.score(m, [], safe, 0.5, 4.0)["collision"]
     assert logistic.score(m, [], safe, 0.5, 4.0, contact="obstacle")["collision"] == plain  # samples only

@@ -4,7 +4,9 @@ from scipy.stats import norm
 
 from ipp_gym.grid import Grid
 from ipp_gym.maps import GaussianProcessMap, OccupancyGridMap
-from ipp_gym.objectives import Objective, acquisition_values, collision_penalty, height_weight
+from ipp_gym.flight import CONTACT_DT_S
+from ipp_gym.objectives import (Objective, acquisition_values, collision_penalty, height_weight, penalty_sample_indices,
+                                released_collision_penalty, released_sample_penalty)
 from ipp_gym.sensors import GaussianNoise, InverseSensorModel, Measurement, Shot
 
 GRID = Grid.from_extent((-6, 6), (-6, 6), 0.75)
@@ -71,7 +73,7 @@ def test_acquisition_view_discounts_repeated_looks_and_prefers_high_mean():
 def test_objective_terms_and_combination():
     m = GaussianProcessMap(GRID, NOISE)
     shots = [Shot(np.arange(10, 50), 8.0)]
-    obj = Objective(type="variance", penalty="hard")  # default k2 = 1e4
+    obj = Objective(type="variance", penalty="hard", penalty_aggregate="worst")  # k2 = 1e4
     terms = obj.score(m, shots, clearance=np.array([3.0, 2.0]), radius=0.5, flight_time_s=4.0)
     assert terms["information"] == pytest.approx(m.gain(shots))
     assert terms["collision"] == 0.0
@@ -79,7 +81,158 @@ def test_objective_terms_and_combination():
     hit = obj.score(m, shots, clearance=np.array([3.0, 0.1]), radius=0.5, flight_time_s=4.0)
     assert hit["total"] == pytest.approx((hit["information"] - 1e4) / 4.0)
     assert hit["total"] < 0  # no amount of information pays for a collision here
+    released = Objective(type="variance", penalty="hard")  # the default: 25 per 4 Hz sample
+    assert released.penalty_aggregate == "released" and released.collision_weight == 25.0
+    assert released.score(m, shots, clearance=np.array([3.0, 0.1]), radius=0.5, flight_time_s=4.0)["collision"] == 0.0
+    hit = released.score(m, shots, clearance=np.array([0.1, 3.0]), radius=0.5, flight_time_s=4.0)  # t = 0 is a 4 Hz sample
+    assert hit["collision"] == -1.0 and hit["total"] == pytest.approx((hit["information"] - 25.0) / 4.0)
     og = OccupancyGridMap(GRID, InverseSensorModel())
     assert Objective(type="entropy").information(og, shots) == pytest.approx(og.gain(shots))
     with pytest.raises(TypeError, match="variance objective needs a map whose uncertainty is variance"):
         obj.information(og, shots)
+
+
+# ------------------------------------------------------------- collision penalty aggregation
+
+def _old_collision_penalty(clearance, radius, kind="hard"):
+    """The worst-sample penalty as objectives.collision_penalty computed it before the
+    released aggregation was added (kept here verbatim as the reference)."""
+    d = np.asarray(clearance, dtype=float)
+    if d.size == 0:
+        return 0.0
+    if kind == "hard":
+        return -1.0 if np.any(~(d >= radius)) else 0.0
+    if kind == "logistic":
+        with np.errstate(over="ignore"):
+            per = np.where(d <= radius, -1.0 + 0.8 * d, 1.0 / (1.0 + np.exp(-10.0 * (d - radius))) - 1.0)
+        per = np.where(np.isnan(d), -1.0, per)
+        return float(per.min())
+    raise ValueError(kind)
+
+
+def _obstacle_cost(dist, kind):
+    """tmPlanner::obstacleCost of the released code (tmplanner.cpp), radius 0.5 m."""
+    if kind == "logistic":
+        return -25 + 20 * dist if dist <= 0 else 25 / (1 + np.exp(-10 * (dist - 0.5))) - 25
+    return 0.0 if dist > 0.5 else -25.0
+
+
+def test_worst_aggregate_is_the_old_penalty_bit_for_bit():
+    rng = np.random.default_rng(7)
+    m = GaussianProcessMap(GRID, NOISE)
+    for trial in range(300):
+        n = int(rng.integers(0, 60))
+        d = rng.normal(1.0, 1.5, n)
+        if n and trial % 3 == 0:
+            d[rng.integers(0, n)] = 0.5  # exactly the radius
+        if n and trial % 7 == 0:
+            d[rng.integers(0, n)] = np.nan
+        for kind in ("hard", "logistic"):
+            old = _old_collision_penalty(d, 0.5, kind)
+            assert collision_penalty(d, 0.5, kind) == old
+            obj = Objective(type="variance", penalty=kind, penalty_aggregate="worst")
+            assert obj.collision(d, 0.5) == old
+            info, t = float(rng.uniform(0, 3000)), float(rng.uniform(0.5, 20))
+            got = obj.score(m, [], d, 0.5, t, information=info)["total"]
+            assert got == float((1.0 * info + 1.0e4 * old) / max(t, 1.0))
+
+
+def test_released_samples_at_4_hz_from_the_clearance_spacing():
+    assert CONTACT_DT_S == 0.05  # every 5th clearance sample is on the 4 Hz grid
+    np.testing.assert_array_equal(penalty_sample_indices(41, 4.0), np.arange(0, 41, 5))
+    np.testing.assert_array_equal(penalty_sample_indices(44, 4.0), np.arange(0, 44, 5))
+    np.testing.assert_array_equal(penalty_sample_indices(3, 4.0), [0])
+    np.testing.assert_array_equal(penalty_sample_indices(6, 40.0), np.arange(6))  # finer than the samples: all
+    np.testing.assert_array_equal(penalty_sample_indices(21, 3.0), [0, 7, 13, 20])  # nearest to k/3 s
+    assert penalty_sample_indices(0, 4.0).size == 0
+    with pytest.raises(ValueError):
+        Objective(penalty_rate_hz=0.0)
+
+
+def test_released_hard_penalty_is_minus_25_per_4_hz_sample_inside():
+    r = 0.5
+    d = np.full(201, 3.0)  # a 10 s flight's clearance samples, 0.05 s apart
+    d[40:100] = -0.2  # 3 s inside: 4 Hz samples at indices 40, 45, ..., 95 -> 12
+    d[103] = 0.1  # close between two 4 Hz samples: not counted
+    assert released_collision_penalty(d, r, "hard") == -12.0
+    obj = Objective(type="variance", penalty="hard")
+    assert obj.collision(d, r) == -12.0
+    m = GaussianProcessMap(GRID, NOISE)
+    terms = obj.score(m, [], d, r, 10.0)
+    assert terms["total"] == pytest.approx(-25.0 * 12 / 10.0)
+    assert terms["total"] == pytest.approx(sum(_obstacle_cost(x, "hard") for x in d[::5]) / 10.0)
+    # d = r counts in the released code (dist > 0.5 is free), not in 3.7's worst form
+    assert released_collision_penalty([r], r, "hard") == -1.0 and collision_penalty([r], r, "hard") == 0.0
+    assert released_collision_penalty([np.nan, 2.0], r, "hard") == -1.0
+    assert released_collision_penalty([], r, "hard") == 0.0
+
+
+def test_released_logistic_linear_inside_only_and_tail_outside():
+    r = 0.5
+    for x in (-0.3, -1.0, 0.0):  # inside the obstacle: the linear part, -25 + 20 d
+        assert released_sample_penalty([x], r, "logistic")[0] == pytest.approx(-1 + 0.8 * x)
+        assert 25 * released_sample_penalty([x], r, "logistic")[0] == pytest.approx(_obstacle_cost(x, "logistic"))
+    for x in (0.05, 0.3, 0.5, 0.7, 1.5):  # outside, also within r: the logistic tail
+        tail = 1 / (1 + np.exp(-10 * (x - r))) - 1
+        assert released_sample_penalty([x], r, "logistic")[0] == pytest.approx(tail)
+        assert 25 * tail == pytest.approx(_obstacle_cost(x, "logistic"))
+    assert collision_penalty([0.3], r, "logistic") == pytest.approx(-1 + 0.8 * 0.3)  # 3.8 (worst) differs there
+    assert released_sample_penalty([0.5], r, "logistic")[0] == pytest.approx(-0.5)
+    assert released_sample_penalty([10.0], r, "logistic")[0] == 0.0  # the tail rounds to 0 far out
+    assert released_sample_penalty([np.nan], r, "logistic")[0] == -1.0
+    d = np.full(41, 10.0)
+    d[[0, 5, 10, 12]] = [-0.3, 0.3, 0.7, -2.0]  # index 12 is not on the 4 Hz grid
+    want = (-1 + 0.8 * -0.3) + (1 / (1 + np.exp(2.0)) - 1) + (1 / (1 + np.exp(-2.0)) - 1)
+    assert released_collision_penalty(d, r, "logistic") == pytest.approx(want)
+    obj = Objective(type="variance", penalty="logistic")
+    total = obj.score(GaussianProcessMap(GRID, NOISE), [], d, r, 2.0)["total"]
+    assert total == pytest.approx(sum(_obstacle_cost(x, "logistic") for x in d[::5]) / 2.0)
+
+
+def test_contact_overrides_in_both_aggregations():
+    m = GaussianProcessMap(GRID, NOISE)
+    r = 0.5
+    d = np.full(23, 2.0)
+    d[-1] = 0.3  # the contact's sample, index 22: between the 4 Hz samples 20 and 25
+    for agg, k2 in (("released", 25.0), ("worst", 1.0e4)):
+        hard = Objective(type="variance", penalty="hard", penalty_aggregate=agg)
+        plain = hard.score(m, [], d, r, 1.1)["collision"]
+        assert plain == (0.0 if agg == "released" else -1.0)
+        hit = hard.score(m, [], d, r, 1.1, contact="obstacle")
+        assert hit["collision"] == -1.0 and hit["total"] == pytest.approx(-k2 / 1.1)  # one sample's worth
+        inside = np.full(41, -0.1)
+        assert hard.score(m, [], inside, r, 2.0, contact="obstacle")["collision"] == (-9.0 if agg == "released" else -1.0)
+        logistic = Objective(type="variance", penalty="logistic", penalty_aggregate=agg)
+        base = logistic.score(m, [], d, r, 1.1)["collision"]
+        assert logistic.score(m, [], d, r, 1.1, contact="obstacle")["collision"] == base  # the samples only
+        mate = logistic.score(m, [], d, r, 1.1, contact="teammate")["collision"]
+        assert mate == pytest.approx(min(base, -1.0)) and mate <= -1.0  # at least one sample at zero clearance
+
+
+def test_collision_dominance_on_the_thesis_grid():
+    """Does a plan through an obstacle score below any collision-free plan, for information
+    up to the thesis grid's GP prior trace (~2900) over a ~10 s flight? With the worst form
+    (k2 = 1e4) yes; with the released weight 25 per 4 Hz sample, no: even a 10 s flight with
+    all 41 of its 4 Hz samples inside (-1025) is outweighed by O > 1025, and one colliding
+    sample by O > 25 (plans' variance gains there are hundreds: the released code relies on
+    re-planning until isCollisionFreeTrajectory instead)."""
+    grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)  # the thesis's 30 m x 30 m, 0.75 m grid
+    prior = GaussianProcessMap(grid, NOISE).total_uncertainty()
+    assert 2800 < prior < 3000
+    m = GaussianProcessMap(GRID, NOISE)
+    t = 10.0
+    free = np.full(201, 3.0)
+    through = np.full(201, -0.5)  # the whole 10 s flight inside an obstacle
+    grazing = free.copy()
+    grazing[100] = 0.2  # one 4 Hz sample within the radius
+    worst = Objective(type="variance", penalty_aggregate="worst")
+    assert worst.score(m, [], through, 0.5, t, information=prior)["total"] < worst.score(m, [], free, 0.5, t,
+                                                                                           information=0.0)["total"]
+    released = Objective(type="variance")
+    assert released.collision(through, 0.5) == -41.0
+    best_colliding = released.score(m, [], through, 0.5, t, information=prior)["total"]
+    worst_free = released.score(m, [], free, 0.5, t, information=0.0)["total"]
+    assert best_colliding == pytest.approx((prior - 25 * 41) / t) and best_colliding > worst_free  # does not hold
+    assert released.score(m, [], grazing, 0.5, t, information=26.0)["total"] > worst_free
+    # break-even: k colliding samples outweigh O only for k > O / 25, ~117 samples (29 s) at O = prior
+    assert int(np.floor(prior / 25.0)) + 1 == 117

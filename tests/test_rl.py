@@ -131,7 +131,7 @@ params:
   checkpoint: {out}/best_model.zip
   train:
     env_id: ipp_gym/SearchOG-v0
-    overrides: {{flight: {{budget_s: 30}}, objective: {{per_second: false, penalty_weight: 10}}}}
+    overrides: {{flight: {{budget_s: 30}}, objective: {{per_second: false, penalty_aggregate: worst, penalty_weight: 10}}}}
     reward: {{kind: env, scale: 0.05}}
     min_leg_m: 3.0
     n_envs: 2
@@ -289,7 +289,7 @@ def test_shipped_policy_is_small_documented_and_flies():
     assert meta["command"].startswith("ipp-gym train configs/agents/ppo.yaml")
     assert meta["seed"] == 0 and meta["versions"]["stable_baselines3"] and meta["versions"]["torch"]
     agent = agent_from_config(load_agent_config("ppo"))
-    res = run_episode(SearchEnv("people_one_side"), agent, seed=0)
+    res = run_episode(SearchEnv("people_one_side_v1"), agent, seed=0)  # the world it was trained on
     # it flies the whole budget without contact and ends below random sampling's mean final
     # RSE (4.79 over seeds 0-19 in rl_default; this policy: 4.00 on seed 0, 4.12 on average)
     assert res["truncated"] and not res["terminated"] and res["curve"][-1]["collisions"] == 0

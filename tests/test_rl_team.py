@@ -200,7 +200,7 @@ def test_shipped_team_policy_is_small_documented_and_flies_a_team_without_contac
     assert "ppo_team_people_one_side.zip" in (root / "models" / "README.md").read_text()
     cfg = load_agent_config("ppo_team")
     assert cfg.params["checkpoint"] == "models/ppo_team_people_one_side.zip"
-    env = multi_search_v0.parallel_env(scenario="people_one_side", n_uavs=2, overrides={"flight": {"budget_s": 60}})
+    env = multi_search_v0.parallel_env(scenario="people_one_side_v1", n_uavs=2, overrides={"flight": {"budget_s": 60}})
     res = run_team_episode(env, TeamAgent("ppo_team", 2, **cfg.params), seed=0)
     assert not res["collided"] and res["min_separation_m"] >= 1.0
     assert res["curve"][-1]["t_s"] == pytest.approx(60.0) and res["curve"][-1]["rse"] < res["curve"][0]["rse"]

@@ -36,12 +36,13 @@ def test_random_worlds_follow_the_seed():
 
 def test_people_cover_two_by_two_cells_and_rse_at_start():
     inst = build("people_one_side", 0)
-    assert [len(c) for c in inst.target_cells] == [4] * 7
-    assert np.all(inst.grid.centers[np.concatenate(inst.target_cells), 0] > 0)  # all on one side
-    # RSE of a constant 0.1 prior against 28 target cells, no building: sqrt(0.81·28 + 0.01·1572)
+    # the released code's 0.75 m x 2 m people: 6 or 8 cells each (tests/test_fidelity.py)
+    assert sorted(len(c) for c in inst.target_cells) == [6, 6, 6, 8, 8, 8, 8]
+    assert np.all(inst.grid.centers[np.concatenate(inst.target_cells), 1] < 0)  # all on one side
+    # RSE of a constant 0.1 prior against 50 target cells, no building: sqrt(0.81·50 + 0.01·1550)
     flat = with_overrides(load_scenario("people_one_side"), {"obstacles": []})
     b = build(flat, 0)
-    assert b.metrics(b.new_belief())["rse"] == pytest.approx(np.sqrt(0.81 * 28 + 0.01 * 1572), rel=1e-9)
+    assert b.metrics(b.new_belief())["rse"] == pytest.approx(np.sqrt(0.81 * 50 + 0.01 * 1550), rel=1e-9)
 
 
 def test_truth_file_scenario(tmp_path):
@@ -74,7 +75,9 @@ def test_demo_cli_writes_a_png(tmp_path):
     import json
 
     curve = json.loads((tmp_path / "people_one_side_seed1.json").read_text())
-    assert curve[-1]["rse"] < curve[0]["rse"]  # random sampling improves the map
+    # the flight's shots changed the map (under the ch. 3 detector random heights do not
+    # improve it: docs/fidelity.md)
+    assert len(curve) > 1 and curve[-1]["rse"] != curve[0]["rse"]
 
 
 def test_demo_cli_reports_unknown_scenario(tmp_path):

@@ -1,7 +1,8 @@
 # The shipped learned policy (issue 6): PPO with a small CNN over the belief channels,
-# trained on the default scenario (people_one_side, GP map, 150 s, the thesis's 3 control
-# points); the result is models/ppo_people_one_side.zip (how it was made and checked:
-# models/README.md).
+# trained on the first reconstruction of the default scenario (people_one_side_v1: guessed
+# people, the ch. 6 model as the detector; GP map, 150 s, the thesis's 3 control points);
+# the result is models/ppo_people_one_side.zip (how it was made and checked:
+# models/README.md). It has not been retrained on people_one_side as issue 12 made it.
 #
 # Train:    ipp-gym train configs/agents/ppo.yaml      (writes out/train/ppo/)
 # Evaluate: ipp-gym run rl_default                     (beside ipp, coverage, random)
@@ -30,6 +31,7 @@ params:
   deterministic: true
   train:
     env_id: ipp_gym/Search-v0
+    scenario: people_one_side_v1    # the world it was trained on (issue 12 moved people_one_side's people)
     action: waypoint
     min_leg_m: 4.0
     reward: {kind: rse, scale: 1.0, collision_penalty: 1.0, budget_end: terminal}

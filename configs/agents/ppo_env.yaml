@@ -15,7 +15,7 @@
 #   per_second: false   5.1 divides each plan's value by its flight time; summed over an
 #                       episode those rates reward many short hops, not information. Without
 #                       the division the return is the information gathered in the budget.
-#   penalty_weight: 50  k2 = 1e4 (the planner's "no information pays for a collision") would
+#   penalty_weight: 50  (with penalty_aggregate: worst, the worst sample times k2) k2 = 1e4 (the planner's "no information pays for a collision") would
 #                       dwarf the information (~10 a shot) and swamp the value function; 50
 #                       is a few shots' worth, and a contact also ends the episode, losing
 #                       the rest of the budget's information.
@@ -30,7 +30,7 @@ params:
   deterministic: true
   train:
     env_id: ipp_gym/Search-v0
-    overrides: {objective: {per_second: false, penalty_weight: 50}}
+    overrides: {objective: {per_second: false, penalty_aggregate: worst, penalty_weight: 50}}
     action: waypoint
     min_leg_m: 4.0
     reward: {kind: env, scale: 0.02, budget_end: terminal}

@@ -20,7 +20,7 @@ params:
   checkpoint: models/ppo_team_people_one_side.zip
   deterministic: true
   train:
-    scenario: people_one_side
+    scenario: people_one_side_v1    # the world it was trained on (issue 12 moved people_one_side's people)
     n_uavs: 2
     start_spacing_m: 3.0
     init_from: models/ppo_people_one_side.zip

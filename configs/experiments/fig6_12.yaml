@@ -6,12 +6,12 @@ name: fig6_12
 description: "IPP (CMA-ES, entropy reduction) vs coverage at 10 m vs random sampling, OG map"
 thesis: "Fig. 6.12"
 scenarios: [people_one_side_og]
-agents: [ipp, coverage, random]
+agents: [ipp_og, coverage, random]   # ipp_og: the released discrete planner's CMA-ES settings
 trials: 25
 budget_s: 150
 metrics: [rse, entropy, targets_found]
 claims:
-  - {better: ipp, than: [coverage_10m, random], metric: rse, at: final,
+  - {better: ipp_og, than: [coverage_10m, random], metric: rse, at: final,
      text: "entropy reduction based IPP planner performs better than other planners"}
-  - {better: ipp, than: [coverage_10m, random], metric: entropy, at: final}
+  - {better: ipp_og, than: [coverage_10m, random], metric: entropy, at: final}
 quick: {trials: 4}

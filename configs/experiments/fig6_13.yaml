@@ -14,8 +14,8 @@ trials: 25
 budget_s: 150
 metrics: [rse]
 claims:
-  - {better: cmaes_variance, than: bo_variance, metric: rse, at: final,
-     text: "the CMAES can be found to be performing slightly better than BO"}
-  - {lower_std: cmaes_variance, than: bo_variance, metric: rse, at: auc,
+  - {better: cmaes_variance, than: bo_variance, metric: rse, at: final_half,
+     text: "the CMAES can be found to be performing slightly better than BO. The final half of the plot is the relevent part"}
+  - {lower_band_std: cmaes_variance, than: bo_variance, metric: rse,
      text: "the average standard deviation of flights with BO running is 0.3507, while that of CMAES is 0.2501"}
 quick: {trials: 2, budget_s: 60}

@@ -16,6 +16,6 @@ metrics: [rse, targets_found]
 claims:
   - {better: cmaes_bo, than: bo_bo, metric: rse, at: final,
      text: "the CMAES decreases the resultant RSE to a lower value"}
-  - {lower_std: cmaes_bo, than: bo_bo, metric: rse, at: auc,
+  - {lower_band_std: cmaes_bo, than: bo_bo, metric: rse,
      text: "an average standard deviation of 0.2707 for CMAES-BO, and 0.4628 for BO-BO"}
 quick: {trials: 2, budget_s: 60}

@@ -7,14 +7,15 @@ description: "CMA-ES vs BO with the entropy objective on an OG map"
 thesis: "Fig. 6.15"
 scenarios: [people_one_side_og]
 agents:
-  - {config: ipp, name: cmaes_entropy}
-  - {config: ipp_bo, name: bo_entropy}
+  - {config: ipp_og, name: cmaes_entropy}      # the released discrete planner's CMA-ES settings
+  - {config: ipp_og_bo, name: bo_entropy}
 trials: 25
 budget_s: 150
 metrics: [rse, entropy]
 claims:
-  - {lower_std: cmaes_entropy, than: bo_entropy, metric: rse, at: auc,
-     text: "CMAES is able to generate flights with very similar performance with an average standard deviation of 0.2869, when compared to 0.3266 by BO"}
-  - {better: bo_entropy, than: cmaes_entropy, metric: rse, at: final,
+  # margin stated before the run: 0.2 RSE, below the thesis's average band std here (0.29, 0.33)
+  - {equivalent: cmaes_entropy, to: bo_entropy, margin: 0.2, metric: rse, at: final,
      text: "both optimizers are able to decrease the RSE to similar values, with BO having a slightly better mean"}
+  - {lower_band_std: cmaes_entropy, than: bo_entropy, metric: rse,
+     text: "CMAES is able to generate flights with very similar performance with an average standard deviation of 0.2869, when compared to 0.3266 by BO"}
 quick: {trials: 2, budget_s: 60}

@@ -15,4 +15,7 @@ metrics: [trace]
 claims:
   - {better: random_small_15/ipp, than: random_small_5/ipp, metric: trace, at: 0,
      text: "as the number of obstacles increases, the initial variance decreases"}
+  # margin stated before the run: 50 (trace units), under 2 % of the field's prior trace (~2900)
+  - {equivalent: random_small_15/ipp, to: random_small_5/ipp, margin: 50, metric: trace, at: final,
+     text: "all the environments result in approximately the same variance after a run time of 300s"}
 quick: {trials: 4, budget_s: 100}

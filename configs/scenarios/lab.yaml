@@ -35,6 +35,9 @@ sensor:
   measurement: detections
   # eqs. 7.1-7.2: 7.2 prints the factor 0.7 = 1 - p_min, so p_min = 0.3
   classifier: {p_max: 0.95, p_min: 0.3, h_opt_m: 0.6, sigma_m: 0.75, h_sat_m: 1.0}
+  # 7.1-7.2 are the fit of the lab's own detector (YOLO2 Tiny flown vertically above a human
+  # image, thesis.txt l. 1991): the simulated detector draws from the same model
+  detection_model: null
 map:
   type: og
   prior_mean: 0.1      # guess: the chapter-6 prior

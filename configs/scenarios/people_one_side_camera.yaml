@@ -10,15 +10,18 @@ thesis: "Fig. 5.10, 4.1"
 flight:
   budget_s: 150
 obstacles:
-  - {type: box, center_m: [0, 0, 13], size_m: [10, 4, 26]}   # as people_one_side
-targets:   # as people_one_side
-  - {center_m: [6.75, 9.75], size_m: [1.5, 1.5]}
-  - {center_m: [11.25, 12.0], size_m: [1.5, 1.5]}
-  - {center_m: [9.0, 4.5], size_m: [1.5, 1.5]}
-  - {center_m: [12.75, 0.0], size_m: [1.5, 1.5]}
-  - {center_m: [7.5, -4.5], size_m: [1.5, 1.5]}
-  - {center_m: [11.25, -9.0], size_m: [1.5, 1.5]}
-  - {center_m: [6.0, -12.0], size_m: [1.5, 1.5]}
+  - {type: box, center_m: [0, 0, 13], size_m: [10, 4, 26]}   # tags_discrete.world box_1 at (0, 0, 13); models/box/box.sdf: 10 x 4 x 26 m
+targets:   # the released code's seven people: a 0.75 m x 2 m strip each, from (x - 0.375, y) to (x + 0.375, y + 2),
+  # in tmplanner_discrete/src/grid_map.cpp, GridMap::setGroundTruth ("human") and addHumanToGroundTruth; the same
+  # people stand in the Gazebo world tmplanner_tools/sim/worlds/tags_discrete.world (person_1..person_8).
+  # Each rectangle below is the block of cells the code's truncating index loop marks (6 or 8 cells).
+  - {center_m: [8.25, -10.875], size_m: [1.5, 2.25]}   # person at (8, -12)
+  - {center_m: [-6.0, -6.0], size_m: [1.5, 3.0]}       # person at (-6, -7)
+  - {center_m: [12.0, -6.0], size_m: [1.5, 3.0]}       # person at (12, -7)
+  - {center_m: [-6.75, -10.875], size_m: [1.5, 2.25]}  # person at (-7, -12)
+  - {center_m: [3.75, -9.75], size_m: [1.5, 3.0]}      # person at (4, -11)
+  - {center_m: [-12.0, -4.875], size_m: [1.5, 2.25]}   # person at (-12, -6)
+  - {center_m: [0.0, -6.0], size_m: [1.5, 3.0]}        # person at (0, -7)
 sensor:
   type: camera
   measurement: detections

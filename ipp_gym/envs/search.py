@@ -43,7 +43,7 @@ from ipp_gym.maps import BeliefMap
 from ipp_gym.objectives import Objective
 from ipp_gym.scenario import Instance
 from ipp_gym.sensors import Sensor, Shot
-from ipp_gym.trajectory import State, Trajectory
+from ipp_gym.trajectory import State, Trajectory, measurement_times
 from ipp_gym.world import World
 
 __all__ = ["SearchEnv", "PlanningContext", "WaypointMapping"]
@@ -210,8 +210,10 @@ class SearchEnv(gym.Env):
         ``budget``: ``Box(0, 1, (1,), float32)`` — remaining flight time / budget.
 
     Reward (thesis 5.1), every term by name in ``info["reward_terms"]``:
-        ``(k1·information + k2·collision) / flight_time`` with k1, k2 = the scenario's
-        ``objective.info_weight`` and ``penalty_weight``, ``flight_time`` the plan's flown
+        ``(k1·information + k2·collision) / flight_time`` with k1 = the scenario's
+        ``objective.info_weight`` and k2 its collision weight (``penalty_sample_weight``, 25
+        per colliding 4 Hz sample as the released code sums them, or ``penalty_weight`` times
+        the worst sample with ``penalty_aggregate: worst``), ``flight_time`` the plan's flown
         time [s] (at least 1 s, so a plan cut at contact at once is not divided by ~0), and
         without the division if ``objective.per_second`` is false.
         ``information``: the scenario objective's gain of the shots actually taken, on the
@@ -344,6 +346,43 @@ class SearchEnv(gym.Env):
                 "shot_poses": flight.shot_poses, "action_clipped": clipped, "waypoints": waypoints,
                 "reward_terms": terms}
         return self._observe(), float(reward), bool(flight.terminated), bool(flight.truncated), info
+
+    def hover(self, duration_s: float) -> dict:
+        """Hover in place for ``duration_s`` seconds (the UAV waits while its planner
+        thinks): the clock and the budget advance, the camera takes its shots on its
+        schedule from the hover pose and they are fused, as the released code's camera
+        streams while it plans. No reward; the UAV is at rest after every step, so the hover
+        is a physical state. Used by :func:`ipp_gym.agents.rollout.run_episode` with
+        ``time_axis="run"``.
+
+        Returns:
+            An info dict like :meth:`step`'s (``elapsed_s``, ``remaining_s``, the metrics,
+            ``path`` (1, 3), ``shot_poses``) with ``truncated``: True when the budget ran
+            out during the hover (the episode has then ended).
+        """
+        if self._belief is None:
+            raise RuntimeError("call reset() before hover()")
+        if self._done:
+            raise RuntimeError("the episode has ended; call reset()")
+        d = float(duration_s)
+        if not np.isfinite(d) or d < 0:
+            raise ValueError(f"hover duration_s must be finite and >= 0, got {duration_s!r}")
+        inst = self._instance
+        d = min(d, max(inst.budget_s - self._elapsed, 0.0))
+        pos = np.asarray(self._state.position, dtype=float).copy()
+        times, phase = measurement_times(d, inst.sensor.frequency_hz, self._phase)
+        shots = [inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask) for _ in times]
+        fuse_shots(self._objective, self._belief, shots, inst, self.np_random)
+        self._elapsed += d
+        self._phase = phase
+        poses = np.repeat(pos[None, :], len(times), axis=0)
+        self._shot_poses.extend(poses)
+        self._metrics = inst.metrics(self._belief)
+        truncated = self._elapsed >= inst.budget_s - 1e-12
+        self._done = self._done or truncated
+        return {**self._metrics, "collisions": self._collisions, "elapsed_s": self._elapsed,
+                "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": pos[None, :],
+                "shot_poses": poses, "truncated": bool(truncated)}
 
     # ------------------------------------------------------------------ views
     def _observe(self) -> dict:
