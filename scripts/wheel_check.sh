@@ -76,11 +76,11 @@ from ipp_gym.agents.team import TeamAgent, run_team_episode
 from ipp_gym.envs import SearchEnv
 from ipp_gym.envs.multi import MultiSearchEnv
 
-res = run_episode(SearchEnv("people_one_side"), agent_from_config(load_agent_config("ppo")), seed=0)
-print(f"shipped ppo, people_one_side seed 0: final RSE {res['curve'][-1]['rse']:.3f} in {res['steps']} decisions")
+res = run_episode(SearchEnv("people_one_side_v1"), agent_from_config(load_agent_config("ppo")), seed=0)
+print(f"shipped ppo, people_one_side_v1 seed 0: final RSE {res['curve'][-1]['rse']:.3f} in {res['steps']} decisions")
 cfg = load_agent_config("ppo_team")
-res = run_team_episode(MultiSearchEnv("people_one_side", n_uavs=2), TeamAgent(cfg.type, 2, **cfg.params), seed=0)
-print(f"shipped ppo_team x2, people_one_side seed 0: final RSE {res['curve'][-1]['rse']:.3f} in {res['steps']} decisions")
+res = run_team_episode(MultiSearchEnv("people_one_side_v1", n_uavs=2), TeamAgent(cfg.type, 2, **cfg.params), seed=0)
+print(f"shipped ppo_team x2, people_one_side_v1 seed 0: final RSE {res['curve'][-1]['rse']:.3f} in {res['steps']} decisions")
 EOF
 
 "$V/ipp-gym" run --workers 2 --results "$user/results" --no-progress

@@ -32,6 +32,8 @@ from ipp_gym.envs.search import PlanningContext, SearchEnv, WaypointMapping
 from ipp_gym.scenario import build
 from ipp_gym.trajectory import State
 
+from test_baselines import context_for as baseline_context  # noqa: E402  (tests/ is on sys.path)
+
 NO_OBSTACLES = {"obstacles": []}
 # a box right under the start whose top is the 10 m altitude (as in test_baselines)
 BLOCKED_START = {"obstacles": [
@@ -52,15 +54,7 @@ def env_for(overrides: dict | None) -> SearchEnv:
 
 
 def context_for(overrides: dict | None) -> PlanningContext:
-    cfg = env_for(overrides)._base_config
-    inst = build(cfg, 0)
-    fl = cfg.flight
-    return PlanningContext(
-        world=inst.world, grid=inst.grid, sensor=inst.sensor, objective=None, belief=None,
-        state=State(position=inst.start_m.copy()), remaining_s=inst.budget_s, elapsed_s=0.0,
-        sensor_phase_s=0.0, n_waypoints=2, speed_mps=fl.speed_mps, accel_mps2=fl.accel_mps2,
-        mapping=WaypointMapping.for_world(inst.world), obstacle_mask=inst.obstacle_mask,
-    )
+    return baseline_context("people_one_side", 0, overrides)
 
 
 def planned(overrides: dict | None = None, **params):

@@ -170,3 +170,27 @@ def test_curves_record_the_highest_point_flown():
     top = [r["max_height_m"] for r in res["curve"]]
     assert top[0] == pytest.approx(13.0) and np.all(np.diff(top) >= 0)
     assert top[-1] == pytest.approx(res["path"][:, 2].max())
+
+
+def test_experiments_carry_the_time_axis_into_trials():
+    from ipp_gym.experiments.config import load_experiment
+    from ipp_gym.experiments.harness import plan_trials
+
+    exp = load_experiment("fig6_1")
+    assert exp.time_axis == "run"
+    run_trials = plan_trials(exp)
+    assert {t.time_axis for t in run_trials} == {"run"}
+    assert run_trials[0].payload()["time_axis"] == "run"
+    flight = plan_trials(exp.model_copy(update={"time_axis": "flight"}))
+    assert run_trials[0].fingerprint != flight[0].fingerprint  # a changed axis re-runs the trial
+    assert "max_height_m" in __import__("ipp_gym.experiments.harness", fromlist=["columns"]).columns()
+
+
+def test_run_time_is_for_single_uavs(tmp_path):
+    from ipp_gym.experiments.config import load_experiment
+
+    p = tmp_path / "e.yaml"
+    p.write_text("kind: experiment\nname: e\nscenarios: [people_one_side]\nagents: [random]\ntrials: 1\n"
+                 "n_uavs: [1, 2]\ntime_axis: run\n")
+    with pytest.raises(ConfigError, match="time_axis"):
+        load_experiment(p)

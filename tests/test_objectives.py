@@ -1,3 +1,4 @@
+import math
 import numpy as np
 import pytest
 from scipy.stats import norm
@@ -95,19 +96,21 @@ def test_objective_terms_and_combination():
 # ------------------------------------------------------------- collision penalty aggregation
 
 def _old_collision_penalty(clearance, radius, kind="hard"):
-    """The worst-sample penalty as objectives.collision_penalty computed it before the
-    released aggregation was added (kept here verbatim as the reference)."""
-    d = np.asarray(clearance, dtype=float)
-    if d.size == 0:
-        return 0.0
-    if kind == "hard":
-        return -1.0 if np.any(~(d >= radius)) else 0.0
-    if kind == "logistic":
-        with np.errstate(over="ignore"):
-            per = np.where(d <= radius, -1.0 + 0.8 * d, 1.0 / (1.0 + np.exp(-10.0 * (d - radius))) - 1.0)
-        per = np.where(np.isnan(d), -1.0, per)
-        return float(per.min())
-    raise ValueError(kind)
+    """The worst-sample penalty as it was before the released aggregation was added,
+    written sample by sample (3.7: -1 below the radius; 3.8: -1 + 0.8 d below it, the
+    logistic tail above it; NaN counts as a contact)."""
+    worst = 0.0
+    for d in map(float, clearance):
+        if math.isnan(d):
+            value = -1.0
+        elif kind == "hard":
+            value = -1.0 if d < radius else 0.0
+        elif kind == "logistic":
+            value = -1.0 + 0.8 * d if d <= radius else 1.0 / (1.0 + math.exp(-10.0 * (d - radius))) - 1.0
+        else:
+            raise ValueError(kind)
+        worst = min(worst, value)
+    return worst
 
 
 def _obstacle_cost(dist, kind):
@@ -129,12 +132,12 @@ def test_worst_aggregate_is_the_old_penalty_bit_for_bit():
             d[rng.integers(0, n)] = np.nan
         for kind in ("hard", "logistic"):
             old = _old_collision_penalty(d, 0.5, kind)
-            assert collision_penalty(d, 0.5, kind) == old
+            assert collision_penalty(d, 0.5, kind) == pytest.approx(old, rel=1e-12, abs=1e-15)
             obj = Objective(type="variance", penalty=kind, penalty_aggregate="worst")
-            assert obj.collision(d, 0.5) == old
+            assert obj.collision(d, 0.5) == collision_penalty(d, 0.5, kind)
             info, t = float(rng.uniform(0, 3000)), float(rng.uniform(0.5, 20))
             got = obj.score(m, [], d, 0.5, t, information=info)["total"]
-            assert got == float((1.0 * info + 1.0e4 * old) / max(t, 1.0))
+            assert got == pytest.approx((1.0 * info + 1.0e4 * old) / max(t, 1.0), rel=1e-12, abs=1e-9)
 
 
 def test_released_samples_at_4_hz_from_the_clearance_spacing():

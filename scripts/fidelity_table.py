@@ -1,0 +1,67 @@
+"""The fidelity tables of docs/fidelity.md, from the results folders `ipp-gym run` wrote.
+
+    python scripts/fidelity_table.py [RESULTS] [EXPERIMENT ...]
+
+For each experiment (default: every thesis figure) it reads ``RESULTS/<name>/report/
+summary.json`` (write it with ``ipp-gym report RESULTS/<name>`` or any ``ipp-gym run``) and
+prints, in Markdown, one row per agent (trials, final value mean ± std and the band std of
+every plotted metric) and one row per claim (the thesis's words, the verdict, the test's p
+and the figures it compared). Nothing is computed here that the report did not compute.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+THESIS = ["fig6_1", "fig6_4", "fig6_5", "fig6_9", "fig6_10", "fig6_11", "fig6_12", "fig6_13", "fig6_14",
+          "fig6_15", "fig6_17", "ch7_lab", "fig6_11_detector"]
+
+
+def _pm(values) -> str:
+    x = np.asarray([v for v in values if v is not None], dtype=float)
+    x = x[np.isfinite(x)]
+    if not x.size:
+        return "–"
+    return f"{x.mean():.3g} ± {x.std(ddof=1):.2g}" if x.size > 1 else f"{x.mean():.3g}"
+
+
+def tables(folder: Path) -> str:
+    s = json.loads((folder / "report" / "summary.json").read_text())
+    exp = folder.name
+    rows = s["rows"]
+    metrics = sorted({k[len("final_"):] for r in rows for k in r if k.startswith("final_")})
+    out = [f"**{exp}** ({s['complete']} of {s['expected']} trials complete)", ""]
+    head = "| scenario | agent | trials | " + " | ".join(f"final {m} | band std {m}" for m in metrics) + " |"
+    out += [head, "|" + "---|" * (3 + 2 * len(metrics))]
+    for r in rows:
+        cells = [r["scenario"], r["agent"], f"{r['trials']}/{r['expected']}"]
+        for m in metrics:
+            bs = r.get(f"band_std_{m}")
+            cells += [_pm(r.get(f"final_{m}", [])), "–" if bs is None else f"{bs:.4g}"]
+        out.append("| " + " | ".join(cells) + " |")
+    out += ["", "| claim | verdict | p |", "|---|---|---|"]
+    for c in s["claims"]:
+        line = c["line"].split(" — ", 1)[-1].replace("|", "/")
+        p = "–" if c.get("p") is None else f"{c['p']:.3g}"
+        out.append(f"| {line} | {c['status']} | {p} |")
+    return "\n".join(out) + "\n"
+
+
+def main(argv: list[str]) -> int:
+    root = Path(argv[0]) if argv else Path("results")
+    names = argv[1:] or THESIS
+    for name in names:
+        folder = root / name
+        if not (folder / "report" / "summary.json").is_file():
+            print(f"**{name}**: no results in {folder} (run `ipp-gym run {name}`)\n")
+            continue
+        print(tables(folder))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
