@@ -1,6 +1,7 @@
 """The fidelity tables of docs/fidelity.md, from the results folders `ipp-gym run` wrote.
 
     python scripts/fidelity_table.py [RESULTS] [EXPERIMENT ...]
+    python scripts/fidelity_table.py --summary [RESULTS] [EXPERIMENT ...]   # one row per claim
 
 For each experiment (default: every thesis figure) it reads ``RESULTS/<name>/report/
 summary.json`` (write it with ``ipp-gym report RESULTS/<name>`` or any ``ipp-gym run``) and
@@ -51,7 +52,51 @@ def tables(folder: Path) -> str:
     return "\n".join(out) + "\n"
 
 
+def _short(c: dict) -> str:
+    """A claim in a few words: kind, subject, other, metric, where."""
+    subj = c["subject"][1] if c.get("subject") else "?"
+    other = c["other"][1] if c.get("other") else None
+    scen = c["subject"][0] if c.get("subject") else ""
+    if c.get("other") and c["other"][0] != scen:  # across scenarios: name both
+        subj, other, scen = "/".join(c["subject"]), "/".join(c["other"]), "across scenarios"
+    win = c.get("window")
+    where = f" over [{win[0]:g}, {win[1]:g}] s" if win else ""
+    vs = f" vs {other}" if other else ""
+    return f"{c['kind']} {subj}{vs} ({c['metric']}{where}; {scen})"
+
+
+def _values(c: dict) -> str:
+    v = c.get("values") or {}
+    if "band_std_a" in v:
+        return f"band std {v['band_std_a']:.4g} vs {v['band_std_b']:.4g}"
+    if "mean_difference" in v:
+        return f"mean {v['mean_a']:.4g} vs {v['mean_b']:.4g} (margin ±{v['margin']:g})"
+    return ", ".join(f"{k} {x:.4g}" if isinstance(x, float) else f"{k} {x}" for k, x in v.items())
+
+
+def summary(root: Path, names: list[str]) -> str:
+    """One row per claim of every experiment: the fidelity table."""
+    out = ["| figure | claim | thesis's words | verdict | p | figures |", "|---|---|---|---|---|---|"]
+    for name in names:
+        f = root / name / "report" / "summary.json"
+        if not f.is_file():
+            out.append(f"| {name} | not run | | | | |")
+            continue
+        s = json.loads(f.read_text())
+        part = "" if s["complete"] == s["expected"] else f" ({s['complete']}/{s['expected']} trials)"
+        for c in s["claims"]:
+            line = c["line"]
+            words = line.split('(thesis: "', 1)[1].split('")', 1)[0] if '(thesis: "' in line else ""
+            p = "–" if c.get("p") is None else f"{c['p']:.3g}"
+            out.append(f"| {name}{part} | {_short(c)} | {words} | {c['status']} | {p} | {_values(c)} |")
+    return "\n".join(out) + "\n"
+
+
 def main(argv: list[str]) -> int:
+    if argv and argv[0] == "--summary":
+        root = Path(argv[1]) if len(argv) > 1 else Path("results")
+        print(summary(root, argv[2:] or THESIS))
+        return 0
     root = Path(argv[0]) if argv else Path("results")
     names = argv[1:] or THESIS
     for name in names:

@@ -1,0 +1,176 @@
+"""Builds docs/fidelity.md: the hand-written setup and explanations below, the tables from
+the results (scripts/fidelity_table.py). Run from the repository root after
+scripts/thesis_figures.sh:  python docs/fidelity_figures.py results > docs/fidelity.md
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+from fidelity_table import THESIS, summary, tables  # noqa: E402
+
+HEAD = Path(__file__).with_name("fidelity_head.md")
+
+FIGURES = [
+    ("fig6_1", "Fig. 6.1 — hard vs logistic collision penalty", """
+**Thesis** (l. 1596–1615): 100 trials each of 250 s on the Fig. 5.10 world, variance
+reduction as the objective, "uncertainty in the GP map ... plotted against run time". "CMAES
+is capable of solving the IPP problem computationally faster by using a hard constraint";
+"Both penalty functions successfully planned collision free paths"; "The uncertainty for
+hard constraint drops faster"; average standard deviation 18.864 (hard) vs 24.473 (logistic).
+
+**Here**: `ipp_variance` with `penalty: hard` and `penalty: logistic`, both aggregated as
+the released code does (4 Hz samples, 25 each), `time_axis: run` (the UAV hovers while it
+plans, its camera on, and the budget counts it). Remaining differences: planning time is
+this machine's (2 cores, 2 workers), not the thesis's; the thesis's hard constraint "3.7"
+in the released code is a −25 per sample within 0.5 m, the logistic one is only reached
+from its `testFunctions` (so the thesis's logistic runs used a build we do not have).
+"""),
+    ("fig6_4", "Fig. 6.4 — 5 vs 15 small (13 m) random obstacles", """
+**Thesis** (l. 1625–1645): 100 flights per density, 300 s, variance objective; "as the
+number of obstacles increases, the initial variance decreases"; "all the environments
+result in approximately the same variance after a run time of 300s".
+
+**Here**: `random_small_5`, `random_small_15` (4 × 4 × 13 m boxes drawn from each seed),
+flight time (the claims are not about computation; run time would make them depend on the
+machine). The equivalence margin, 50 trace units (under 2 % of the prior trace), was
+written in the YAML before the run; it proved loose against the final traces themselves
+(about 40 in both worlds), so its support is weak evidence: the measured difference of the
+means is the figure to read (about 4 % here). It stays as written, not re-tuned after the
+fact.
+"""),
+    ("fig6_5", "Fig. 6.5 — 5 vs 15 tall (26 m) random obstacles", """
+**Thesis** (l. 1646–1660): as Fig. 6.4 with 26 m buildings; the initial variance falls with
+the number of obstacles, and with more obstacles "the planner finds it increasingly
+difficult to decrease the variance".
+
+**Here**: `random_tall_5`, `random_tall_15`, flight time.
+"""),
+    ("fig6_9", "Fig. 6.9 — coverage at 10, 15 and 20 m", """
+**Thesis** (l. 1745–1785): coverage from and back to (−10, 0, h), one pass, 150 s; "as
+altitude increases, the performance of the coverage planner decreases"; 10 m is best and is
+used for the benchmarks. No trial count is given: 25, as for the benchmarks.
+
+**Here**: one pass, start = end = (−10, 0, h), then it lands (the landing is a
+reconstruction). The simulated detector is the chapter-3 YOLO fit. At 20 m the detector is
+at its saturation height (h ≥ h_sat: it never fires), so the 20 m pass only confirms "no
+person" everywhere and the map ends near the all-zero map's RSE (7.07); at 15 m the fit's
+false-positive rate (0.15 per empty cell and picture) makes the map worse than the prior.
+"""),
+    ("fig6_10", "Fig. 6.10 — adaptive (UCB) vs non-adaptive (variance) IPP", """
+**Thesis** (l. 1790–1806): 25 experiments each on the Fig. 5.10 world: "both planners
+behave the same at the beginning and then saturates at different values", the adaptive
+one lower; "if the victims are uniformly scattered in the environment, an adaptive planner
+performs like a non-adaptive planner".
+
+**Here**: `ipp` (UCB acquisition, the released code's height weight N(18 m, 7 m)) and
+`ipp_variance`, on `people_one_side` and on `people_scattered` (the released world's
+"Scattered Humans"). The margins (0.2 RSE, below the thesis's band std of its GP runs) were
+written in the YAML before the run.
+"""),
+    ("fig6_11", "Fig. 6.11 — IPP vs coverage at 10 m vs random sampling (GP map)", """
+**Thesis** (l. 1810–1845): 25 flights each; its axis spans RSE 4.5–7.5 over 150 s; "the
+adaptive IPP planner quickly reduces the RSE of the map compared to other planners".
+
+**Here**: the released code's people (initial RSE 7.30: the thesis's axis starts at 7.5),
+the chapter-3 YOLO fit as the detector, coverage in one pass. This is the README's headline
+figure.
+"""),
+    ("fig6_12", "Fig. 6.12 — the same on an occupancy grid", """
+**Thesis** (l. 1846–1852): "entropy reduction based IPP planner performs better than other
+planners like random sampling and coverage planner" (no trial count: 25 as Fig. 6.11).
+
+**Here**: `people_one_side_og` (the OG fuses with chapter 6's inverse model, the detector
+is the same YOLO fit), `ipp_og` with the released discrete planner's CMA-ES settings (step
+4.5 m, 15 offspring, 1 m between lattice levels).
+"""),
+    ("fig6_13", "Fig. 6.13 — CMA-ES vs BO, variance objective", """
+**Thesis** (l. 1855–1875): "CMAES can be found to be performing slightly better than BO.
+The final half of the plot is the relevent part"; average standard deviation 0.2501
+(CMA-ES) vs 0.3507 (BO).
+
+**Here**: `ipp_variance` vs `ipp_bo` with the variance objective, 25 each (the thesis gives
+no count for this figure: 25 as Figs. 6.14–6.15). The band std is over the whole flight;
+the "better" claim over the final half.
+"""),
+    ("fig6_14", "Fig. 6.14 — CMAES-BO vs BO-BO, UCB acquisition", """
+**Thesis** (l. 1876–1888): 25 trials; "the CMAES decreases the resultant RSE to a lower
+value"; average standard deviation 0.2707 (CMAES-BO) vs 0.4628 (BO-BO).
+"""),
+    ("fig6_15", "Fig. 6.15 — CMA-ES vs BO, entropy objective (OG)", """
+**Thesis** (l. 1889–1897): 25 trials; "both optimizers are able to decrease the RSE to
+similar values, with BO having a slightly better mean"; average standard deviation 0.2869
+(CMA-ES) vs 0.3266 (BO). Formerly tested here as "BO better"; now an equivalence (margin
+0.2 RSE, written before the run) and the band std.
+
+**Here**: `ipp_og` vs `ipp_og_bo` (the released discrete planner's lattice for both).
+"""),
+    ("fig6_17", "Fig. 6.17 — a continuous colour sensor (green blobs)", """
+**Thesis** (l. 1905–1927): 100 flights each; "the IPP planner reduces the variance of the
+field faster than both other planners".
+
+**Here**: `green_blobs_camera` (rendered with pybullet, an OpenCV colour sensor, noise 3.9
+with A = 0.05, B = 0.2). The detector split does not apply (continuous readings).
+"""),
+    ("ch7_lab", "Chapter 7 — the lab flight", """
+**Thesis** (l. 1940–2060): one real flight, 150 s, OG map with 7.1–7.2; "The UAV took
+reliable paths that never collided"; "the UAV is restricted within an altitude of 1m" (the
+saturation height); the entropy falls; all four people found.
+
+**Here**: the `lab` scenario (a reconstruction: positions, start and FoV are guesses, see
+its YAML), `ipp_og`, 10 seeds. The start (1.0 m, a guess) is itself at h_sat, so "below 1 m"
+counts the start too.
+"""),
+    ("fig6_11_detector", "Fig. 6.11 under both detector models (not a thesis figure)", """
+Not a thesis figure: the same experiment on the thesis world with the chapter-3 YOLO fit as
+the detector (`people_one_side`) and with a detector exactly as good as the map's chapter-6
+model assumes (`ch6_detector`: `sensor.detection_model: null`).
+"""),
+]
+
+
+def _plots(folder: Path) -> list[Path]:
+    """The report's plot of the experiment's first metric (and of plan_s, when plotted),
+    copied to docs/img/fidelity/."""
+    import json
+    import shutil
+
+    exp = json.loads((folder / "experiment.json").read_text())
+    metrics = (exp.get("config") or exp).get("metrics") or ["rse"]
+    wanted = [metrics[0]] + [m for m in metrics[1:] if m == "plan_s"]
+    out = []
+    dest = Path(__file__).with_name("img") / "fidelity"
+    dest.mkdir(parents=True, exist_ok=True)
+    for m in wanted:
+        src = folder / "report" / f"{folder.name}_{m}.png"
+        if src.is_file():
+            shutil.copyfile(src, dest / src.name)
+            out.append(dest / src.name)
+    return out
+
+
+def main(root: Path) -> str:
+    parts = [HEAD.read_text()]
+    parts.append("\n## The fidelity table: every claim, its verdict and p\n\n"
+                 "One row per tested claim (per compared pair). \"Figures\" are the numbers the test "
+                 "compared; the thesis's own values are in its words. A figure marked (k/N trials) was "
+                 "stopped for time and reports its first k trials (seeds 0, 1, ... evenly over agents).\n\n")
+    parts.append(summary(root, THESIS))
+    for name, title, prose in FIGURES:
+        parts.append(f"\n## {title}\n{prose}")
+        if (root / name / "report" / "summary.json").is_file():
+            for png in _plots(root / name):
+                parts.append(f"\n![{name}: {png.stem}](img/fidelity/{png.name})\n")
+            parts.append("\n" + tables(root / name))
+        else:
+            parts.append(f"\n(not run: `ipp-gym run {name}`)\n")
+    tail = Path(__file__).with_name("fidelity_tail.md")
+    if tail.is_file():
+        parts.append("\n" + tail.read_text())
+    return "".join(parts)
+
+
+if __name__ == "__main__":
+    print(main(Path(sys.argv[1] if len(sys.argv) > 1 else "results")), end="")
