@@ -777,7 +777,7 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
             ax.plot(grid, mean, color=colour, lw=1.8, ls=style, label=label, drawstyle="steps-post")
             ax.fill_between(grid, mean - std, mean + std, color=colour, alpha=0.12 if panel else 0.18,
                             step="post", lw=0)
-        ax.set_xlabel("Flight time (s)")
+        ax.set_xlabel("Run time (s)" if getattr(exp, "time_axis", "flight") == "run" else "Flight time (s)")
         if pi == 0:
             ax.set_ylabel(METRICS.get(metric).label if metric in METRICS else metric)
         title = exp.name + (f" — thesis {exp.thesis}" if exp.thesis else "")
