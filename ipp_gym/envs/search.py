@@ -340,10 +340,7 @@ class SearchEnv(gym.Env):
         step_path = flight.path()
         self._path.extend(step_path[1:])
         self._shot_poses.extend(flight.shot_poses)
-        self._metrics = inst.metrics(self._belief)
-        info = {**self._metrics, "collisions": self._collisions, "elapsed_s": self._elapsed,
-                "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": step_path,
-                "shot_poses": flight.shot_poses, "action_clipped": clipped, "waypoints": waypoints,
+        info = {**self._step_info(step_path, flight.shot_poses), "action_clipped": clipped, "waypoints": waypoints,
                 "reward_terms": terms}
         return self._observe(), float(reward), bool(flight.terminated), bool(flight.truncated), info
 
@@ -377,12 +374,17 @@ class SearchEnv(gym.Env):
         self._phase = phase
         poses = np.repeat(pos[None, :], len(times), axis=0)
         self._shot_poses.extend(poses)
-        self._metrics = inst.metrics(self._belief)
         truncated = self._elapsed >= inst.budget_s - 1e-12
         self._done = self._done or truncated
+        return {**self._step_info(pos[None, :], poses), "truncated": bool(truncated)}
+
+    def _step_info(self, path: np.ndarray, shot_poses: np.ndarray) -> dict:
+        """Refresh the metrics and the info every step and hover reports: the map metrics,
+        collisions, clock, this step's path and shot poses."""
+        inst = self._instance
+        self._metrics = inst.metrics(self._belief)
         return {**self._metrics, "collisions": self._collisions, "elapsed_s": self._elapsed,
-                "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": pos[None, :],
-                "shot_poses": poses, "truncated": bool(truncated)}
+                "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": path, "shot_poses": shot_poses}
 
     # ------------------------------------------------------------------ views
     def _observe(self) -> dict:
