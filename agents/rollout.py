@@ -60,6 +60,34 @@ def _context(env):
 TIME_AXES = ("flight", "run")
 
 
+class _Tracer:
+    """A step's flown path (from the pose it started at) and its shot poses: from the info
+    when the env puts them there (``trace_info=True``), else from the env's whole ``path``
+    and ``shot_poses`` (what the step added to them)."""
+
+    def __init__(self, base, info: dict) -> None:
+        self._base = base
+        if "path" in info:
+            self.start = np.asarray(info["path"], dtype=float).reshape(-1, 3)
+        else:
+            self.start = np.asarray(base.path, dtype=float).reshape(-1, 3)
+        self._n_path = len(np.asarray(base.path)) if hasattr(base, "path") else 0
+        self._n_shots = len(np.asarray(base.shot_poses)) if hasattr(base, "shot_poses") else 0
+
+    def step(self, info: dict) -> tuple[np.ndarray, np.ndarray]:
+        if "path" in info and "shot_poses" in info:
+            return (np.asarray(info["path"], dtype=float).reshape(-1, 3),
+                    np.asarray(info["shot_poses"], dtype=float).reshape(-1, 3))
+        full = np.asarray(self._base.path, dtype=float).reshape(-1, 3)
+        shots = np.asarray(self._base.shot_poses, dtype=float).reshape(-1, 3)
+        flown = full[max(self._n_path - 1, 0):]
+        if not len(flown):  # nothing was flown (a hover): the pose it stayed at
+            flown = full[-1:]
+        new = shots[self._n_shots:]
+        self._n_path, self._n_shots = len(full), len(shots)
+        return flown, new
+
+
 def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: int = 10_000,
                 time_axis: str = "flight") -> dict[str, Any]:
     """Fly ``agent`` in ``env`` for one episode.
@@ -84,7 +112,8 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
     obs, info = env.reset(seed=seed, options=options)
     agent.reset(_context(env), seed)
     keys = metric_keys()
-    path = [np.asarray(info["path"], dtype=float).reshape(-1, 3)]
+    tracer = _Tracer(base, info)
+    path = [tracer.start]
     top = float(path[0][:, 2].max())
     rows = [curve_row(info, keys=keys, max_height_m=top)]
     shots = []
@@ -101,7 +130,7 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
         plan_total += plan_s
         if time_axis == "run":
             hover = base.hover(plan_s)
-            shots.append(np.asarray(hover["shot_poses"], dtype=float).reshape(-1, 3))
+            shots.append(tracer.step(hover)[1])
             if hover["truncated"]:  # the budget ran out while it planned
                 truncated = True
                 steps += 1
@@ -110,11 +139,11 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
         obs, reward, terminated, truncated, info = env.step(action)
         steps += 1
         total += float(reward)
-        flown = np.asarray(info["path"], dtype=float).reshape(-1, 3)
+        flown, step_shots = tracer.step(info)
         top = max(top, float(flown[:, 2].max()))
         rows.append(curve_row(info, reward, plan_s, keys, max_height_m=top))
         path.append(flown[1:])
-        shots.append(np.asarray(info["shot_poses"], dtype=float).reshape(-1, 3))
+        shots.append(step_shots)
     return {
         "curve": rows,
         "path": np.concatenate(path),

@@ -92,7 +92,10 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
     team.reset(env, seed)
     keys = metric_keys()
     coll = {a: 0 for a in infos}
-    paths = {a: [np.asarray(infos[a]["path"], dtype=float).reshape(-1, 3)] for a in infos}
+    base = getattr(env, "unwrapped", env)
+    traced = all("path" in i for i in infos.values())
+    seen = {a: len(base.path(a)) for a in infos} if not traced else {}
+    paths = {a: [np.asarray(infos[a]["path"] if traced else base.path(a), dtype=float).reshape(-1, 3)] for a in infos}
     top = max(float(p[0][:, 2].max()) for p in paths.values())
     curve = [curve_row(next(iter(infos.values())), keys=keys, max_height_m=top)]
     min_sep = np.inf
@@ -109,7 +112,11 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
         collided |= any(terms.values())
         truncated = any(truncs.values())
         for a in infos:
-            flown = np.asarray(infos[a]["path"], dtype=float).reshape(-1, 3)
+            if traced:
+                flown = np.asarray(infos[a]["path"], dtype=float).reshape(-1, 3)
+            else:
+                full = base.path(a)
+                flown, seen[a] = full[max(seen[a] - 1, 0):], len(full)
             top = max(top, float(flown[:, 2].max()))
             paths[a].append(flown[1:])
         min_sep = min([min_sep] + [float(infos[a].get("min_separation_m", np.inf)) for a in infos])

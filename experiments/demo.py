@@ -1,4 +1,5 @@
-"""A short scripted flight that writes a belief-map PNG: ``ipp-gym demo``.
+"""A short scripted flight that writes a belief-map PNG: ``ipp-gym demo``; with
+``--video PATH`` an mp4 of an env episode (:func:`video`).
 
 Random sampling (Alg. 7: straight legs to random reachable points at the reference speed,
 shots at the sensor frequency) over the scenario, its readings simulated from the ground truth and fused into the
@@ -90,3 +91,46 @@ def main(scenario: str = "people_one_side", out: str = "out/demo", seed: int = 0
     print(title)
     print(f"wrote {png}")
     return 0
+
+
+def video(path: str, scenario: str = "people_one_side", agent: str = "random", seed: int = 0,
+          fps: float | None = None, n_waypoints: int = 2, max_steps: int = 500) -> int:
+    """Fly one episode of :class:`~ipp_gym.envs.search.SearchEnv` on ``scenario`` with
+    ``agent`` (any agent name the registry knows) and write it to ``path`` as an mp4, one
+    frame per decision plus the first (the env's ``rgb_array`` frame: belief mean,
+    uncertainty, the path so far, the shots), through Gymnasium's ``RecordVideo`` (the
+    ``video`` extra: moviepy, imageio-ffmpeg). Returns the number of frames written."""
+    import shutil
+    import tempfile
+
+    try:
+        from gymnasium.wrappers import RecordVideo
+        import moviepy  # noqa: F401
+    except ImportError as exc:
+        raise RuntimeError(f"ipp-gym demo --video needs the video extra (pip install 'ipp-gym[video]'): {exc}") from exc
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.envs.search import SearchEnv
+
+    out = Path(path)
+    if out.suffix.lower() != ".mp4":
+        raise ValueError(f"--video must name an .mp4 file, got {path!r}")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    base = SearchEnv(scenario, n_waypoints=n_waypoints, render_mode="rgb_array")
+    with tempfile.TemporaryDirectory() as tmp:
+        env = RecordVideo(base, video_folder=str(Path(tmp) / "video"), episode_trigger=lambda ep: ep == 0, name_prefix="episode",
+                          fps=fps or base.metadata["render_fps"], disable_logger=True)
+        pilot = make_agent(agent)
+        obs, _ = env.reset(seed=seed)
+        pilot.reset(base.planning_context(), seed)
+        frames, steps, done = 1, 0, False
+        while not done and steps < max_steps and not getattr(pilot, "finished", False):
+            obs, _, term, trunc, _ = env.step(pilot.act(obs, base.planning_context()))
+            frames += 1
+            steps += 1
+            done = term or trunc
+        env.close()  # writes the file
+        written = sorted((Path(tmp) / "video").glob("*.mp4"))
+        if not written:
+            raise RuntimeError("RecordVideo wrote no file")
+        shutil.move(str(written[0]), out)
+    return frames

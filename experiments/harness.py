@@ -180,13 +180,13 @@ def run_trial(payload: dict) -> dict:
         acfg = payload["agent_config"]
         n_uavs = int(payload.get("n_uavs", 1))
         if n_uavs == 1:
-            env = SearchEnv(cfg, n_waypoints=payload["n_waypoints"])
+            env = SearchEnv(cfg, n_waypoints=payload["n_waypoints"], trace_info=True)
             agent = make_agent(acfg["type"], name=acfg["name"], **acfg.get("params", {}))
             with threadpool_limits(limits=1):
                 res = run_episode(env, agent, seed=int(payload["seed"]), time_axis=payload.get("time_axis", "flight"))
         else:
             env = MultiSearchEnv(cfg, n_uavs=n_uavs, n_waypoints=payload["n_waypoints"],
-                                 start_spacing_m=float(payload.get("start_spacing_m", 3.0)))
+                                 start_spacing_m=float(payload.get("start_spacing_m", 3.0)), trace_info=True)
             team = TeamAgent(acfg["type"], n_uavs, name=payload["agent"], **acfg.get("params", {}))
             with threadpool_limits(limits=1):
                 res = run_team_episode(env, team, seed=int(payload["seed"]))

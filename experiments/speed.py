@@ -21,6 +21,13 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   ``ipp_gym/Search-v0`` (GP) and ``ipp_gym/SearchOG-v0`` (OG) through ``gymnasium.make``,
   resets included; ``cartpole_steps_per_s`` — CartPole-v1 in the same run, the machine's
   yardstick, and the ratios ``env_{gp,og}_vs_cartpole``.
+* ``env_steps_per_s_gp_random``, ``env_steps_per_s_og_random`` — random-policy steps per
+  second, resets included, one process, of the learnable ids ``ipp_gym/SearchSafe-v0``
+  (GP) and ``ipp_gym/SearchSafeOG-v0`` (OG), whose random episodes last the whole budget
+  (the thesis ids' end within two steps, so their figures above are mostly resets), with
+  ``cartpole_steps_per_s_rl`` measured in the same group; ``env_pickle_mb`` — the pickled
+  size of a SearchSafe-v0 env mid-episode (``_before_reset`` too); ``render_fps_rgb_array``
+  — ``render()`` calls per second of that env in ``rgb_array`` mode.
 * ``replan_to_flight_time_ratio`` (median over one episode's decisions; ``_max`` too),
   ``replan_wall_s_median``, ``replan_flight_s_median`` — one replan of the default IPP
   planner (``configs/agents/ipp.yaml``) on ``people_one_side`` against the flight time of
@@ -218,6 +225,44 @@ def bench_env() -> dict:
     return out
 
 
+@benchmark("env_rl")
+def bench_env_rl() -> dict:
+    """What an RL user sees: random-policy throughput of the learnable ids (resets
+    included, one process, the env's default one BLAS thread) beside CartPole, the pickled
+    size of an env mid-episode, and rgb_array frames per second."""
+    import pickle
+
+    import gymnasium as gym
+
+    import ipp_gym  # noqa: F401  (registers the ids)
+
+    out = {
+        "cartpole_steps_per_s_rl": _steps_per_s(lambda: gym.make("CartPole-v1"), seconds=2.0),
+        "env_steps_per_s_gp_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v0"), seconds=6.0),
+        "env_steps_per_s_og_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeOG-v0"), seconds=4.0),
+    }
+    env = gym.make("ipp_gym/SearchSafe-v0")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(5):
+        env.step(env.action_space.sample())
+    out["env_pickle_mb"] = len(pickle.dumps(env)) / 1e6
+    fresh = gym.make("ipp_gym/SearchSafe-v0")
+    out["env_pickle_mb_before_reset"] = len(pickle.dumps(fresh)) / 1e6
+    env = gym.make("ipp_gym/SearchSafe-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for _ in range(8):
+        env.step(env.action_space.sample())
+    env.render()
+    n, t0 = 0, time.perf_counter()
+    while time.perf_counter() - t0 < 2.0:
+        env.render()
+        n += 1
+    out["render_fps_rgb_array"] = n / (time.perf_counter() - t0)
+    return out
+
+
 @benchmark("planner")
 def bench_planner() -> dict:
     """Wall time of one replan of the default IPP planner against the flight time of the
@@ -383,6 +428,9 @@ TARGETS = {
     "candidate_gain_speedup_9shot_m150": (">=", 5.0),
     "env_steps_per_s_gp": (">=", 20.0),
     "env_steps_per_s_og": (">=", 200.0),
+    "env_steps_per_s_gp_random": (">=", 100.0),
+    "env_steps_per_s_og_random": (">=", 1000.0),
+    "render_fps_rgb_array": (">=", 10.0),
     "replan_to_flight_time_ratio": ("<=", 1.0),
     "harness_parallel_efficiency_2w": (">=", 0.8),
 }

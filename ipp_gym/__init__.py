@@ -4,26 +4,49 @@ The core (world, sensors, maps, metrics, scenarios, trajectories, objectives) is
 numpy/scipy; only ``ipp_gym.envs`` knows Gymnasium. Importing the package registers the
 environments (the one registration point):
 
-==============================  ================================================  ===========
-id                              scenario                                          waypoints
-==============================  ================================================  ===========
-``ipp_gym/Search-v0``           ``people_one_side`` (GP map, UCB acquisition)     2
-``ipp_gym/SearchOG-v0``         ``people_one_side_og`` (occupancy grid, entropy)  2
-``ipp_gym/SearchWaypoint-v0``   ``people_one_side``, one waypoint per action (RL) 1
-``ipp_gym/SearchRandom-v0``     ``random_small_15`` (a new world every seed)      2
-==============================  ================================================  ===========
+=================================  ================================================  =========
+id                                 scenario                                          waypoints
+=================================  ================================================  =========
+``ipp_gym/Search-v0``              ``people_one_side`` (GP map, UCB acquisition)     2
+``ipp_gym/SearchOG-v0``            ``people_one_side_og`` (occupancy grid, entropy)  2
+``ipp_gym/SearchWaypoint-v0``      ``people_one_side``, one waypoint per action      1
+``ipp_gym/SearchRandom-v0``        ``random_small_15`` (a new world every seed)      2
+``ipp_gym/SearchSafe-v0``          ``people_one_side``, learnable (below)            1
+``ipp_gym/SearchSafeOG-v0``        ``people_one_side_og``, learnable                 1
+=================================  ================================================  =========
 
-Any of them takes ``scenario=``, ``n_waypoints=`` and ``overrides=`` in ``gymnasium.make``.
+The first four are the thesis's env: a contact ends the episode, the reward is 5.1. The
+``Safe`` ids are the ones to learn on (SB3 with its default hyperparameters): a contact cuts
+the leg, the UAV hovers a second and flies on (``contact="stop"``), the reward is the
+fraction of the prior's uncertainty removed minus 0.05 per contact
+(``reward="normalised"``), one waypoint per action. Every id has fixed-shape infos
+(Gymnasium's ``make_vec``, sync and async), ``info["is_success"]`` and
+``max_episode_steps`` (:data:`MAX_EPISODE_STEPS`).
+
+Any of them takes ``scenario=``, ``n_waypoints=``, ``overrides=`` and the env options
+(``contact``, ``reward``, ``observation``, ``trace_info``, ...) in ``gymnasium.make``.
 """
 
 __version__ = "0.1.0"
+
+_SAFE = {"contact": "stop", "reward": "normalised"}
 
 ENV_IDS = {
     "ipp_gym/Search-v0": {"scenario": "people_one_side", "n_waypoints": 2},
     "ipp_gym/SearchOG-v0": {"scenario": "people_one_side_og", "n_waypoints": 2},
     "ipp_gym/SearchWaypoint-v0": {"scenario": "people_one_side", "n_waypoints": 1},
     "ipp_gym/SearchRandom-v0": {"scenario": "random_small_15", "n_waypoints": 2},
+    "ipp_gym/SearchSafe-v0": {"scenario": "people_one_side", "n_waypoints": 1, **_SAFE},
+    "ipp_gym/SearchSafeOG-v0": {"scenario": "people_one_side_og", "n_waypoints": 1, **_SAFE},
 }
+
+#: Gymnasium's step limit per id (a TimeLimit truncation): well above what the budget
+#: allows a sensible flight, so the budget ends episodes; it bounds a degenerate one (a
+#: learnable id's agent pressing into a wall still spends a second of budget per step).
+MAX_EPISODE_STEPS = {env_id: (200 if "Safe" in env_id else 500) for env_id in ENV_IDS}
+
+#: the thesis's ids (a contact ends the episode): what the digests and harness fly
+THESIS_ENV_IDS = tuple(k for k in ENV_IDS if "Safe" not in k)
 
 
 def _register() -> None:
@@ -33,7 +56,8 @@ def _register() -> None:
         return
     for env_id, kwargs in ENV_IDS.items():
         if env_id not in registry:
-            register(id=env_id, entry_point="ipp_gym.envs.search:SearchEnv", kwargs=dict(kwargs))
+            register(id=env_id, entry_point="ipp_gym.envs.search:SearchEnv", kwargs=dict(kwargs),
+                     max_episode_steps=MAX_EPISODE_STEPS[env_id])
 
 
 _register()

@@ -24,8 +24,18 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from ipp_gym.experiments.demo import main as demo_main
+    from ipp_gym.experiments.demo import main as demo_main, video
 
+    if args.video:
+        from ipp_gym.config import ConfigError
+
+        try:
+            frames = video(args.video, scenario=args.scenario, agent=args.agent, seed=args.seed)
+        except (ConfigError, ValueError, RuntimeError, KeyError) as exc:
+            print(f"ipp-gym demo: {exc}", file=sys.stderr)
+            return 2
+        print(f"wrote {args.video} ({frames} frames: {args.agent} on {args.scenario}, seed {args.seed})")
+        return 0
     return demo_main(scenario=args.scenario, out=args.out, seed=args.seed)
 
 
@@ -144,6 +154,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="people_one_side", help="scenario name or YAML path")
     p.add_argument("--out", default="out/demo", help="output folder")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--video", default=None, metavar="PATH.mp4",
+                   help="instead: fly one env episode and write it as an mp4 (the video extra)")
+    p.add_argument("--agent", default="random", help="with --video: the agent that flies (default random)")
     p.set_defaults(func=_cmd_demo)
 
     p = sub.add_parser("run", help="run an experiment's trials (none named: the quick IPP vs coverage vs random)",

@@ -274,6 +274,25 @@ class GaussianProcessMap:
         out._p2 = self._p2  # read-only, shared until either map changes
         return out
 
+    def __getstate__(self) -> dict:
+        """Pickle the covariance as its upper triangle (the only part the map reads and
+        updates: half the bytes) and without the P² cache (rebuilt on demand)."""
+        state = dict(self.__dict__)
+        n = self._cov.shape[0]
+        iu = np.triu_indices(n)
+        state["_cov"] = (n, self._cov[iu])
+        state["_p2"] = None
+        state.pop("_rows", None)
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        n, packed = state["_cov"]
+        cov = np.zeros((n, n), order="F")
+        cov[np.triu_indices(n)] = packed
+        cov += np.triu(cov, 1).T
+        state = {**state, "_cov": np.asfortranarray(cov), "_rows": np.arange(n)[:, None]}
+        self.__dict__.update(state)
+
     # ------------------------------------------------------------------ updates
     def _cols(self, idx: np.ndarray) -> np.ndarray:
         """Full symmetric columns P[:, idx] from the valid upper triangle (F-ordered)."""

@@ -3,18 +3,36 @@
 ``parallel_env(**kwargs)`` gives the :class:`~ipp_gym.envs.multi.MultiSearchEnv`
 (a ``ParallelEnv``); ``env(**kwargs)`` the same as an AEC env through PettingZoo's
 ``parallel_to_aec``. Keyword arguments: ``scenario``, ``n_uavs``, ``n_waypoints``,
-``overrides``, ``start_spacing_m``, ``render_mode``.
+``overrides``, ``start_spacing_m``, ``max_cycles``, ``render_mode`` and the env options
+(``contact``, ``contact_hover_s``, ``contact_penalty``, ``reward``, ``observation``,
+``trace_info``, ``team_end``).
+
+This is the entry point for MARL libraries, so its defaults are the learnable ones
+(:data:`DEFAULTS`): ``contact="stop"`` (a contact cuts the leg and the team hovers; no UAV
+ends before the others, as SuperSuit's vector envs need) and ``reward="normalised"``. The
+thesis's rule, a contact ends that UAV's episode, is ``contact="terminate"`` (the
+:class:`MultiSearchEnv` class default, which the harness flies). For SuperSuit → SB3 pass
+``observation="box"`` (one flat float32 vector per UAV)::
+
+    import supersuit as ss
+    from ipp_gym import multi_search_v0
+
+    venv = ss.pettingzoo_env_to_vec_env_v1(multi_search_v0.parallel_env(observation="box"))
+    venv = ss.concat_vec_envs_v1(venv, 1, num_cpus=0, base_class="stable_baselines3")
 """
 
 from __future__ import annotations
 
 from ipp_gym.envs.multi import MultiSearchEnv
 
-__all__ = ["parallel_env", "env", "raw_env", "MultiSearchEnv"]
+__all__ = ["parallel_env", "env", "raw_env", "MultiSearchEnv", "DEFAULTS"]
+
+#: the defaults this module's factories add (a keyword argument overrides them)
+DEFAULTS = {"contact": "stop", "reward": "normalised"}
 
 
 def parallel_env(**kwargs) -> MultiSearchEnv:
-    return MultiSearchEnv(**kwargs)
+    return MultiSearchEnv(**{**DEFAULTS, **kwargs})
 
 
 def raw_env(**kwargs):

@@ -178,3 +178,124 @@ def search_figure(instance, belief, path: np.ndarray, shots: np.ndarray, title: 
     if title:
         fig.suptitle(title)
     return fig
+
+
+# ---------------------------------------------------------------------- fast frames
+#: pixels per metre of the env's frames
+FRAME_PX_PER_M = 10.0
+_FRAME_PATH_BGR = ((40, 40, 230), (230, 200, 40), (40, 180, 120), (200, 90, 220), (40, 110, 160), (160, 60, 120))
+
+
+def _colormap(img: np.ndarray, cv_map: int, vmax: float | None = None) -> np.ndarray:
+    import cv2
+
+    top = float(np.nanmax(img)) if vmax is None else float(vmax)
+    u8 = np.clip(np.nan_to_num(img) / (top if top > 0 else 1.0) * 255.0, 0, 255).astype(np.uint8)
+    return cv2.applyColorMap(u8, cv_map)
+
+
+def frame(instance, belief, paths: Sequence[np.ndarray], shots: np.ndarray, title: str = "") -> np.ndarray:
+    """The env's ``rgb_array`` frame, drawn with OpenCV (a few milliseconds, against about a
+    second for :func:`search_figure`): two panels, belief mean (viridis, 0–1, targets
+    outlined in cyan) and uncertainty (magma, 0 to its maximum), each with the obstacles'
+    footprints (grey), the paths so far (one colour per UAV, its current position a filled
+    circle) and the shots (orange dots), and ``title`` above. North (+y) is up.
+
+    Returns:
+        uint8 (H, W, 3) RGB.
+    """
+    import cv2
+
+    grid = instance.grid
+    s = FRAME_PX_PER_M
+    w = int(round((grid.x_max - grid.x_min) * s))
+    h = int(round((grid.y_max - grid.y_min) * s))
+
+    def px(xy: np.ndarray) -> np.ndarray:
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))[:, :2]
+        u = (xy[:, 0] - grid.x_min) * s
+        v = (grid.y_max - xy[:, 1]) * s  # image rows grow southwards
+        return np.round(np.stack([u, v], axis=1)).astype(np.int32)
+
+    mean = np.flipud(belief.mean_image())
+    unc = np.flipud(belief.uncertainty_image())
+    panels = [_colormap(np.clip(mean, 0, 1), cv2.COLORMAP_VIRIDIS, 1.0), _colormap(unc, cv2.COLORMAP_MAGMA)]
+    out = []
+    r = grid.resolution
+    for k, img in enumerate(panels):
+        p = cv2.resize(img, (w, h), interpolation=cv2.INTER_NEAREST)
+        for ob in instance.world.obstacles:
+            if isinstance(ob, Box):
+                lo, hi = ob.xy_extent()
+                a, b = px([lo[0], hi[1]])[0], px([hi[0], lo[1]])[0]
+                cv2.rectangle(p, tuple(int(x) for x in a), tuple(int(x) for x in b), (170, 170, 170), -1)
+                cv2.rectangle(p, tuple(int(x) for x in a), tuple(int(x) for x in b), (30, 30, 30), 1)
+            elif isinstance(ob, (Sphere, Cylinder)):
+                c = px(ob.center_m[:2])[0]
+                color = (60, 60, 220) if isinstance(ob, Cylinder) and not ob.opaque else (60, 140, 60)
+                cv2.circle(p, (int(c[0]), int(c[1])), int(round(ob.radius_m * s)), color, 1, cv2.LINE_AA)
+        if k == 0:
+            for cells in instance.target_cells:
+                c = grid.centers[cells]
+                a, b = px([c[:, 0].min() - r / 2, c[:, 1].max() + r / 2])[0], px([c[:, 0].max() + r / 2, c[:, 1].min() - r / 2])[0]
+                cv2.rectangle(p, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), (255, 255, 0), 1)
+        for j, pth in enumerate(paths):
+            pth = np.asarray(pth, dtype=float).reshape(-1, 3)
+            if not len(pth):
+                continue
+            color = _FRAME_PATH_BGR[j % len(_FRAME_PATH_BGR)]
+            q = px(pth)
+            cv2.polylines(p, [q.reshape(-1, 1, 2)], False, (255, 255, 255), 3, cv2.LINE_AA)
+            cv2.polylines(p, [q.reshape(-1, 1, 2)], False, color, 1, cv2.LINE_AA)
+            cv2.circle(p, (int(q[-1, 0]), int(q[-1, 1])), 5, color, -1, cv2.LINE_AA)
+            cv2.circle(p, (int(q[-1, 0]), int(q[-1, 1])), 5, (255, 255, 255), 1, cv2.LINE_AA)
+        shots = np.asarray(shots, dtype=float).reshape(-1, 3)
+        for q in px(shots) if len(shots) else ():
+            cv2.circle(p, (int(q[0]), int(q[1])), 2, (0, 140, 255), -1)
+        label = "belief mean" if k == 0 else "uncertainty"
+        (tw, th), _ = cv2.getTextSize(label, cv2.FONT_HERSHEY_SIMPLEX, 0.45, 1)
+        cv2.rectangle(p, (2, 2), (10 + tw, 10 + th), (30, 30, 30), -1)
+        cv2.putText(p, label, (6, 6 + th), cv2.FONT_HERSHEY_SIMPLEX, 0.45, (255, 255, 255), 1, cv2.LINE_AA)
+        out.append(p)
+    gap = np.full((h, 6, 3), 255, np.uint8)
+    body = np.concatenate([out[0], gap, out[1]], axis=1)
+    head = np.full((24, body.shape[1], 3), 255, np.uint8)
+    if title:
+        cv2.putText(head, title, (6, 17), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (20, 20, 20), 1, cv2.LINE_AA)
+    img = np.concatenate([head, body], axis=0)
+    if img.shape[0] % 2 or img.shape[1] % 2:  # even sizes, as video encoders want
+        img = np.pad(img, ((0, img.shape[0] % 2), (0, img.shape[1] % 2), (0, 0)), constant_values=255)
+    return np.ascontiguousarray(img[..., ::-1])  # BGR → RGB
+
+
+class HumanViewer:
+    """``render_mode="human"``: a matplotlib window showing the frames as they come. On a
+    non-interactive backend (no screen, e.g. Agg) it draws into the figure and shows
+    nothing, so the same code runs headless."""
+
+    def __init__(self, title: str, fps: float) -> None:
+        import matplotlib
+
+        import matplotlib.pyplot as plt
+
+        self._plt = plt
+        self._interactive = matplotlib.get_backend().lower() not in {
+            "agg", "pdf", "ps", "svg", "cairo", "template", "module://matplotlib_inline.backend_inline"}
+        self._fig, self._ax = plt.subplots(num=title, clear=True)
+        self._ax.set_axis_off()
+        self._im = None
+        self._pause = 1.0 / max(float(fps), 1e-3)
+
+    def show(self, rgb: np.ndarray) -> None:
+        if self._im is None:
+            self._im = self._ax.imshow(rgb)
+            self._fig.tight_layout()
+        else:
+            self._im.set_data(rgb)
+        if self._interactive:
+            self._plt.pause(self._pause)
+        else:
+            self._fig.canvas.draw()
+
+    def close(self) -> None:
+        self._plt.close(self._fig)

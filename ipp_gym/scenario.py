@@ -59,6 +59,13 @@ class Instance:
             self._belief_template = _make_belief(self.config, self.grid, self.obstacle_mask)
         return self._belief_template.copy()
 
+    def __getstate__(self) -> dict:
+        """Pickle without the prior template (rebuilt on the next :meth:`new_belief`): an
+        env or trial sent to another process does not carry a second covariance."""
+        state = dict(self.__dict__)
+        state["_belief_template"] = None
+        return state
+
     def metrics(self, belief: BeliefMap) -> dict:
         return map_metrics(belief, self.truth, self.target_cells, self.config.metrics.found_threshold)
 

@@ -28,6 +28,9 @@ __all__ = ["World", "random_boxes"]
 _TRACE_EPS = 1e-4  # [m] a ray closer than this to an opaque surface has hit it
 _GROUND_TOL = 1e-2  # [m] a hit this close to the ground is the ground point itself
 _MAX_TRACE_STEPS = 96
+#: [m] a ray farther than this from every opaque bounding box is visible without a trace
+#: (ten times _TRACE_EPS: the trace can only block a ray within _TRACE_EPS of a surface)
+_CLEAR_MARGIN = 1e-3
 
 
 def band_problem(min_height_m: float, max_height_m: float) -> str | None:
@@ -56,6 +59,7 @@ class World:
     max_height_m: float = 26.0
     uav_radius_m: float = 0.5
     _boxes: tuple = field(init=False, repr=False, compare=False)
+    _sight_boxes: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
@@ -65,6 +69,7 @@ class World:
             raise ValueError(f"World.min_height_m {problem}")
         check(self.uav_radius_m, PositiveFloat, "World.uav_radius_m")
         object.__setattr__(self, "_boxes", (_pack_boxes(self.obstacles, False), _pack_boxes(self.obstacles, True)))
+        object.__setattr__(self, "_sight_boxes", _opaque_bounds(self.obstacles, _CLEAR_MARGIN))
 
     # ------------------------------------------------------------------ distances
     def obstacle_distance(self, points: np.ndarray, opaque_only: bool = False) -> np.ndarray:
@@ -127,6 +132,24 @@ class World:
             return visible
         if not any(ob.opaque for ob in self.obstacles):
             return np.ones(m, dtype=bool)
+        # Rays that pass farther than _CLEAR_MARGIN from every opaque obstacle's bounding
+        # box never come within _TRACE_EPS of a surface: the trace below would march them to
+        # the end and call them visible, so they are visible without it (exactly the same
+        # answer, per ray; the trace only runs on the rest).
+        clear = _segments_clear(o, g, *self._sight_boxes)
+        if clear.all():
+            return np.ones(m, dtype=bool)
+        if clear.any():
+            visible[clear] = True
+            rest = np.flatnonzero(~clear)
+            visible[rest] = self._trace_sight(o, g[rest])
+            return visible
+        return self._trace_sight(o, g)
+
+    def _trace_sight(self, o: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """The sphere trace of :meth:`line_of_sight` (each ray on its own)."""
+        m = len(g)
+        visible = np.zeros(m, dtype=bool)
         seg = g - o
         length = np.linalg.norm(seg, axis=1)
         length_safe = np.maximum(length, 1e-12)
@@ -217,6 +240,46 @@ class World:
 
     def with_obstacles(self, extra: Sequence[Obstacle]) -> "World":
         return World(self.bounds, self.obstacles + tuple(extra), self.min_height_m, self.max_height_m, self.uav_radius_m)
+
+
+def _opaque_bounds(obstacles, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi), each (K, 3): the opaque obstacles' axis-aligned bounding boxes grown by
+    ``margin`` on every side."""
+    lo, hi = [], []
+    for ob in obstacles:
+        if not ob.opaque:
+            continue
+        (x0, y0), (x1, y1) = (np.asarray(v, dtype=float) for v in ob.xy_extent())
+        z0, z1 = ob.z_extent()
+        lo.append([x0 - margin, y0 - margin, z0 - margin])
+        hi.append([x1 + margin, y1 + margin, z1 + margin])
+    return np.array(lo, dtype=float).reshape(-1, 3), np.array(hi, dtype=float).reshape(-1, 3)
+
+
+def _segments_clear(o: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """True for each segment o → g[i] that misses every box [lo[k], hi[k]] (the slab test,
+    closed boxes: touching counts as meeting)."""
+    m = len(g)
+    clear = np.ones(m, dtype=bool)
+    if not len(lo):
+        return clear
+    d = g - o  # (m, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+    for k in range(len(lo)):
+        t0 = (lo[k] - o) * inv  # (m, 3)
+        t1 = (hi[k] - o) * inv
+        t_near = np.minimum(t0, t1)
+        t_far = np.maximum(t0, t1)
+        # an axis the segment does not move along: inside the slab for all t, or never
+        flat = d == 0.0
+        inside = (o >= lo[k]) & (o <= hi[k])
+        t_near = np.where(flat, np.where(inside, -np.inf, np.inf), t_near)
+        t_far = np.where(flat, np.where(inside, np.inf, -np.inf), t_far)
+        enter = np.maximum(t_near.max(axis=1), 0.0)
+        leave = np.minimum(t_far.min(axis=1), 1.0)
+        clear &= ~(enter <= leave)
+    return clear
 
 
 def _pack_boxes(obstacles, opaque_only: bool):

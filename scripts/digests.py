@@ -96,8 +96,19 @@ def _fixed_actions(shape: tuple) -> list[np.ndarray]:
     return [rng.uniform(-1.0, 1.0, size=shape).astype(np.float32) for _ in range(N_FIXED_STEPS)]
 
 
+def _info_record(info: dict, reset: bool = False) -> dict:
+    """The info keys the digests were taken on. A reset's ``waypoints`` were an empty (0, 3)
+    array when the digests were recorded; since the vector-env change (issue 13) they are
+    the start repeated, of the steps' fixed shape: both say "no plan yet", so a reset's
+    waypoints are recorded as empty."""
+    out = {k: info[k] for k in INFO_KEYS if k in info}
+    if reset and "waypoints" in out:
+        out["waypoints"] = np.zeros((0, 3))
+    return out
+
+
 def _step_record(obs, reward, term, trunc, info) -> list:
-    return [obs, float(reward), bool(term), bool(trunc), {k: info[k] for k in INFO_KEYS if k in info}]
+    return [obs, float(reward), bool(term), bool(trunc), _info_record(info)]
 
 
 def search_episode(env_id: str, how: str, seed: int = 0) -> str:
@@ -105,9 +116,9 @@ def search_episode(env_id: str, how: str, seed: int = 0) -> str:
 
     from ipp_gym.agents.registry import make_agent
 
-    env = gym.make(env_id).unwrapped
+    env = gym.make(env_id, trace_info=True).unwrapped
     obs, info = env.reset(seed=seed)
-    records = [_step_record(obs, 0.0, False, False, info)]
+    records = [[obs, 0.0, False, False, _info_record(info, reset=True)]]
     if how == "fixed":
         for a in _fixed_actions(env.action_space.shape):
             obs, r, term, trunc, info = env.step(a)
@@ -130,9 +141,9 @@ def multi_episode(env_id: str, how: str, seed: int = 0, n_uavs: int = 2) -> str:
     from ipp_gym.envs.multi import MultiSearchEnv
 
     kw = ENV_IDS[env_id]
-    env = MultiSearchEnv(kw["scenario"], n_uavs=n_uavs, n_waypoints=kw["n_waypoints"])
+    env = MultiSearchEnv(kw["scenario"], n_uavs=n_uavs, n_waypoints=kw["n_waypoints"], trace_info=True)
     obs, infos = env.reset(seed=seed)
-    records = [[obs, {a: {k: i[k] for k in INFO_KEYS if k in i} for a, i in infos.items()}]]
+    records = [[obs, {a: _info_record(i, reset=True) for a, i in infos.items()}]]
     team = None
     if how == "random":
         team = TeamAgent("random", n_uavs)
@@ -147,16 +158,16 @@ def multi_episode(env_id: str, how: str, seed: int = 0, n_uavs: int = 2) -> str:
         else:
             actions = team.act(obs, env)
         obs, rew, terms, truncs, infos = env.step(actions)
-        records.append([obs, rew, terms, truncs, {a: {k: i[k] for k in INFO_KEYS if k in i} for a, i in infos.items()}])
+        records.append([obs, rew, terms, truncs, {a: _info_record(i) for a, i in infos.items()}])
         step += 1
     return digest(records)
 
 
 def episodes() -> dict:
-    from ipp_gym import ENV_IDS
+    from ipp_gym import THESIS_ENV_IDS
 
     out = {}
-    for env_id in ENV_IDS:
+    for env_id in THESIS_ENV_IDS:  # the thesis's env, pinned; the learnable ids came later
         for how in ("fixed", "random"):
             out[f"search/{env_id}/{how}"] = search_episode(env_id, how)
             out[f"multi/{env_id}/{how}"] = multi_episode(env_id, how)
@@ -180,11 +191,11 @@ def policies() -> dict:
     out = {}
     for seed in (0, 1):
         agent = agent_from_config(load_agent_config("ppo"))
-        res = run_episode(SearchEnv("people_one_side"), agent, seed=seed)
+        res = run_episode(SearchEnv("people_one_side", trace_info=True), agent, seed=seed)
         out[f"ppo/people_one_side/seed_{seed}"] = _curve_digest(res["curve"])
     cfg = load_agent_config("ppo_team")
     team = TeamAgent(cfg.type, 2, **cfg.params)
-    res = run_team_episode(MultiSearchEnv("people_one_side", n_uavs=2), team, seed=0)
+    res = run_team_episode(MultiSearchEnv("people_one_side", n_uavs=2, trace_info=True), team, seed=0)
     out["ppo_team_x2/people_one_side/seed_0"] = _curve_digest(res["curve"])
     return out
 

@@ -94,7 +94,7 @@ def test_entry_point_plugin_is_found(tmp_path, monkeypatch):
     obs, _ = env.reset(seed=0)
     agent.reset(env.planning_context(), 0)
     _, _, term, _, info = env.step(agent.act(obs, env.planning_context()))
-    assert not term and np.allclose(info["path"][-1], env.instance.start_m, atol=1e-5)
+    assert not term and np.allclose(info["position"], env.instance.start_m, atol=1e-5)
 
 
 def test_straight_leg_action_is_straight():

@@ -34,7 +34,8 @@ def _same(a, b):
     if isinstance(a, dict):
         return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return np.array_equal(np.asarray(a), np.asarray(b))
+        a, b = np.asarray(a), np.asarray(b)
+        return np.array_equal(a, b, equal_nan=a.dtype.kind == "f" and b.dtype.kind == "f")
     return a == b
 
 
@@ -141,7 +142,7 @@ def test_scripted_flight_in_two_buildings_keeps_clear():
         obs, r, term, trunc, info = env.step(ctx.mapping.to_action(wps))
         flown = samples[: max(2, int(info["reward_terms"]["flight_time"] / 0.02))]
         min_clear = min(min_clear, world.signed_distance(flown).min())
-        assert not term, f"scripted flight touched something at {info['path'][-1]}"
+        assert not term, f"scripted flight touched something at {info['position']}"
         here = env.planning_context().position.copy()
         done = trunc
     assert min_clear >= world.uav_radius_m
@@ -150,7 +151,7 @@ def test_scripted_flight_in_two_buildings_keeps_clear():
 
 
 def test_plan_into_a_building_stops_at_contact():
-    env = SearchEnv("one_building", n_waypoints=1)
+    env = SearchEnv("one_building", n_waypoints=1, trace_info=True)
     env.reset(seed=0)
     ctx = env.planning_context()
     world = ctx.world
@@ -185,7 +186,7 @@ def test_reset_options_override_the_scenario():
 
 
 def test_planning_context_belief_is_a_copy():
-    env = SearchEnv("people_one_side")
+    env = SearchEnv("people_one_side", trace_info=True)
     env.reset(seed=0)
     ctx = env.planning_context()
     from ipp_gym.sensors import Measurement
@@ -230,13 +231,27 @@ def test_measurement_phase_is_carried_across_steps():
     assert times[0] == pytest.approx(period)
 
 
-def test_render_shows_belief_and_3d_path(tmp_path):
+def test_render_frame_shows_belief_uncertainty_path_and_shots(tmp_path):
     env = gym.make("ipp_gym/Search-v0", render_mode="rgb_array")
     env.reset(seed=0)
+    blank = env.render()
     env.step(np.array([-0.9, 0.6, 0.0, -0.6, 0.9, 0.2], dtype=np.float32))
     img = env.render()
-    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3 and img.shape[1] > 2 * img.shape[0]
+    # two panels of the 30 m field at FRAME_PX_PER_M, side by side under a title strip
+    from ipp_gym.render import FRAME_PX_PER_M
+
+    side = int(round(30 * FRAME_PX_PER_M))
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    assert img.shape[1] >= 2 * side and img.shape[0] >= side and img.shape[0] % 2 == 0 == img.shape[1] % 2
     assert img.std() > 10  # not a blank canvas
+    assert blank.shape == img.shape and np.abs(img.astype(int) - blank.astype(int)).sum() > 0  # the path is drawn
+    # the path's red line runs through the frame where the UAV flew: at the start position's pixel
+    grid = env.unwrapped.instance.grid
+    start = env.unwrapped.instance.start_m
+    u = int(round((start[0] - grid.x_min) * FRAME_PX_PER_M))
+    v = 24 + int(round((grid.y_max - start[1]) * FRAME_PX_PER_M))
+    patch = img[v - 3:v + 4, u - 3:u + 4].reshape(-1, 3).astype(int)
+    assert ((patch[:, 0] > 150) & (patch[:, 1] < 120)).any() or ((patch == 255).all(axis=1)).any()
     import matplotlib.pyplot as plt
 
     plt.imsave(tmp_path / "frame.png", img)

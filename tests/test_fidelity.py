@@ -120,7 +120,7 @@ def test_initial_rse_spans_the_thesis_axis():
 
 
 def test_hover_takes_shots_on_the_schedule_and_charges_the_budget():
-    env = SearchEnv("people_one_side")
+    env = SearchEnv("people_one_side", trace_info=True)
     env.reset(seed=0)
     before = env.instance.metrics(env._belief)["trace"]
     period = 1.0 / env.instance.sensor.frequency_hz

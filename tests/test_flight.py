@@ -74,7 +74,7 @@ def test_flight_into_a_wall_stops_before_the_contact():
 
 
 def test_the_env_flies_what_the_context_predicts():
-    env = SearchEnv("people_one_side", n_waypoints=2)
+    env = SearchEnv("people_one_side", n_waypoints=2, trace_info=True)
     env.reset(seed=0)
     for wps in ([[-12, 8, 12], [-8, 12, 14]], [[-12, 12, 12], [-12, 6, 10]]):
         ctx = env.planning_context()

@@ -13,6 +13,8 @@ from ipp_gym.envs import SearchEnv  # noqa: E402
 # An obstacle-free field flown with straight single-waypoint plans: random actions do not
 # crash, so PettingZoo's step-count tests see whole episodes.
 SAFE = dict(scenario="green_blobs", n_uavs=2, n_waypoints=1, start_spacing_m=6.0)
+# the thesis's rules (the class defaults; the module's factories default to the learnable ones)
+THESIS = dict(contact="terminate", reward="thesis", trace_info=True)
 
 
 def test_parallel_api():
@@ -46,8 +48,8 @@ def test_render():
 @pytest.mark.parametrize("scenario", ["people_one_side", "random_small_15", "people_one_side_og"])
 def test_one_uav_flies_searchenvs_episode(scenario):
     for seed in (0, 1):
-        single = SearchEnv(scenario)
-        multi = multi_search_v0.parallel_env(scenario=scenario, n_uavs=1)
+        single = SearchEnv(scenario, trace_info=True)
+        multi = multi_search_v0.parallel_env(scenario=scenario, n_uavs=1, **THESIS)
         o1, _ = single.reset(seed=seed)
         o2, _ = multi.reset(seed=seed)
         assert np.array_equal(o1["belief"], o2["uav_0"]["belief"])
@@ -74,7 +76,7 @@ def test_one_uav_flies_searchenvs_episode(scenario):
 
 
 def test_uavs_closer_than_two_radii_collide():
-    env = multi_search_v0.parallel_env(scenario="green_blobs", n_uavs=2, n_waypoints=1, start_spacing_m=6.0)
+    env = multi_search_v0.parallel_env(scenario="green_blobs", n_uavs=2, n_waypoints=1, start_spacing_m=6.0, **THESIS)
     env.reset(seed=0)
     m = env.planning_context("uav_0").mapping
     p0 = env.planning_context("uav_0").position
@@ -89,7 +91,7 @@ def test_uavs_closer_than_two_radii_collide():
 
 
 def test_shared_belief_fuses_every_uav_and_time_is_shared():
-    env = multi_search_v0.parallel_env(scenario="people_one_side", n_uavs=2, n_waypoints=1)
+    env = multi_search_v0.parallel_env(scenario="people_one_side", n_uavs=2, n_waypoints=1, **THESIS)
     obs, _ = env.reset(seed=0)
     m = env.planning_context("uav_0").mapping
     p = {a: env.planning_context(a).position for a in env.agents}

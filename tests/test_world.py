@@ -122,3 +122,24 @@ def test_random_boxes_seeded_and_keep_start_clear():
         assert lo[0] >= -15 and lo[1] >= -15 and hi[0] <= 15 and hi[1] <= 15
     with pytest.raises(ValueError, match="too crowded"):
         random_boxes(B, 500, (10, 10), 26, np.random.default_rng(0), keep_clear=[(start, 0.5)], max_tries=200)
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), n_boxes=st.integers(1, 12), z=st.floats(2.0, 26.0))
+def test_line_of_sight_prefilter_gives_the_traced_answer_ray_by_ray(seed, n_boxes, z):
+    """The bounding-box pre-filter only skips rays the sphere trace would call visible:
+    line_of_sight equals the trace of every ray, on random worlds of boxes, spheres and
+    cylinders (grazing rays included: cameras just above roofs, targets at box feet)."""
+    rng = np.random.default_rng(seed)
+    obstacles = list(random_boxes(B, n_boxes, (4, 4), 26, rng))
+    obstacles.append(Sphere(rng.uniform(-10, 10, 3) * [1, 1, 0] + [0, 0, 6], 2.0))
+    obstacles.append(Cylinder(rng.uniform(-10, 10, 2), 1.5, 0.0, 8.0))
+    w = World(B, tuple(obstacles))
+    grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)
+    targets = grid.centers3d
+    for _ in range(4):
+        o = np.array([rng.uniform(-14, 14), rng.uniform(-14, 14), z])
+        np.testing.assert_array_equal(w.line_of_sight(o, targets), w._trace_sight(o, targets))
+    roof = obstacles[0]
+    top = np.array([*roof.center_m[:2], roof.upper[2] + 1e-4])  # a camera grazing a roof
+    np.testing.assert_array_equal(w.line_of_sight(top, targets), w._trace_sight(top, targets))

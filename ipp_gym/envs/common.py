@@ -3,7 +3,9 @@ the scenario and its instances, reset options, action checks and the observation
 
 from __future__ import annotations
 
+import contextlib
 import warnings
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -14,7 +16,83 @@ from ipp_gym.scenario import Instance, build
 from ipp_gym.sensors import Shot
 
 __all__ = ["ScenarioSource", "config_with_options", "validate_action", "fuse_shots", "fuse_team_shots",
-           "belief_image", "normalise_pose"]
+           "belief_image", "normalise_pose", "EnvOptions", "CONTACT_MODES", "REWARD_KINDS", "OBSERVATION_KINDS",
+           "fuse_plain", "flat_observation"]
+
+#: what a contact does: ``terminate`` (the thesis: the episode ends at the contact, with the
+#: collision penalty) or ``stop`` (the leg is cut just before the contact, the UAV hovers
+#: ``contact_hover_s`` there with its camera on, takes ``contact_penalty``, and flies on).
+CONTACT_MODES = ("terminate", "stop")
+#: the reward: ``thesis`` (5.1, the scenario objective's information and collision penalty
+#: per second of flight) or ``normalised`` (the fraction of the prior's total uncertainty the
+#: step removed, minus ``contact_penalty`` per contact: an episode's sum lies in [-k·p, 1]).
+REWARD_KINDS = ("thesis", "normalised")
+#: the observation: ``dict`` (belief image, pose, budget, ...) or ``box`` (one flat float32
+#: vector in [-1, 1]: the image / 255 then the rest, for MLP policies and MARL wrappers).
+OBSERVATION_KINDS = ("dict", "box")
+
+
+@dataclass(frozen=True)
+class EnvOptions:
+    """How an env treats contacts, what it rewards and what it shows (both envs take these
+    as keyword arguments; :meth:`from_kwargs` checks them and names the bad one).
+
+    Attributes:
+        contact: one of :data:`CONTACT_MODES` (default ``terminate``, the thesis).
+        contact_hover_s: [s] the hover after a cut leg (``stop``), > 0: the clock and the
+            budget advance by it, so pressing against a wall still spends the budget.
+        contact_penalty: the ``normalised`` reward's cost of one contact, >= 0.
+        reward: one of :data:`REWARD_KINDS` (default ``thesis``).
+        observation: one of :data:`OBSERVATION_KINDS` (default ``dict``).
+        trace_info: put the step's variable-length ``path`` and ``shot_poses`` in the info
+            (off by default: every info value then has a fixed shape, as Gymnasium's vector
+            envs need; the env's ``path`` and ``shot_poses`` properties always have them).
+        blas_threads: BLAS threads while the env resets and steps (default 1; None leaves
+            the process's setting). One is the fast choice wherever anything else runs
+            beside the env (a policy, other envs, a vector env's workers): OpenBLAS threads
+            that find their cores busy spin, and on this project's 2-core machines a GP
+            update took 20 times longer with 2 threads than with 1. Set through
+            threadpoolctl for the call only (about 20 µs), so the process is untouched.
+    """
+
+    contact: str = "terminate"
+    contact_hover_s: float = 1.0
+    contact_penalty: float = 0.05
+    reward: str = "thesis"
+    observation: str = "dict"
+    trace_info: bool = False
+    blas_threads: int | None = 1
+
+    def __post_init__(self) -> None:
+        for name, allowed in (("contact", CONTACT_MODES), ("reward", REWARD_KINDS),
+                              ("observation", OBSERVATION_KINDS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {list(allowed)}, got {getattr(self, name)!r}")
+        h = self.contact_hover_s
+        if isinstance(h, bool) or not isinstance(h, (int, float)) or not np.isfinite(h) or h <= 0:
+            raise ValueError(f"contact_hover_s must be a finite number > 0 [s], got {h!r}")
+        p = self.contact_penalty
+        if isinstance(p, bool) or not isinstance(p, (int, float)) or not np.isfinite(p) or p < 0:
+            raise ValueError(f"contact_penalty must be a finite number >= 0, got {p!r}")
+        if not isinstance(self.trace_info, bool):
+            raise ValueError(f"trace_info must be True or False, got {self.trace_info!r}")
+        b = self.blas_threads
+        if b is not None and (isinstance(b, bool) or not isinstance(b, int) or b < 1):
+            raise ValueError(f"blas_threads must be a positive integer or None, got {b!r}")
+
+    def blas(self):
+        """The context the env's work runs in: BLAS limited to :attr:`blas_threads`."""
+        return blas_limit(self.blas_threads)
+
+    @property
+    def reward_terms(self) -> tuple[str, ...]:
+        """The names of ``info["reward_terms"]`` (the same every step)."""
+        if self.reward == "normalised":
+            return ("information", "contact")
+        return ("information", "collision", "flight_time")
+
+    def zero_terms(self) -> dict:
+        return {k: 0.0 for k in self.reward_terms}
 
 
 class ScenarioSource:
@@ -119,6 +197,40 @@ def fuse_shots(objective: Objective, belief: BeliefMap, shots: list[Shot], inst:
                rng: np.random.Generator) -> float:
     """:func:`fuse_team_shots` for one UAV's ``shots`` in order: their information."""
     return float(fuse_team_shots(objective, belief, {0: shots}, [(0, s) for s in shots], inst, rng)[0])
+
+
+_BLAS = None
+
+
+def blas_limit(threads: int | None):
+    """A context limiting BLAS to ``threads`` threads (None: a no-op), through one
+    threadpoolctl controller made on first use (after numpy and scipy loaded their BLAS)."""
+    global _BLAS
+    if threads is None:
+        return contextlib.nullcontext()
+    if _BLAS is None:
+        import scipy.linalg  # noqa: F401  (load scipy's BLAS before the controller looks)
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=threads, user_api="blas")
+
+
+def fuse_plain(belief: BeliefMap, shots: list[Shot], inst: Instance, rng: np.random.Generator) -> float:
+    """Simulate and fuse ``shots`` in order; return the realised drop of the belief's total
+    uncertainty (GP trace, OG entropy) over them (the ``normalised`` reward's information)."""
+    before = belief.total_uncertainty()
+    for shot in shots:
+        belief.update(inst.sensor.measure(shot, inst.truth, rng))
+    return float(before - belief.total_uncertainty())
+
+
+def flat_observation(obs: dict) -> np.ndarray:
+    """The ``box`` observation: the belief image / 255, then the other entries in the
+    dict's order, as one float32 vector in [-1, 1]."""
+    parts = [np.asarray(obs["belief"], dtype=np.float32).reshape(-1) / np.float32(255.0)]
+    parts += [np.asarray(v, dtype=np.float32).reshape(-1) for k, v in obs.items() if k != "belief"]
+    return np.concatenate(parts)
 
 
 def belief_image(belief: BeliefMap, inst: Instance, unc_scale: float) -> np.ndarray:

@@ -15,9 +15,15 @@ per UAV, and since time is shared every UAV's clock advances by the step's durat
 Contacts: each UAV's path (plan, then hover) is checked every 0.05 s against obstacles,
 ground, walls and the flight band, and every pair of UAVs against each other: closer than
 twice the UAV radius is a collision for both. At the first contact of any kind, every UAV
-stops there (the step ends early); the UAVs involved are terminated with the collision
-penalty, the others fly on from where they are (their next plan starts from their state
-then, which need not be at rest).
+stops there (the step ends early). With ``contact="terminate"`` (the class default, the
+thesis's rule) the UAVs involved are terminated with the collision penalty, the others fly
+on from where they are (their next plan starts from their state then, which need not be at
+rest); ``team_end="together"`` ends everyone's episode at any UAV's contact instead. With
+``contact="stop"`` (the default of :mod:`ipp_gym.multi_search_v0`, for MARL libraries) no
+one is terminated: the whole team stops at rest, hovers ``contact_hover_s`` with cameras
+on, and flies on; the UAVs involved take ``contact_penalty`` (``reward="normalised"``) or
+the collision penalty. Every UAV then lives until the budget (or ``max_cycles``) ends the
+episode for all at once, as SuperSuit's vector envs need.
 """
 
 from __future__ import annotations
@@ -30,7 +36,9 @@ from gymnasium.utils import seeding
 
 from ipp_gym.config import ScenarioConfig
 from ipp_gym.envs.common import (
+    EnvOptions,
     ScenarioSource,
+    flat_observation,
     belief_image,
     config_with_options,
     fuse_team_shots,
@@ -41,7 +49,7 @@ from ipp_gym.envs.search import PlanningContext, WaypointMapping
 from ipp_gym.flight import Teammates, fly_team
 from ipp_gym.objectives import Objective
 from ipp_gym.scenario import Instance
-from ipp_gym.trajectory import State
+from ipp_gym.trajectory import State, measurement_times
 
 try:  # PettingZoo is the `multi` extra
     from pettingzoo import ParallelEnv
@@ -109,7 +117,13 @@ class MultiSearchEnv(ParallelEnv):
         overrides: nested dict merged onto the scenario.
         start_spacing_m: distance between the UAVs' starts along y [m].
         max_cycles: optional step limit (every live UAV truncated after that many steps).
-        render_mode: ``"rgb_array"`` or None.
+        render_mode: ``"human"`` (a matplotlib window), ``"rgb_array"`` or None.
+        contact, contact_hover_s, contact_penalty, reward, observation, trace_info: as
+            :class:`~ipp_gym.envs.search.SearchEnv` (``observation="box"``: the belief
+            image / 255 flattened, then pose, teammates and budget, one float32 vector).
+        team_end: ``"each"`` (a UAV's contact ends its own episode; default) or
+            ``"together"`` (any contact ends everyone's, the others terminated without a
+            penalty); with ``contact="stop"`` no one ever ends alone either way.
 
     Agents ``uav_0 .. uav_{N-1}``. Per-agent spaces:
         action — ``Box(-1, 1, (3·n_waypoints,))``, SearchEnv's waypoint mapping.
@@ -120,18 +134,25 @@ class MultiSearchEnv(ParallelEnv):
 
     Reward per UAV: 5.1 for its own shots, on the shared belief before the step (the
     information of UAVs' overlapping looks is counted for each; ``info[agent]
-    ["reward_terms"]``), its own collision penalty, the step's flight time.
-    Terminated: that UAV touched something or a teammate. Truncated: the budget is spent
-    (for every UAV at once). ``infos[agent]`` carries the team's map metrics too, and
-    ``min_separation_m``: the closest any two live UAVs came during the step (every 0.05 s).
+    ["reward_terms"]``), its own collision penalty, the step's flight time. With
+    ``reward="normalised"``: the realised drop of the shared belief's total uncertainty over
+    its own shots (fused in time order, so a look another UAV already took is worth less),
+    over the prior's, minus ``contact_penalty`` if it touched something.
+    Terminated: that UAV touched something or a teammate (``contact="terminate"``).
+    Truncated: the budget is spent (for every UAV at once). ``infos[agent]`` carries the
+    team's map metrics too, ``is_success`` (every target found), ``position``, ``contact``,
+    and ``min_separation_m``: the closest any two live UAVs came during the step (every
+    0.05 s); ``path``/``shot_poses`` with ``trace_info``.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "name": "multi_search_v0", "is_parallelizable": True,
-                "render_fps": 2}
+    metadata = {"render_modes": ["human", "rgb_array"], "name": "multi_search_v0", "is_parallelizable": True,
+                "render_fps": 4}
 
     def __init__(self, scenario: str | ScenarioConfig = "people_one_side", n_uavs: int = 2, n_waypoints: int = 2,
                  overrides: dict | None = None, start_spacing_m: float = 3.0, max_cycles: int | None = None,
-                 render_mode: str | None = None) -> None:
+                 render_mode: str | None = None, *, contact: str = "terminate", contact_hover_s: float = 1.0,
+                 contact_penalty: float = 0.05, reward: str = "thesis", observation: str = "dict",
+                 trace_info: bool = False, team_end: str = "each", blas_threads: int | None = 1) -> None:
         if int(n_uavs) != n_uavs or n_uavs < 1:
             raise ValueError(f"n_uavs must be a positive integer, got {n_uavs!r}")
         if int(n_waypoints) != n_waypoints or n_waypoints < 1:
@@ -140,6 +161,13 @@ class MultiSearchEnv(ParallelEnv):
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         if max_cycles is not None and (int(max_cycles) != max_cycles or max_cycles < 1):
             raise ValueError(f"max_cycles must be a positive integer or None, got {max_cycles!r}")
+        self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
+                                  reward=reward, observation=observation, trace_info=trace_info,
+                                  blas_threads=blas_threads)
+        if team_end not in ("each", "together"):
+            raise ValueError(f"team_end must be 'each' or 'together', got {team_end!r}")
+        self.team_end = team_end
+        self._viewer = None
         self.max_cycles = None if max_cycles is None else int(max_cycles)
         self.n_uavs = int(n_uavs)
         self.n_waypoints = int(n_waypoints)
@@ -155,12 +183,14 @@ class MultiSearchEnv(ParallelEnv):
         self._np_random, _ = seeding.np_random(None)
         self._belief = None
         ny, nx = self._instance.grid.shape
-        self._obs_space = spaces.Dict({
+        self._dict_space = spaces.Dict({
             "belief": spaces.Box(0, 255, shape=(ny, nx, 3), dtype=np.uint8),
             "pose": spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32),
             "teammates": spaces.Box(-1.0, 1.0, shape=(self.n_uavs - 1, 3), dtype=np.float32),
             "budget": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
         })
+        self._obs_space = (spaces.Box(-1.0, 1.0, shape=(ny * nx * 3 + 3 * self.n_uavs + 1,), dtype=np.float32)
+                           if self.options.observation == "box" else self._dict_space)
         self._act_spaces = {a: spaces.Box(-1.0, 1.0, shape=(3 * self.n_waypoints,), dtype=np.float32)
                             for a in self.possible_agents}
         for i, sp in enumerate(self._act_spaces.values()):
@@ -176,6 +206,10 @@ class MultiSearchEnv(ParallelEnv):
 
     # ------------------------------------------------------------------ API
     def reset(self, seed: int | None = None, options: dict | None = None):
+        with self.options.blas():
+            return self._reset(seed=seed, options=options)
+
+    def _reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None or self._belief is None:
             self._np_random, _ = seeding.np_random(seed)
         # the same draws as SearchEnv.reset: the instance (random worlds) comes first
@@ -200,19 +234,39 @@ class MultiSearchEnv(ParallelEnv):
         self._cycles = 0
         self._paths = {a: [starts[i].copy()] for i, a in enumerate(self.possible_agents)}
         self._shot_poses: dict[str, list] = {a: [] for a in self.possible_agents}
-        metrics = inst.metrics(self._belief)
-        self._metrics = metrics
-        infos = {a: {**metrics, "collisions": 0, "elapsed_s": 0.0, "remaining_s": inst.budget_s,
-                     "path": starts[i][None, :].copy(), "shot_poses": np.zeros((0, 3)), "action_clipped": False,
-                     "waypoints": np.zeros((0, 3)), "min_separation_m": _start_separation(starts),
-                     "reward_terms": {"information": 0.0, "collision": 0.0, "flight_time": 0.0}}
+        self._prior_uncertainty = max(float(self._belief.total_uncertainty()), 1e-300)
+        self._metrics = inst.metrics(self._belief)
+        sep = _start_separation(starts)
+        infos = {a: {**self._agent_info(a, starts[i][None, :].copy(), np.zeros((0, 3))), "action_clipped": False,
+                     "waypoints": np.repeat(starts[i][None, :], self.n_waypoints, axis=0), "contact": False,
+                     "min_separation_m": sep,
+                     "reward_terms": self.options.zero_terms()}
                  for i, a in enumerate(self.possible_agents)}
+        self._render_human()
         return {a: self._observe(a) for a in self.agents}, infos
+
+    def _agent_info(self, agent: str, path: np.ndarray, shot_poses: np.ndarray) -> dict:
+        """The info every reset and step gives ``agent`` (fixed shapes; the variable-length
+        path and shots with ``trace_info``)."""
+        inst = self._instance
+        m = self._metrics
+        info = {**m, "collisions": self._collisions[agent], "elapsed_s": float(self._elapsed),
+                "remaining_s": float(max(inst.budget_s - self._elapsed, 0.0)),
+                "position": np.asarray(self._states[agent].position, dtype=float).copy(),
+                "is_success": bool(m["targets_found"] >= m["targets_total"] > 0)}
+        if self.options.trace_info:
+            info["path"] = np.asarray(path, dtype=float).reshape(-1, 3)
+            info["shot_poses"] = np.asarray(shot_poses, dtype=float).reshape(-1, 3)
+        return info
 
     def _validate(self, agent: str, action) -> tuple[np.ndarray, bool]:
         return validate_action(action, self._act_space.shape, who=f"action of {agent}")
 
     def step(self, actions: dict):
+        with self.options.blas():
+            return self._step(actions)
+
+    def _step(self, actions: dict):
         if self._belief is None or not self.agents:
             raise RuntimeError("call reset() before step() (or the episode has ended)")
         missing = [a for a in self.agents if a not in actions]
@@ -233,30 +287,62 @@ class MultiSearchEnv(ParallelEnv):
         # every UAV's shots over [0, t_stop] (hovering after its plan), fused in time order
         timeline = sorted(((float(t), i, a, shot) for i, a in enumerate(live)
                            for t, shot in zip(flights[a].shot_times, flights[a].shots)), key=lambda e: (e[0], e[1]))
-        info_gain = fuse_team_shots(self._objective, self._belief, {a: flights[a].shots for a in live},
-                                    [(a, shot) for _, _, a, shot in timeline], inst, self._np_random)
+        opts = self.options
+        normalised = opts.reward == "normalised"
+        if normalised:
+            info_gain = _fuse_team_realised(self._belief, live, [(a, shot) for _, _, a, shot in timeline], inst,
+                                            self._np_random)
+        else:
+            info_gain = fuse_team_shots(self._objective, self._belief, {a: flights[a].shots for a in live},
+                                        [(a, shot) for _, _, a, shot in timeline], inst, self._np_random)
         rewards, terminations, truncations, infos = {}, {}, {}, {}
         self._elapsed += t_stop
-        self._metrics = inst.metrics(self._belief)
+        contacts = {a: bool(flights[a].terminated) for a in live}
+        terms_of = {}
+        step_shots = {}
         for a in live:
             f = flights[a]
             t_own = min(f.flown.duration, t_stop)
-            terms = self._objective.score(None, f.shots, f.clearance, inst.world.uav_radius_m,
-                                          t_own if self.n_uavs == 1 else t_stop, information=info_gain[a],
-                                          contact=f.contact, charged_time_s=t_stop)
-            rewards[a] = float(terms.pop("total"))
-            self._collisions[a] += int(f.terminated)
+            if normalised:
+                terms_of[a] = {"information": 0.0, "contact": -opts.contact_penalty if contacts[a] else 0.0}
+            else:
+                terms = self._objective.score(None, f.shots, f.clearance, inst.world.uav_radius_m,
+                                              t_own if self.n_uavs == 1 else t_stop, information=info_gain[a],
+                                              contact=f.contact, charged_time_s=t_stop)
+                rewards[a] = float(terms.pop("total"))
+                terms_of[a] = terms
+            self._collisions[a] += int(contacts[a])
             self._states[a] = f.end_state
             self._phase[a] = f.next_phase_s
-            step_path = f.path()
-            self._paths[a].extend(step_path[1:])
             self._shot_poses[a].extend(f.shot_poses)
-            terminations[a] = f.terminated
+            step_shots[a] = np.asarray(f.shot_poses, dtype=float).reshape(-1, 3)
+            terminations[a] = contacts[a] and opts.contact == "terminate"
             truncations[a] = f.truncated
-            infos[a] = {**self._metrics, "collisions": self._collisions[a], "elapsed_s": self._elapsed,
-                        "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": step_path,
-                        "shot_poses": f.shot_poses, "action_clipped": checked[a][1], "waypoints": waypoints[a],
-                        "min_separation_m": team.min_separation_m, "reward_terms": terms}
+        step_paths = {a: flights[a].path() for a in live}
+        for a in live:
+            self._paths[a].extend(step_paths[a][1:])
+        if opts.contact == "stop" and any(contacts.values()) and self._elapsed < inst.budget_s - 1e-9:
+            # the team stops at rest where it is and hovers, cameras on, then flies on
+            for a in live:
+                self._states[a] = State(position=np.asarray(self._states[a].position, dtype=float).copy())
+            hover_gain, hover_shots = self._team_hover(live, opts.contact_hover_s)
+            for a in live:
+                step_shots[a] = np.concatenate([step_shots[a], hover_shots[a]])
+                if normalised:
+                    info_gain[a] += hover_gain[a]
+            if self._elapsed >= inst.budget_s - 1e-9:
+                truncations = {a: True for a in live}
+        if normalised:
+            for a in live:
+                terms_of[a]["information"] = info_gain[a] / self._prior_uncertainty
+                rewards[a] = float(sum(terms_of[a].values()))
+        if self.team_end == "together" and any(terminations.values()):
+            terminations = {a: True for a in live}
+        self._metrics = inst.metrics(self._belief)
+        for a in live:
+            infos[a] = {**self._agent_info(a, step_paths[a], step_shots[a]), "action_clipped": checked[a][1],
+                        "waypoints": waypoints[a], "contact": contacts[a], "min_separation_m": team.min_separation_m,
+                        "reward_terms": terms_of[a]}
         self._cycles += 1
         if self._elapsed >= inst.budget_s - 1e-9 or (self.max_cycles is not None and self._cycles >= self.max_cycles):
             for a in live:
@@ -264,7 +350,26 @@ class MultiSearchEnv(ParallelEnv):
                     truncations[a] = True
         self.agents = [a for a in live if not (terminations[a] or truncations[a])]
         obs = {a: self._observe(a) for a in live}
+        self._render_human()
         return obs, rewards, terminations, truncations, infos
+
+    def _team_hover(self, live: list[str], duration_s: float) -> tuple[dict, dict]:
+        """Every live UAV hovers at rest for ``duration_s`` (cut at the budget), its camera
+        on its own schedule; the shots are fused in time order. Returns each UAV's realised
+        uncertainty drop and its shot poses."""
+        inst = self._instance
+        d = min(float(duration_s), max(inst.budget_s - self._elapsed, 0.0))
+        events, poses = [], {}
+        for i, a in enumerate(live):
+            pos = np.asarray(self._states[a].position, dtype=float).copy()
+            times, self._phase[a] = measurement_times(d, inst.sensor.frequency_hz, self._phase[a])
+            poses[a] = np.repeat(pos[None, :], len(times), axis=0)
+            self._shot_poses[a].extend(poses[a])
+            events += [(float(t), i, a, inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask)) for t in times]
+        events.sort(key=lambda e: (e[0], e[1]))
+        gain = _fuse_team_realised(self._belief, live, [(a, shot) for _, _, a, shot in events], inst, self._np_random)
+        self._elapsed += d
+        return gain, poses
 
     # ------------------------------------------------------------------ views
     def _observe(self, agent: str) -> dict:
@@ -273,12 +378,13 @@ class MultiSearchEnv(ParallelEnv):
         others = [normalise_pose(self._states[b].position, self._pose_lo, self._pose_hi)
                   for b in self.possible_agents if b != agent]
         budget = np.clip((inst.budget_s - self._elapsed) / inst.budget_s, 0.0, 1.0)
-        return {
+        obs = {
             "belief": belief_image(self._belief, inst, self._unc_scale),
             "pose": normalise_pose(own, self._pose_lo, self._pose_hi),
             "teammates": np.array(others, dtype=np.float32).reshape(self.n_uavs - 1, 3),
             "budget": np.array([budget], dtype=np.float32),
         }
+        return flat_observation(obs) if self.options.observation == "box" else obs
 
     def observe(self, agent: str) -> dict:
         return self._observe(agent)
@@ -306,6 +412,11 @@ class MultiSearchEnv(ParallelEnv):
             teammates=tuple(teammates), teammate_positions=tuple(teammate_positions),
         )
 
+    def path(self, agent: str) -> np.ndarray:
+        """``agent``'s flown path so far [m] (N, 3): the start, then every 0.5 s and each
+        step's end."""
+        return np.array(self._paths[agent], dtype=float).reshape(-1, 3)
+
     def position(self, agent: str) -> np.ndarray:
         """The UAV's current position [m] (a copy; cheaper than a planning context)."""
         return np.array(self._states[agent].position, dtype=float)
@@ -324,21 +435,55 @@ class MultiSearchEnv(ParallelEnv):
         return list(self.agents)
 
     def render(self):
-        if self.render_mode != "rgb_array":
+        """As :meth:`ipp_gym.envs.search.SearchEnv.render`: the frame with every UAV's path
+        (``rgb_array``), or the window (``human``, returns None)."""
+        if self.render_mode is None:
             return None
         if self._belief is None:
             raise RuntimeError("call reset() before render()")
-        from ipp_gym.render import figure_to_rgb, search_figure
+        if self.render_mode == "human":
+            self._render_human()
+            return None
+        return self._frame()
+
+    def _frame(self) -> np.ndarray:
+        from ipp_gym.render import frame
 
         paths = [np.array(self._paths[a]) for a in self.possible_agents]
         shots = np.concatenate([np.array(self._shot_poses[a]).reshape(-1, 3) for a in self.possible_agents])
-        fig = search_figure(self._instance, self._belief, paths[0], shots, title=(
-            f"{self._instance.config.name}: {self.n_uavs} UAVs, t = {self._elapsed:.1f} s, RSE {self._metrics['rse']:.2f}"),
-            extra_paths=paths[1:])
-        return figure_to_rgb(fig)
+        return frame(self._instance, self._belief, paths, shots,
+                     title=f"{self._instance.config.name}  {self.n_uavs} UAVs  t={self._elapsed:.1f}s  "
+                           f"RSE {self._metrics['rse']:.2f}")
+
+    def _render_human(self) -> None:
+        if self.render_mode != "human":
+            return
+        from ipp_gym.render import HumanViewer
+
+        if self._viewer is None:
+            self._viewer = HumanViewer(f"ipp-gym: {self._instance.config.name}", self.metadata["render_fps"])
+        self._viewer.show(self._frame())
 
     def close(self) -> None:
-        pass
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_viewer"] = None
+        return state
+
+
+def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance, rng) -> dict:
+    """Fuse ``timeline`` (``(owner, shot)`` in time order); each owner's realised drop of
+    the belief's total uncertainty over its own shots."""
+    gain = {a: 0.0 for a in live}
+    for owner, shot in timeline:
+        before = belief.total_uncertainty()
+        belief.update(inst.sensor.measure(shot, inst.truth, rng))
+        gain[owner] += before - belief.total_uncertainty()
+    return gain
 
 
 def _start_separation(starts: np.ndarray) -> float:

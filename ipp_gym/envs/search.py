@@ -19,7 +19,10 @@ from gymnasium import spaces
 
 from ipp_gym.config import ScenarioConfig
 from ipp_gym.envs.common import (  # noqa: F401  (the helpers' old home: re-exported)
+    EnvOptions,
     ScenarioSource,
+    flat_observation,
+    fuse_plain,
     belief_image,
     config_with_options,
     fuse_shots,
@@ -182,7 +185,10 @@ class SearchEnv(gym.Env):
     """UAV target search by informative path planning (thesis ch. 3–6).
 
     Version history:
-        v0: first release.
+        v0: first release. Later in v0 (before any result depended on them): the
+        ``contact``, ``reward``, ``observation`` and ``trace_info`` options, defaults
+        unchanged except that the info's variable-length ``path``/``shot_poses`` moved
+        behind ``trace_info``.
 
     Args:
         scenario: a scenario name from ``configs/scenarios``, a YAML path, or a
@@ -190,7 +196,15 @@ class SearchEnv(gym.Env):
         n_waypoints: waypoints per action, after the current pose (default 2: the thesis's
             3 control points; 1 is the single-waypoint variant for RL).
         overrides: nested dict merged onto the scenario (e.g. ``{"flight": {"budget_s": 60}}``).
-        render_mode: ``"rgb_array"`` or None.
+        render_mode: ``"human"`` (a matplotlib window, drawn every step), ``"rgb_array"``
+            or None.
+        contact: ``"terminate"`` (the thesis; default) or ``"stop"`` (the safe design the
+            learnable ids use, see *Episode end*).
+        contact_hover_s: [s] the hover after a cut leg with ``contact="stop"`` (default 1).
+        contact_penalty: the cost of one contact in the ``normalised`` reward (default 0.05).
+        reward: ``"thesis"`` (5.1; default) or ``"normalised"`` (see *Reward*).
+        observation: ``"dict"`` (default) or ``"box"`` (one flat float32 vector).
+        trace_info: add the step's ``path`` and ``shot_poses`` (variable length) to the info.
 
     Action space:
         ``Box(-1, 1, (3·n_waypoints,), float32)``: the waypoints (x, y, z) of the next plan,
@@ -208,48 +222,71 @@ class SearchEnv(gym.Env):
         ``pose``: ``Box(-1, 1, (3,), float32)`` — the UAV position normalised over the field
         and the flight band.
         ``budget``: ``Box(0, 1, (1,), float32)`` — remaining flight time / budget.
+        With ``observation="box"``: ``Box(-1, 1, (ny·nx·3 + 4,), float32)``, the image / 255
+        flattened (row-major, channels last), then pose and budget.
 
-    Reward (thesis 5.1), every term by name in ``info["reward_terms"]``:
-        ``(k1·information + k2·collision) / flight_time`` with k1 = the scenario's
-        ``objective.info_weight`` and k2 its collision weight (``penalty_sample_weight``, 25
-        per colliding 4 Hz sample as the released code sums them, or ``penalty_weight`` times
-        the worst sample with ``penalty_aggregate: worst``), ``flight_time`` the plan's flown
-        time [s] (at least 1 s, so a plan cut at contact at once is not divided by ~0), and
-        without the division if ``objective.per_second`` is false.
-        ``information``: the scenario objective's gain of the shots actually taken, on the
-        belief before them: variance reduction tr(P) − tr(P⁺) (GP; exact, the covariance
-        update does not depend on the readings), predicted entropy reduction (OG), or the
-        acquisition view with height weighting. ``collision``: the hard (3.7) or logistic
-        (3.8) penalty of the flown samples' clearance (≤ 0).
+    Reward, every term by name in ``info["reward_terms"]`` (the same names every step):
+        ``reward="thesis"`` (5.1): ``(k1·information + k2·collision) / flight_time`` with
+        k1 = the scenario's ``objective.info_weight`` and k2 its collision weight
+        (``penalty_sample_weight``, 25 per colliding 4 Hz sample as the released code sums
+        them, or ``penalty_weight`` times the worst sample with ``penalty_aggregate:
+        worst``), ``flight_time`` the plan's flown time [s] (at least 1 s, so a plan cut at
+        contact at once is not divided by ~0), and without the division if
+        ``objective.per_second`` is false. ``information``: the scenario objective's gain of
+        the shots actually taken, on the belief before them: variance reduction
+        tr(P) − tr(P⁺) (GP; exact, the covariance update does not depend on the readings),
+        predicted entropy reduction (OG), or the acquisition view with height weighting.
+        ``collision``: the hard (3.7) or logistic (3.8) penalty of the flown samples'
+        clearance (≤ 0).
+        ``reward="normalised"``: ``information + contact``. ``information`` is the fraction
+        of the prior's total uncertainty (GP trace, OG entropy) the step's shots removed,
+        realised (hover shots included), so an episode's information sums to at most 1;
+        ``contact`` is ``−contact_penalty`` for a step whose leg touched something, else 0.
 
     Episode end:
-        terminated — the plan touched an obstacle, the ground, a wall or left the flight
-        band (checked every 0.05 s along the plan, Alg. 4): the UAV stops at the contact
-        point (nothing passes through walls) and takes the penalty.
-        truncated — the flight-time budget is spent (the plan is flown up to it).
+        ``contact="terminate"`` (the thesis): terminated — the plan touched an obstacle,
+        the ground, a wall or left the flight band (checked every 0.05 s along the plan,
+        Alg. 4): the UAV stops at the contact point (nothing passes through walls) and takes
+        the penalty.
+        ``contact="stop"`` (the safe design): the same contact check cuts the leg just
+        before the contact; the UAV stops there at rest (an idealised emergency stop),
+        hovers ``contact_hover_s`` with its camera on, and the episode goes on: the next
+        action plans from there. The clock and budget advance by the hover, so an agent
+        pressing into a wall still spends its budget. Never terminated.
+        truncated — the flight-time budget is spent (the plan is flown up to it). The
+        registered ids also carry Gymnasium's ``max_episode_steps``.
 
-    Info:
+    Info (every value of a fixed shape and type, so vector envs can stack them):
         ``reward_terms``; the map metrics (``rse``, ``trace``, ``entropy``,
         ``targets_found``, ``targets_total``, ``precision``, ``recall``) after the step;
-        ``collisions``; ``elapsed_s``, ``remaining_s``; ``path`` — this step's flown
-        positions (every 0.5 s and the end); ``shot_poses`` — this step's measurement
-        poses; ``action_clipped``; ``waypoints``.
+        ``is_success`` — every target found (``targets_found == targets_total``);
+        ``collisions`` — contacts so far; ``contact`` — this step's leg touched something;
+        ``elapsed_s``, ``remaining_s``; ``position`` (3,) — the UAV at the step's end;
+        ``action_clipped``; ``waypoints`` (n_waypoints, 3) [m] (after reset: the start, repeated). With
+        ``trace_info=True`` also ``path`` — this step's flown positions (every 0.5 s and the
+        end) — and ``shot_poses`` — this step's measurement poses (variable length).
 
     Planning context:
         ``env.unwrapped.planning_context()`` returns a :class:`PlanningContext` (or
         ``env.get_wrapper_attr("planning_context")()`` through wrappers).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
 
     def __init__(self, scenario: str | ScenarioConfig = "people_one_side", n_waypoints: int = 2,
-                 overrides: dict | None = None, render_mode: str | None = None) -> None:
-        if int(n_waypoints) != n_waypoints or n_waypoints < 1:
+                 overrides: dict | None = None, render_mode: str | None = None, *, contact: str = "terminate",
+                 contact_hover_s: float = 1.0, contact_penalty: float = 0.05, reward: str = "thesis",
+                 observation: str = "dict", trace_info: bool = False, blas_threads: int | None = 1) -> None:
+        if isinstance(n_waypoints, bool) or int(n_waypoints) != n_waypoints or n_waypoints < 1:
             raise ValueError(f"n_waypoints must be a positive integer, got {n_waypoints!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
+        self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
+                                  reward=reward, observation=observation, trace_info=trace_info,
+                                  blas_threads=blas_threads)
         self.n_waypoints = int(n_waypoints)
         self.render_mode = render_mode
+        self._viewer = None
         self._scenarios = ScenarioSource(scenario, overrides)
         self._config = self._scenarios.base
         self._instance = self._scenarios.instance(self._config, None)
@@ -267,11 +304,15 @@ class SearchEnv(gym.Env):
         across resets, and reset options may not change their shapes."""
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3 * self.n_waypoints,), dtype=np.float32)
         ny, nx = self._instance.grid.shape
-        self.observation_space = spaces.Dict({
+        self._dict_space = spaces.Dict({
             "belief": spaces.Box(0, 255, shape=(ny, nx, 3), dtype=np.uint8),
             "pose": spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32),
             "budget": spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32),
         })
+        if self.options.observation == "box":
+            self.observation_space = spaces.Box(-1.0, 1.0, shape=(ny * nx * 3 + 4,), dtype=np.float32)
+        else:
+            self.observation_space = self._dict_space
 
     def _episode_models(self) -> None:
         """What depends on the episode's instance (a reset option may change the world or
@@ -289,6 +330,10 @@ class SearchEnv(gym.Env):
         ``overrides`` (a nested dict) and scenario sections to override (deep-merged,
         validated), e.g. ``{"flight": {"budget_s": 60}}``; they last for this episode only
         (see :func:`config_with_options`). The grid shape must stay that of the env's spaces."""
+        with self.options.blas():
+            return self._reset(seed=seed, options=options)
+
+    def _reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
         cfg = config_with_options(self._scenarios.base, options)
         self._config = cfg
@@ -309,40 +354,63 @@ class SearchEnv(gym.Env):
         self._path = [inst.start_m.copy()]
         self._shot_poses: list[np.ndarray] = []
         self._unc_scale = self._belief.uncertainty_scale
-        self._metrics = inst.metrics(self._belief)
-        info = {**self._metrics, "collisions": 0, "elapsed_s": 0.0, "remaining_s": inst.budget_s,
-                "path": inst.start_m[None, :].copy(), "shot_poses": np.zeros((0, 3)), "action_clipped": False,
-                "waypoints": np.zeros((0, 3)), "reward_terms": {"information": 0.0, "collision": 0.0, "flight_time": 0.0}}
+        self._prior_uncertainty = max(float(self._belief.total_uncertainty()), 1e-300)
+        info = {**self._step_info(inst.start_m[None, :].copy(), np.zeros((0, 3))), "action_clipped": False,
+                "waypoints": np.repeat(inst.start_m[None, :], self.n_waypoints, axis=0), "contact": False,
+                "reward_terms": self.options.zero_terms()}
+        self._render_human()
         return self._observe(), info
 
     def _validate(self, action) -> tuple[np.ndarray, bool]:
         return validate_action(action, self.action_space.shape)
 
     def step(self, action):
+        with self.options.blas():
+            return self._step(action)
+
+    def _step(self, action):
         if self._belief is None:
             raise RuntimeError("call reset() before step()")
         if self._done:
             raise RuntimeError("the episode has ended; call reset()")
         a, clipped = self._validate(action)
         inst = self._instance
+        opts = self.options
         waypoints = self._mapping.to_waypoints(a)
         flight = self.planning_context(copy_belief=False).flight(waypoints)
-        # information of the shots on the belief before them, then fuse the readings
-        gain = fuse_shots(self._objective, self._belief, flight.shots, inst, self.np_random)
-        terms = self._objective.score(None, flight.shots, flight.clearance, inst.world.uav_radius_m, flight.t_flown,
-                                      information=gain, contact=flight.contact)
-        reward = terms.pop("total")
+        contact = bool(flight.terminated)
+        if opts.reward == "normalised":
+            gain = fuse_plain(self._belief, flight.shots, inst, self.np_random)
+            terms = {"information": 0.0, "contact": -opts.contact_penalty if contact else 0.0}
+        else:  # information of the shots on the belief before them, then fuse the readings
+            gain = fuse_shots(self._objective, self._belief, flight.shots, inst, self.np_random)
+            terms = self._objective.score(None, flight.shots, flight.clearance, inst.world.uav_radius_m,
+                                          flight.t_flown, information=gain, contact=flight.contact)
+            thesis_reward = float(terms.pop("total"))
         self._elapsed += flight.t_flown
         self._phase = flight.next_phase_s
-        self._state = flight.end_state  # at rest: a plan cut short (contact, budget) ends the episode
-        self._collisions += int(flight.terminated)
-        self._done = flight.terminated or flight.truncated
+        self._state = flight.end_state  # at rest: after a cut plan (contact, budget) or at the plan's end
+        self._collisions += int(contact)
         step_path = flight.path()
         self._path.extend(step_path[1:])
         self._shot_poses.extend(flight.shot_poses)
-        info = {**self._step_info(step_path, flight.shot_poses), "action_clipped": clipped, "waypoints": waypoints,
-                "reward_terms": terms}
-        return self._observe(), float(reward), bool(flight.terminated), bool(flight.truncated), info
+        shot_poses = flight.shot_poses
+        terminated = contact and opts.contact == "terminate"
+        truncated = bool(flight.truncated)
+        if contact and opts.contact == "stop" and not truncated:
+            # the leg is cut just before the contact: the UAV hovers there, camera on, then flies on
+            poses, hover_gain, truncated = self._hover(opts.contact_hover_s)
+            shot_poses = np.concatenate([np.reshape(shot_poses, (-1, 3)), poses])
+            if opts.reward == "normalised":
+                gain += hover_gain
+        if opts.reward == "normalised":
+            terms["information"] = gain / self._prior_uncertainty
+        reward = float(sum(terms.values())) if opts.reward == "normalised" else thesis_reward
+        self._done = terminated or truncated
+        info = {**self._step_info(step_path, shot_poses), "action_clipped": clipped, "waypoints": waypoints,
+                "contact": contact, "reward_terms": terms}
+        self._render_human()
+        return self._observe(), reward, bool(terminated), bool(truncated), info
 
     def hover(self, duration_s: float) -> dict:
         """Hover in place for ``duration_s`` seconds (the UAV waits while its planner
@@ -364,37 +432,52 @@ class SearchEnv(gym.Env):
         d = float(duration_s)
         if not np.isfinite(d) or d < 0:
             raise ValueError(f"hover duration_s must be finite and >= 0, got {duration_s!r}")
+        with self.options.blas():
+            poses, _, truncated = self._hover(d)
+        self._done = self._done or truncated
+        pos = np.asarray(self._state.position, dtype=float).copy()
+        return {**self._step_info(pos[None, :], poses), "truncated": bool(truncated)}
+
+    def _hover(self, duration_s: float) -> tuple[np.ndarray, float, bool]:
+        """Hover at the current pose (at rest) for ``duration_s`` [s] (cut at the budget):
+        the camera shoots on its schedule, the shots are fused. Returns the shot poses, the
+        realised drop of the belief's total uncertainty, and whether the budget ran out."""
         inst = self._instance
-        d = min(d, max(inst.budget_s - self._elapsed, 0.0))
+        d = min(float(duration_s), max(inst.budget_s - self._elapsed, 0.0))
         pos = np.asarray(self._state.position, dtype=float).copy()
         times, phase = measurement_times(d, inst.sensor.frequency_hz, self._phase)
         shots = [inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask) for _ in times]
-        fuse_shots(self._objective, self._belief, shots, inst, self.np_random)
+        gain = fuse_plain(self._belief, shots, inst, self.np_random)
         self._elapsed += d
         self._phase = phase
         poses = np.repeat(pos[None, :], len(times), axis=0)
         self._shot_poses.extend(poses)
-        truncated = self._elapsed >= inst.budget_s - 1e-12
-        self._done = self._done or truncated
-        return {**self._step_info(pos[None, :], poses), "truncated": bool(truncated)}
+        return poses, gain, bool(self._elapsed >= inst.budget_s - 1e-12)
 
     def _step_info(self, path: np.ndarray, shot_poses: np.ndarray) -> dict:
         """Refresh the metrics and the info every step and hover reports: the map metrics,
         collisions, clock, this step's path and shot poses."""
         inst = self._instance
         self._metrics = inst.metrics(self._belief)
-        return {**self._metrics, "collisions": self._collisions, "elapsed_s": self._elapsed,
-                "remaining_s": max(inst.budget_s - self._elapsed, 0.0), "path": path, "shot_poses": shot_poses}
+        info = {**self._metrics, "collisions": self._collisions, "elapsed_s": float(self._elapsed),
+                "remaining_s": float(max(inst.budget_s - self._elapsed, 0.0)),
+                "position": np.asarray(self._state.position, dtype=float).copy(),
+                "is_success": bool(self._metrics["targets_found"] >= self._metrics["targets_total"] > 0)}
+        if self.options.trace_info:
+            info["path"] = np.asarray(path, dtype=float).reshape(-1, 3)
+            info["shot_poses"] = np.asarray(shot_poses, dtype=float).reshape(-1, 3)
+        return info
 
     # ------------------------------------------------------------------ views
     def _observe(self) -> dict:
         inst = self._instance
         budget = np.clip((inst.budget_s - self._elapsed) / inst.budget_s, 0.0, 1.0)
-        return {
+        obs = {
             "belief": belief_image(self._belief, inst, self._unc_scale),
             "pose": normalise_pose(self._state.position, self._pose_lo, self._pose_hi),
             "budget": np.array([budget], dtype=np.float32),
         }
+        return flat_observation(obs) if self.options.observation == "box" else obs
 
     def planning_context(self, copy_belief: bool = True) -> PlanningContext:
         """A read-only view of the episode for model-based planners (see the class doc).
@@ -426,12 +509,42 @@ class SearchEnv(gym.Env):
         return np.array(self._shot_poses).reshape(-1, 3)
 
     def render(self):
-        if self.render_mode != "rgb_array":
+        """``rgb_array``: the frame (uint8 (H, W, 3): belief mean and uncertainty with
+        obstacles, targets, the path so far, the shots and the UAV; :func:`ipp_gym.render.frame`,
+        drawn with OpenCV in milliseconds). ``human``: the frame in a matplotlib window,
+        drawn at every reset and step (returns None)."""
+        if self.render_mode is None:
             return None
         if self._belief is None:
             raise RuntimeError("call reset() before render()")
-        from ipp_gym.render import figure_to_rgb, search_figure
+        if self.render_mode == "human":
+            self._render_human()
+            return None
+        return self._frame()
 
-        return figure_to_rgb(search_figure(self._instance, self._belief, self.path, self.shot_poses,
-                                           title=f"{self._instance.config.name}: t = {self._elapsed:.1f} s, "
-                                                 f"RSE {self._metrics['rse']:.2f}"))
+    def _frame(self) -> np.ndarray:
+        from ipp_gym.render import frame
+
+        return frame(self._instance, self._belief, [self.path], self.shot_poses,
+                     title=f"{self._instance.config.name}  t={self._elapsed:.1f}s  RSE {self._metrics['rse']:.2f}"
+                           f"  found {self._metrics['targets_found']}/{self._metrics['targets_total']}")
+
+    def _render_human(self) -> None:
+        if self.render_mode != "human":
+            return
+        from ipp_gym.render import HumanViewer
+
+        if self._viewer is None:
+            self._viewer = HumanViewer(f"ipp-gym: {self._instance.config.name}", self.metadata["render_fps"])
+        self._viewer.show(self._frame())
+
+    def close(self) -> None:
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+        super().close()
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_viewer"] = None  # a window does not travel
+        return state
