@@ -13,6 +13,7 @@ id                                 scenario                                     
 ``ipp_gym/SearchRandom-v0``        ``random_small_15`` (a new world every seed)      2
 ``ipp_gym/SearchSafe-v0``          ``people_one_side``, learnable (below)            1
 ``ipp_gym/SearchSafeOG-v0``        ``people_one_side_og``, learnable                 1
+``ipp_gym/SearchSafeRandomPeople-v0`` ``people_random_side`` (people redrawn per seed) 1
 =================================  ================================================  =========
 
 The first four are the thesis's env: a contact ends the episode, the reward is 5.1. The
@@ -38,6 +39,7 @@ ENV_IDS = {
     "ipp_gym/SearchRandom-v0": {"scenario": "random_small_15", "n_waypoints": 2},
     "ipp_gym/SearchSafe-v0": {"scenario": "people_one_side", "n_waypoints": 1, **_SAFE},
     "ipp_gym/SearchSafeOG-v0": {"scenario": "people_one_side_og", "n_waypoints": 1, **_SAFE},
+    "ipp_gym/SearchSafeRandomPeople-v0": {"scenario": "people_random_side", "n_waypoints": 1, **_SAFE},
 }
 
 #: Gymnasium's step limit per id (a TimeLimit truncation): well above what the budget

@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import AfterValidator, Field, PlainValidator, SerializeAsAny, ValidationInfo, field_validator, model_validator
+from pydantic import AfterValidator, Field, PlainValidator, SerializeAsAny, ValidationInfo, field_validator, model_serializer, model_validator
 
 from ipp_gym import geometry, objectives, sensors
 from ipp_gym.maps import MAP_TYPES
@@ -374,7 +374,9 @@ class RandomTargets(StrictModel):
 
     Each target is a rectangle of ``size_m``; if ``max_size_m`` is given, each side is
     drawn uniformly in [size_m, max_size_m] instead (targets "of various sizes").
-    The whole rectangle lies in the region (default: the whole field).
+    The whole rectangle lies in the region (default: the whole field); with ``half:
+    random`` in one half of it drawn per seed (people clustered on one side, as in Fig.
+    5.10, but which side and where drawn afresh).
     """
 
     count: int = Field(ge=0)
@@ -382,11 +384,23 @@ class RandomTargets(StrictModel):
     max_size_m: PositiveVec2 | None = Field(None, description="maximum sides, or null")
     region_x_m: Range2 | None = Field(None, description="[min, max] in x (default: the field)")
     region_y_m: Range2 | None = Field(None, description="[min, max] in y (default: the field)")
+    half: Literal["random"] | None = Field(
+        None, description="'random': each seed first draws one half of the region (x < mid, x > mid, "
+                          "y < mid or y > mid, equally likely) and places every target there")
 
     @field_validator("region_x_m", "region_y_m")
     @classmethod
     def _ordered(cls, v: Range2 | None) -> Range2 | None:
         return None if v is None else _check_range(v, "region")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # ``half`` came after results were fingerprinted from these dumps: left out while
+        # unset, so a scenario without it keeps its trials' resume fingerprints
+        out = handler(self)
+        if isinstance(out, dict) and out.get("half") is None:
+            out.pop("half", None)
+        return out
 
     @model_validator(mode="after")
     def _sizes(self) -> RandomTargets:

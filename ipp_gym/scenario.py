@@ -154,8 +154,12 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
 
 def _random_rects(cfg: ScenarioConfig, grid: Grid, obstacle_mask: np.ndarray, rng: np.random.Generator):
     rt = cfg.random_targets
-    rx = rt.region_x_m or cfg.field.x_m
-    ry = rt.region_y_m or cfg.field.y_m
+    rx = tuple(rt.region_x_m or cfg.field.x_m)
+    ry = tuple(rt.region_y_m or cfg.field.y_m)
+    if rt.half == "random":  # drawn first, so the side is the seed's first decision
+        side = int(rng.integers(4))
+        mx, my = (rx[0] + rx[1]) / 2, (ry[0] + ry[1]) / 2
+        rx, ry = [((rx[0], mx), ry), ((mx, rx[1]), ry), (rx, (ry[0], my)), (rx, (my, ry[1]))][side]
     lo_size = np.asarray(rt.size_m, dtype=float)
     hi_size = np.asarray(rt.max_size_m or rt.size_m, dtype=float)
     res = grid.resolution

@@ -217,3 +217,25 @@ def test_demo_video_writes_a_readable_mp4_of_every_decision(tmp_path):
     assert first.shape == env.render().shape
     with pytest.raises(ValueError, match="mp4"):
         video(str(tmp_path / "episode.avi"))
+
+
+def test_people_random_side_draws_a_new_half_per_seed():
+    """The RL comparison's world: seven people on one half of the field, which half and
+    where drawn from the seed (the same seed, the same people)."""
+    from ipp_gym.scenario import build
+
+    halves = set()
+    for seed in range(12):
+        inst = build("people_random_side", seed)
+        again = build("people_random_side", seed)
+        assert np.array_equal(inst.truth, again.truth) and len(inst.target_cells) == 7
+        c = np.concatenate([inst.grid.centers[t] for t in inst.target_cells])
+        side = [(c[:, 0] < 0).all(), (c[:, 0] > 0).all(), (c[:, 1] < 0).all(), (c[:, 1] > 0).all()]
+        assert any(side)
+        halves.add(int(np.argmax(side)))
+    assert len(halves) >= 3
+    env = gym.make("ipp_gym/SearchSafeRandomPeople-v0")
+    env.reset(seed=0)
+    t0 = env.unwrapped.instance.truth.copy()
+    env.reset(seed=1)
+    assert not np.array_equal(t0, env.unwrapped.instance.truth)
