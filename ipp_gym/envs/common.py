@@ -17,7 +17,7 @@ from ipp_gym.sensors import Shot
 
 __all__ = ["ScenarioSource", "config_with_options", "validate_action", "fuse_shots", "fuse_team_shots",
            "belief_image", "normalise_pose", "EnvOptions", "CONTACT_MODES", "REWARD_KINDS", "OBSERVATION_KINDS",
-           "fuse_plain", "flat_observation"]
+           "fuse_plain", "flat_observation", "Rendering"]
 
 #: what a contact does: ``terminate`` (the thesis: the episode ends at the contact, with the
 #: collision penalty) or ``stop`` (the leg is cut just before the contact, the UAV hovers
@@ -244,3 +244,41 @@ def belief_image(belief: BeliefMap, inst: Instance, unc_scale: float) -> np.ndar
 def normalise_pose(position, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     pos = np.asarray(position, dtype=float)
     return np.clip(2.0 * (pos - lo) / (hi - lo) - 1.0, -1.0, 1.0).astype(np.float32)
+
+
+class Rendering:
+    """``render()`` for both envs: ``rgb_array`` returns the env's :meth:`_frame` (the
+    OpenCV frame of :func:`ipp_gym.render.frame`), ``human`` shows it in a matplotlib
+    window (:class:`ipp_gym.render.HumanViewer`) at every reset and step and returns None.
+    A subclass sets ``render_mode`` and ``_viewer = None`` and defines ``_frame()``."""
+
+    _viewer = None
+
+    def render(self):
+        if self.render_mode is None:
+            return None
+        if self._belief is None:
+            raise RuntimeError("call reset() before render()")
+        if self.render_mode == "human":
+            self._render_human()
+            return None
+        return self._frame()
+
+    def _render_human(self) -> None:
+        if self.render_mode != "human":
+            return
+        from ipp_gym.render import HumanViewer
+
+        if self._viewer is None:
+            self._viewer = HumanViewer(f"ipp-gym: {self._instance.config.name}", self.metadata["render_fps"])
+        self._viewer.show(self._frame())
+
+    def _close_viewer(self) -> None:
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_viewer"] = None  # a window does not travel
+        return state

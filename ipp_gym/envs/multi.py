@@ -37,6 +37,7 @@ from gymnasium.utils import seeding
 from ipp_gym.config import ScenarioConfig
 from ipp_gym.envs.common import (
     EnvOptions,
+    Rendering,
     ScenarioSource,
     flat_observation,
     belief_image,
@@ -104,7 +105,7 @@ class TeamPlanningContext(PlanningContext):
         return Teammates(tuple(self.teammates), tuple(self.teammate_positions), self.world.uav_radius_m)
 
 
-class MultiSearchEnv(ParallelEnv):
+class MultiSearchEnv(Rendering, ParallelEnv):
     """N UAVs, one shared belief (see the module docstring for time and contacts).
 
     Version history:
@@ -434,18 +435,6 @@ class MultiSearchEnv(ParallelEnv):
     def live_agents(self) -> list[str]:
         return list(self.agents)
 
-    def render(self):
-        """As :meth:`ipp_gym.envs.search.SearchEnv.render`: the frame with every UAV's path
-        (``rgb_array``), or the window (``human``, returns None)."""
-        if self.render_mode is None:
-            return None
-        if self._belief is None:
-            raise RuntimeError("call reset() before render()")
-        if self.render_mode == "human":
-            self._render_human()
-            return None
-        return self._frame()
-
     def _frame(self) -> np.ndarray:
         from ipp_gym.render import frame
 
@@ -455,24 +444,8 @@ class MultiSearchEnv(ParallelEnv):
                      title=f"{self._instance.config.name}  {self.n_uavs} UAVs  t={self._elapsed:.1f}s  "
                            f"RSE {self._metrics['rse']:.2f}")
 
-    def _render_human(self) -> None:
-        if self.render_mode != "human":
-            return
-        from ipp_gym.render import HumanViewer
-
-        if self._viewer is None:
-            self._viewer = HumanViewer(f"ipp-gym: {self._instance.config.name}", self.metadata["render_fps"])
-        self._viewer.show(self._frame())
-
     def close(self) -> None:
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
-
-    def __getstate__(self) -> dict:
-        state = dict(self.__dict__)
-        state["_viewer"] = None
-        return state
+        self._close_viewer()
 
 
 def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance, rng) -> dict:

@@ -20,6 +20,7 @@ from gymnasium import spaces
 from ipp_gym.config import ScenarioConfig
 from ipp_gym.envs.common import (  # noqa: F401  (the helpers' old home: re-exported)
     EnvOptions,
+    Rendering,
     ScenarioSource,
     flat_observation,
     fuse_plain,
@@ -181,7 +182,7 @@ class PlanningContext:
         return sample_clearance(traj, self.world, band=True, others=self.other_bodies)
 
 
-class SearchEnv(gym.Env):
+class SearchEnv(Rendering, gym.Env):
     """UAV target search by informative path planning (thesis ch. 3–6).
 
     Version history:
@@ -508,43 +509,17 @@ class SearchEnv(gym.Env):
     def shot_poses(self) -> np.ndarray:
         return np.array(self._shot_poses).reshape(-1, 3)
 
-    def render(self):
-        """``rgb_array``: the frame (uint8 (H, W, 3): belief mean and uncertainty with
-        obstacles, targets, the path so far, the shots and the UAV; :func:`ipp_gym.render.frame`,
-        drawn with OpenCV in milliseconds). ``human``: the frame in a matplotlib window,
-        drawn at every reset and step (returns None)."""
-        if self.render_mode is None:
-            return None
-        if self._belief is None:
-            raise RuntimeError("call reset() before render()")
-        if self.render_mode == "human":
-            self._render_human()
-            return None
-        return self._frame()
-
     def _frame(self) -> np.ndarray:
+        """The ``rgb_array`` frame (uint8 (H, W, 3)): belief mean and uncertainty with
+        obstacles, targets, the path so far, the shots and the UAV (:func:`ipp_gym.render.frame`,
+        OpenCV, a few milliseconds); ``render_mode="human"`` shows it in a matplotlib window
+        at every reset and step (:class:`~ipp_gym.envs.common.Rendering`)."""
         from ipp_gym.render import frame
 
         return frame(self._instance, self._belief, [self.path], self.shot_poses,
                      title=f"{self._instance.config.name}  t={self._elapsed:.1f}s  RSE {self._metrics['rse']:.2f}"
                            f"  found {self._metrics['targets_found']}/{self._metrics['targets_total']}")
 
-    def _render_human(self) -> None:
-        if self.render_mode != "human":
-            return
-        from ipp_gym.render import HumanViewer
-
-        if self._viewer is None:
-            self._viewer = HumanViewer(f"ipp-gym: {self._instance.config.name}", self.metadata["render_fps"])
-        self._viewer.show(self._frame())
-
     def close(self) -> None:
-        if self._viewer is not None:
-            self._viewer.close()
-            self._viewer = None
+        self._close_viewer()
         super().close()
-
-    def __getstate__(self) -> dict:
-        state = dict(self.__dict__)
-        state["_viewer"] = None  # a window does not travel
-        return state
