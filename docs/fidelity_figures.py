@@ -24,7 +24,9 @@ hard constraint drops faster"; average standard deviation 18.864 (hard) vs 24.47
 **Here**: `ipp_variance` with `penalty: hard` and `penalty: logistic`, both aggregated as
 the released code does (4 Hz samples, 25 each), `time_axis: run` (the UAV hovers while it
 plans, its camera on, and the budget counts it). Remaining differences: planning time is
-this machine's (2 cores, 2 workers), not the thesis's; the thesis's hard constraint "3.7"
+this machine's (2 cores, 2 workers), not the thesis's, and not constant: the 200 trials ran
+in three sittings, and the last 106 of them (seeds 47–99 of each arm, interleaved) shared
+the cores with other work, so their plans took longer in wall time (both arms alike); the thesis's hard constraint "3.7"
 in the released code is a −25 per sample within 0.5 m, the logistic one is only reached
 from its `testFunctions` (so the thesis's logistic runs used a build we do not have).
 """),

@@ -20,7 +20,8 @@ The first four are the thesis's env: a contact ends the episode, the reward is 5
 ``Safe`` ids are the ones to learn on (SB3 with its default hyperparameters): a contact cuts
 the leg, the UAV hovers a second and flies on (``contact="stop"``), the reward is the
 fraction of the prior's uncertainty removed minus 0.05 per contact
-(``reward="normalised"``), one waypoint per action. Every id has fixed-shape infos
+(``reward="normalised"``), one waypoint per action, and they cap their process's BLAS at
+one thread (``blas_threads=1``: vector envs and a learner share the cores). Every id has fixed-shape infos
 (Gymnasium's ``make_vec``, sync and async), ``info["is_success"]`` and
 ``max_episode_steps`` (:data:`MAX_EPISODE_STEPS`).
 
@@ -30,7 +31,7 @@ Any of them takes ``scenario=``, ``n_waypoints=``, ``overrides=`` and the env op
 
 __version__ = "0.1.0"
 
-_SAFE = {"contact": "stop", "reward": "normalised"}
+_SAFE = {"contact": "stop", "reward": "normalised", "blas_threads": 1}
 
 ENV_IDS = {
     "ipp_gym/Search-v0": {"scenario": "people_one_side", "n_waypoints": 2},

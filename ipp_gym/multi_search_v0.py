@@ -9,7 +9,9 @@
 
 This is the entry point for MARL libraries, so its defaults are the learnable ones
 (:data:`DEFAULTS`): ``contact="stop"`` (a contact cuts the leg and the team hovers; no UAV
-ends before the others, as SuperSuit's vector envs need) and ``reward="normalised"``. The
+ends before the others, as SuperSuit's vector envs need), ``reward="normalised"`` and
+``blas_threads=1`` (the process's BLAS capped at one thread: MARL runs many envs and a
+learner side by side). The
 thesis's rule, a contact ends that UAV's episode, is ``contact="terminate"`` (the
 :class:`MultiSearchEnv` class default, which the harness flies). For SuperSuit → SB3 pass
 ``observation="box"`` (one flat float32 vector per UAV)::
@@ -28,7 +30,7 @@ from ipp_gym.envs.multi import MultiSearchEnv
 __all__ = ["parallel_env", "env", "raw_env", "MultiSearchEnv", "DEFAULTS"]
 
 #: the defaults this module's factories add (a keyword argument overrides them)
-DEFAULTS = {"contact": "stop", "reward": "normalised"}
+DEFAULTS = {"contact": "stop", "reward": "normalised", "blas_threads": 1}
 
 
 def parallel_env(**kwargs) -> MultiSearchEnv:

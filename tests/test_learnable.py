@@ -239,3 +239,21 @@ def test_people_random_side_draws_a_new_half_per_seed():
     t0 = env.unwrapped.instance.truth.copy()
     env.reset(seed=1)
     assert not np.array_equal(t0, env.unwrapped.instance.truth)
+
+
+def test_learnable_ids_cap_the_process_blas_threads_and_thesis_ids_leave_it():
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium as gym, ipp_gym, scipy.linalg\n"
+        "from threadpoolctl import threadpool_info, threadpool_limits\n"
+        "threadpool_limits(2, user_api='blas')\n"
+        "n = lambda: max(i['num_threads'] for i in threadpool_info() if i['user_api'] == 'blas')\n"
+        "gym.make('ipp_gym/Search-v0').reset(seed=0); a = n()\n"
+        "gym.make('ipp_gym/SearchSafeOG-v0').reset(seed=0); b = n()\n"
+        "print(a, b)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["2", "1"]

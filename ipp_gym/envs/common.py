@@ -3,7 +3,6 @@ the scenario and its instances, reset options, action checks and the observation
 
 from __future__ import annotations
 
-import contextlib
 import warnings
 from dataclasses import dataclass
 
@@ -47,12 +46,17 @@ class EnvOptions:
         trace_info: put the step's variable-length ``path`` and ``shot_poses`` in the info
             (off by default: every info value then has a fixed shape, as Gymnasium's vector
             envs need; the env's ``path`` and ``shot_poses`` properties always have them).
-        blas_threads: BLAS threads while the env resets and steps (default 1; None leaves
-            the process's setting). One is the fast choice wherever anything else runs
-            beside the env (a policy, other envs, a vector env's workers): OpenBLAS threads
-            that find their cores busy spin, and on this project's 2-core machines a GP
-            update took 20 times longer with 2 threads than with 1. Set through
-            threadpoolctl for the call only (about 20 µs), so the process is untouched.
+        blas_threads: the most BLAS threads the env's process uses (None, the class
+            default, leaves the process alone; the learnable ids and ``multi_search_v0``
+            set 1). Applied when the env is made and at every reset (a check
+            of about a microsecond): a process running more BLAS threads is set down to
+            this many, process-wide (numpy's and scipy's OpenBLAS, through threadpoolctl).
+            One is the fast choice wherever anything else runs beside the env (a policy,
+            other envs, a vector env's workers): OpenBLAS threads that find their cores
+            busy spin, and on this project's 2-core machines one GP update took 400 ms with
+            2 threads against 20 ms with 1; on an idle machine two threads run the GP env
+            about 1.4 times faster than one. Set once, not per step: switching OpenBLAS's
+            threads around every step cost a fifth of the GP env's throughput.
     """
 
     contact: str = "terminate"
@@ -61,7 +65,7 @@ class EnvOptions:
     reward: str = "thesis"
     observation: str = "dict"
     trace_info: bool = False
-    blas_threads: int | None = 1
+    blas_threads: int | None = None
 
     def __post_init__(self) -> None:
         for name, allowed in (("contact", CONTACT_MODES), ("reward", REWARD_KINDS),
@@ -80,9 +84,9 @@ class EnvOptions:
         if b is not None and (isinstance(b, bool) or not isinstance(b, int) or b < 1):
             raise ValueError(f"blas_threads must be a positive integer or None, got {b!r}")
 
-    def blas(self):
-        """The context the env's work runs in: BLAS limited to :attr:`blas_threads`."""
-        return blas_limit(self.blas_threads)
+    def apply_blas_threads(self) -> None:
+        """Cap the process's BLAS threads at :attr:`blas_threads` (see there)."""
+        cap_blas_threads(self.blas_threads)
 
     @property
     def reward_terms(self) -> tuple[str, ...]:
@@ -199,21 +203,24 @@ def fuse_shots(objective: Objective, belief: BeliefMap, shots: list[Shot], inst:
     return float(fuse_team_shots(objective, belief, {0: shots}, [(0, s) for s in shots], inst, rng)[0])
 
 
-_BLAS = None
+_BLAS_LIBS = None
 
 
-def blas_limit(threads: int | None):
-    """A context limiting BLAS to ``threads`` threads (None: a no-op), through one
-    threadpoolctl controller made on first use (after numpy and scipy loaded their BLAS)."""
-    global _BLAS
+def cap_blas_threads(threads: int | None) -> None:
+    """Set every loaded BLAS (numpy's, scipy's) that runs more than ``threads`` threads down
+    to ``threads``, process-wide; None does nothing. The libraries are looked up once
+    (threadpoolctl), after scipy has loaded its own."""
+    global _BLAS_LIBS
     if threads is None:
-        return contextlib.nullcontext()
-    if _BLAS is None:
-        import scipy.linalg  # noqa: F401  (load scipy's BLAS before the controller looks)
+        return
+    if _BLAS_LIBS is None:
+        import scipy.linalg  # noqa: F401  (load scipy's BLAS before threadpoolctl looks)
         from threadpoolctl import ThreadpoolController
 
-        _BLAS = ThreadpoolController()
-    return _BLAS.limit(limits=threads, user_api="blas")
+        _BLAS_LIBS = ThreadpoolController().select(user_api="blas").lib_controllers
+    for lib in _BLAS_LIBS:
+        if lib.get_num_threads() > threads:
+            lib.set_num_threads(threads)
 
 
 def fuse_plain(belief: BeliefMap, shots: list[Shot], inst: Instance, rng: np.random.Generator) -> float:

@@ -153,7 +153,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
                  overrides: dict | None = None, start_spacing_m: float = 3.0, max_cycles: int | None = None,
                  render_mode: str | None = None, *, contact: str = "terminate", contact_hover_s: float = 1.0,
                  contact_penalty: float = 0.05, reward: str = "thesis", observation: str = "dict",
-                 trace_info: bool = False, team_end: str = "each", blas_threads: int | None = 1) -> None:
+                 trace_info: bool = False, team_end: str = "each", blas_threads: int | None = None) -> None:
         if int(n_uavs) != n_uavs or n_uavs < 1:
             raise ValueError(f"n_uavs must be a positive integer, got {n_uavs!r}")
         if int(n_waypoints) != n_waypoints or n_waypoints < 1:
@@ -165,6 +165,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
                                   reward=reward, observation=observation, trace_info=trace_info,
                                   blas_threads=blas_threads)
+        self.options.apply_blas_threads()
         if team_end not in ("each", "together"):
             raise ValueError(f"team_end must be 'each' or 'together', got {team_end!r}")
         self.team_end = team_end
@@ -207,8 +208,8 @@ class MultiSearchEnv(Rendering, ParallelEnv):
 
     # ------------------------------------------------------------------ API
     def reset(self, seed: int | None = None, options: dict | None = None):
-        with self.options.blas():
-            return self._reset(seed=seed, options=options)
+        self.options.apply_blas_threads()
+        return self._reset(seed=seed, options=options)
 
     def _reset(self, seed: int | None = None, options: dict | None = None):
         if seed is not None or self._belief is None:
@@ -264,8 +265,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         return validate_action(action, self._act_space.shape, who=f"action of {agent}")
 
     def step(self, actions: dict):
-        with self.options.blas():
-            return self._step(actions)
+        return self._step(actions)
 
     def _step(self, actions: dict):
         if self._belief is None or not self.agents:

@@ -277,7 +277,7 @@ class SearchEnv(Rendering, gym.Env):
     def __init__(self, scenario: str | ScenarioConfig = "people_one_side", n_waypoints: int = 2,
                  overrides: dict | None = None, render_mode: str | None = None, *, contact: str = "terminate",
                  contact_hover_s: float = 1.0, contact_penalty: float = 0.05, reward: str = "thesis",
-                 observation: str = "dict", trace_info: bool = False, blas_threads: int | None = 1) -> None:
+                 observation: str = "dict", trace_info: bool = False, blas_threads: int | None = None) -> None:
         if isinstance(n_waypoints, bool) or int(n_waypoints) != n_waypoints or n_waypoints < 1:
             raise ValueError(f"n_waypoints must be a positive integer, got {n_waypoints!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -285,6 +285,7 @@ class SearchEnv(Rendering, gym.Env):
         self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
                                   reward=reward, observation=observation, trace_info=trace_info,
                                   blas_threads=blas_threads)
+        self.options.apply_blas_threads()
         self.n_waypoints = int(n_waypoints)
         self.render_mode = render_mode
         self._viewer = None
@@ -331,8 +332,8 @@ class SearchEnv(Rendering, gym.Env):
         ``overrides`` (a nested dict) and scenario sections to override (deep-merged,
         validated), e.g. ``{"flight": {"budget_s": 60}}``; they last for this episode only
         (see :func:`config_with_options`). The grid shape must stay that of the env's spaces."""
-        with self.options.blas():
-            return self._reset(seed=seed, options=options)
+        self.options.apply_blas_threads()
+        return self._reset(seed=seed, options=options)
 
     def _reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -366,8 +367,7 @@ class SearchEnv(Rendering, gym.Env):
         return validate_action(action, self.action_space.shape)
 
     def step(self, action):
-        with self.options.blas():
-            return self._step(action)
+        return self._step(action)
 
     def _step(self, action):
         if self._belief is None:
@@ -433,8 +433,7 @@ class SearchEnv(Rendering, gym.Env):
         d = float(duration_s)
         if not np.isfinite(d) or d < 0:
             raise ValueError(f"hover duration_s must be finite and >= 0, got {duration_s!r}")
-        with self.options.blas():
-            poses, _, truncated = self._hover(d)
+        poses, _, truncated = self._hover(d)
         self._done = self._done or truncated
         pos = np.asarray(self._state.position, dtype=float).copy()
         return {**self._step_info(pos[None, :], poses), "truncated": bool(truncated)}
