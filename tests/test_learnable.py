@@ -257,3 +257,30 @@ def test_learnable_ids_cap_the_process_blas_threads_and_thesis_ids_leave_it():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["2", "1"]
+
+
+def test_ipp_gym_train_runs_on_a_learnable_id_and_evaluates_whole_flights(tmp_path):
+    """The issue's failure: `ipp-gym train` at 4096 steps crashed in its deterministic
+    evaluation on the thesis id (the zero-mean policy flies into the building at step 1).
+    On a learnable id, with the env's own action and reward, the same pipeline trains and
+    its held-out evaluation flies whole budgets."""
+    pytest.importorskip("stable_baselines3")
+    import json
+    import subprocess
+    import sys
+
+    cfg = tmp_path / "ppo_safe.yaml"
+    cfg.write_text(
+        "kind: agent\nname: ppo_safe\ntype: ppo\ndescription: test\n"
+        f"params:\n  checkpoint: {tmp_path / 'm.zip'}\n  train:\n"
+        "    env_id: ipp_gym/SearchSafeOG-v0\n    action: native\n    n_envs: 1\n    vec_env: dummy\n"
+        "    total_timesteps: 512\n    n_steps: 256\n    eval_seeds: [1000, 1001]\n    eval_freq: 0\n"
+        f"    checkpoint_freq: 0\n    output_dir: {tmp_path / 'out'}\n    progress_bar: false\n    tensorboard: false\n")
+    out = subprocess.run([sys.executable, "-m", "ipp_gym.cli", "train", str(cfg)], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    summary = json.loads((tmp_path / "out" / "train.json").read_text())
+    assert (tmp_path / "out" / "model.zip").is_file() and len(summary["eval_history"]) >= 2
+    for ev in summary["eval_history"]:  # every held-out flight flew its whole budget: no crash
+        for ep in ev["episodes"]:
+            assert ep["steps"] > 100
