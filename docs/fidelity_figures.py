@@ -40,7 +40,9 @@ flight time (the claims are not about computation; run time would make them depe
 machine). The equivalence margin, 50 trace units (under 2 % of the prior trace), was
 written in the YAML before the run; it proved loose against the final traces themselves
 (about 40 in both worlds), so its support is weak evidence: the measured difference of the
-means is the figure to read (about 4 % here). It stays as written, not re-tuned after the
+means is the figure to read (40.3 against 43.0 over 100 trials each: 6.5 %, the denser
+world ending higher; that difference is itself clear, two-sided Welch t-test on the final
+traces p = 4e-24: "approximately the same" within 50, not the same). It stays as written, not re-tuned after the
 fact.
 """),
     ("fig6_5", "Fig. 6.5 — 5 vs 15 tall (26 m) random obstacles", """
