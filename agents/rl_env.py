@@ -107,8 +107,10 @@ class TrainingReward(gym.Wrapper):
 
     ``kind="env"``: ``scale · r`` with ``r`` the env's 5.1 reward (its settings come from the
     scenario and the training config's ``overrides``). ``kind="rse"``: ``scale · (RSE before
-    − RSE after)`` of the step, minus ``collision_penalty`` if the step ended in contact; an
-    episode's return is then ``scale · (RSE₀ − RSE_final)`` less the penalty.
+    − RSE after)`` of the step, minus ``collision_penalty`` if the step's leg touched
+    something (``terminated`` in the thesis's envs, ``info["contact"]`` in the learnable
+    ids, whose leg is cut there and the episode goes on); an episode's return is then
+    ``scale · (RSE₀ − RSE_final)`` less the penalties.
 
     ``budget_end="terminal"`` reports the spent budget as ``terminated`` (the budget is part
     of the observation, so no value lies beyond it: SB3 must not bootstrap there, as it does
@@ -143,7 +145,7 @@ class TrainingReward(gym.Wrapper):
             rse = float(info["rse"])
             r = self.scale * (self._rse - rse)
             self._rse = rse
-            if terminated:
+            if terminated or bool(info.get("contact", False)):
                 r -= self.collision_penalty
         if truncated and not terminated and self.budget_end == "terminal":
             # the remaining budget is in the observation, so the end of the budget is a
