@@ -86,6 +86,20 @@ def test_training_env_wrappers():
     assert seeds == [500, 503]
 
 
+def test_training_reward_charges_a_contact_that_cuts_a_learnable_leg():
+    # a learnable id goes on after a contact (its leg is cut): the RSE reward still charges it
+    env = make_training_env("ipp_gym/SearchSafeOG-v0", {}, "native",
+                            {"kind": "rse", "scale": 2.0, "collision_penalty": 0.5}, threads=None)
+    _, info = env.reset(seed=0)
+    rse0 = info["rse"]
+    # the all-zeros action is the field's centre at mid-height: inside the central building
+    _, r, term, trunc, info = env.step(np.zeros(env.action_space.shape, dtype=np.float32))
+    assert info["contact"] and not term and not trunc
+    assert r == pytest.approx(2.0 * (rse0 - info["rse"]) - 0.5, abs=1e-9)
+    _, r, *_, info = env.step(np.array([-0.6, 0.6, 0.2], dtype=np.float32))  # away from it
+    assert not info["contact"]
+
+
 def test_training_reward_env_kind_scales_the_env_reward():
     env = make_training_env("ipp_gym/SearchOG-v0", {"overrides": {"objective": {"per_second": False}}}, "native",
                             {"kind": "env", "scale": 0.5}, threads=None)
