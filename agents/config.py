@@ -22,9 +22,9 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ipp_gym import configio
-from ipp_gym.agents.registry import AgentSpecError, make_agent, resolve_agent_class
+from ipp_gym.agents.registry import AGENT_TYPES, ENTRY_POINT_GROUP, AgentSpecError, make_agent, resolve_agent_class
 
-__all__ = ["AgentConfig", "load_agent_config", "list_agent_configs", "agent_from_config"]
+__all__ = ["AgentConfig", "load_agent_config", "list_agent_configs", "agent_from_config", "resolve_agent_ref"]
 
 
 class AgentConfig(BaseModel):
@@ -69,3 +69,44 @@ def load_agent_config(name_or_path: str | os.PathLike[str]) -> AgentConfig:
 
 def agent_from_config(cfg: AgentConfig):
     return make_agent(cfg.type, name=cfg.name, **cfg.params)
+
+
+def _entry_point_names() -> list[str]:
+    from importlib.metadata import entry_points
+
+    return sorted(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))
+
+
+def resolve_agent_ref(ref: str) -> AgentConfig:
+    """An agent named the way an experiment's ``agents:`` list names one, in this order:
+
+    1. an agent config file: a shipped name (``configs/agents/<ref>.yaml``) or a YAML path;
+    2. an agent type: a built-in (``ipp``, ``ppo_team``, ...), an entry point of the group
+       ``ipp_gym.agents`` (a package's bare name, ``varfrontier``) or an import path
+       ``"package.module:Class"`` (a module in the working directory included), with its
+       default parameters and the name ``ref`` (for an import path: the class's name).
+
+    Raises ConfigError naming every form when ``ref`` is none of them, or saying why a
+    planner that exists could not be imported.
+    """
+    text = str(ref)
+    if configio._looks_like_path(text):
+        return load_agent_config(text)
+    try:
+        path = configio.find_config("agent", text)
+    except configio.ConfigError as not_a_config:
+        try:
+            resolve_agent_class(text)
+        except AgentSpecError as exc:
+            if ":" in text or text in AGENT_TYPES or text in _entry_point_names():
+                raise configio.ConfigError([str(exc)]) from None  # it exists but does not import
+            configs = ", ".join(list_agent_configs()) or "(none)"
+            eps = ", ".join(_entry_point_names()) or "(none installed)"
+            raise configio.ConfigError([
+                f"unknown agent {text!r}: it is not an agent config (shipped: {configs}; or a YAML path), "
+                f"a built-in type ({', '.join(sorted(AGENT_TYPES))}), an entry point of the group "
+                f"{ENTRY_POINT_GROUP!r} ({eps}) or an import path 'package.module:Class'; "
+                "a mapping {name: ..., type: ..., params: ...} also works"]) from not_a_config
+        name = text.rsplit(":", 1)[1].rsplit(".", 1)[-1] if ":" in text else text
+        return AgentConfig(name=name, type=text)
+    return configio.load_config(path, kind="agent")  # type: ignore[return-value]

@@ -9,7 +9,8 @@
 
 If the class has a nested pydantic model ``Params``, the parameters are validated with it
 (unknown keys and bad values rejected, each error naming ``params.<field>``) and the class
-is built with the validated model's fields; otherwise they are passed as keyword arguments.
+is built with the validated model itself, ``YourClass(Params(**params))``; otherwise they
+are passed as keyword arguments, ``YourClass(**params)``.
 """
 
 from __future__ import annotations

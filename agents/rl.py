@@ -237,6 +237,13 @@ class SB3Agent:
                               {"__annotations__": {"ALGO": ClassVar[str | None]}, "ALGO": cls.ALGO,
                                "__module__": cls.__module__})
 
+    @classmethod
+    def provenance_files(cls, params: dict) -> list[Path]:
+        """The checkpoint a trial of this agent loads: the harness keys the trial on its
+        hash (a retrained policy re-runs its trials)."""
+        ckpt = (params or {}).get("checkpoint")
+        return [resolve_path(ckpt)] if ckpt else []
+
     def __init__(self, params: SB3Params | None = None) -> None:
         self.params = params if params is not None else self.Params()
         require_rl()

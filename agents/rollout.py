@@ -14,7 +14,34 @@ import numpy as np
 
 from ipp_gym.metrics import map_metric_names
 
-__all__ = ["run_episode", "METRIC_KEYS", "metric_keys", "curve_row", "timed", "TIME_AXES"]
+__all__ = ["run_episode", "METRIC_KEYS", "metric_keys", "curve_row", "timed", "TIME_AXES", "EpisodeFailed",
+           "outside_space"]
+
+
+class EpisodeFailed(RuntimeError):
+    """An episode that raised part-way (the agent's ``act``, the env's ``step``): the
+    message is the original error's; ``step`` the decision it failed at (0: before the
+    first) and ``partial`` the result so far (``curve``, ``steps``, ``clipped_actions``), so
+    the harness keeps the curve up to the failure. The original error is the ``__cause__``."""
+
+    def __init__(self, message: str, step: int, partial: dict) -> None:
+        super().__init__(message)
+        self.step = step
+        self.partial = partial
+
+
+def outside_space(action, space) -> bool:
+    """Whether ``action`` lies outside a Box ``space`` (the env will clip it); False for
+    other spaces and for actions that are not arrays of the space's shape."""
+    low, high = getattr(space, "low", None), getattr(space, "high", None)
+    if low is None or high is None:
+        return False
+    try:
+        a = np.asarray(action, dtype=float).reshape(np.shape(low))
+    except (TypeError, ValueError):
+        return False
+    with np.errstate(invalid="ignore"):
+        return bool(np.any(a < low) or np.any(a > high))
 
 
 def metric_keys() -> tuple[str, ...]:
@@ -102,7 +129,12 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
         metrics of :func:`metric_keys`, ``reward``, ``plan_s`` the agent's wall time for that
         decision, ``max_height_m``), ``path`` (N, 3), ``shot_poses`` (M, 3), ``terminated``,
         ``truncated``, ``landed`` (the agent reported ``finished`` before the budget was
-        spent: the episode stopped there), ``steps``, ``return``, ``plan_s_total``.
+        spent: the episode stopped there), ``steps``, ``return``, ``plan_s_total``,
+        ``clipped_actions`` (decisions whose action lay outside the action space: the env
+        clipped them).
+
+    Raises:
+        EpisodeFailed: the agent or the env raised; it carries the curve so far and the step.
     """
     if time_axis not in TIME_AXES:
         raise ValueError(f"time_axis must be one of {TIME_AXES}, got {time_axis!r}")
@@ -122,28 +154,34 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
     steps = 0
     plan_total = 0.0
     landed = False
-    while not (terminated or truncated) and steps < max_steps:
-        if getattr(agent, "finished", False):  # the agent has landed: no more flight, no more pictures
-            landed = True
-            break
-        action, plan_s = timed(agent.act, obs, _context(env))
-        plan_total += plan_s
-        if time_axis == "run":
-            hover = base.hover(plan_s)
-            shots.append(tracer.step(hover)[1])
-            if hover["truncated"]:  # the budget ran out while it planned
-                truncated = True
-                steps += 1
-                rows.append(curve_row(hover, 0.0, plan_s, keys, max_height_m=top))
+    clipped = 0
+    try:
+        while not (terminated or truncated) and steps < max_steps:
+            if getattr(agent, "finished", False):  # the agent has landed: no more flight, no more pictures
+                landed = True
                 break
-        obs, reward, terminated, truncated, info = env.step(action)
-        steps += 1
-        total += float(reward)
-        flown, step_shots = tracer.step(info)
-        top = max(top, float(flown[:, 2].max()))
-        rows.append(curve_row(info, reward, plan_s, keys, max_height_m=top))
-        path.append(flown[1:])
-        shots.append(step_shots)
+            action, plan_s = timed(agent.act, obs, _context(env))
+            plan_total += plan_s
+            clipped += outside_space(action, env.action_space)
+            if time_axis == "run":
+                hover = base.hover(plan_s)
+                shots.append(tracer.step(hover)[1])
+                if hover["truncated"]:  # the budget ran out while it planned
+                    truncated = True
+                    steps += 1
+                    rows.append(curve_row(hover, 0.0, plan_s, keys, max_height_m=top))
+                    break
+            obs, reward, terminated, truncated, info = env.step(action)
+            steps += 1
+            total += float(reward)
+            flown, step_shots = tracer.step(info)
+            top = max(top, float(flown[:, 2].max()))
+            rows.append(curve_row(info, reward, plan_s, keys, max_height_m=top))
+            path.append(flown[1:])
+            shots.append(step_shots)
+    except Exception as exc:
+        raise EpisodeFailed(f"{type(exc).__name__}: {exc}", steps,
+                            {"curve": rows, "steps": steps, "clipped_actions": clipped}) from exc
     return {
         "curve": rows,
         "path": np.concatenate(path),
@@ -154,4 +192,5 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
         "steps": steps,
         "return": total,
         "plan_s_total": plan_total,
+        "clipped_actions": clipped,
     }

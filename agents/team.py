@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ipp_gym.agents.registry import make_agent
-from ipp_gym.agents.rollout import curve_row, metric_keys, timed
+from ipp_gym.agents.rollout import EpisodeFailed, curve_row, metric_keys, outside_space, timed
 
 __all__ = ["TeamAgent", "plan_in_turn", "run_team_episode"]
 
@@ -86,7 +86,11 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
         (agent -> (N, 3)), ``min_separation_m`` (the closest approach of any two UAVs over
         the flight, from the env's ``info["min_separation_m"]``, sampled every 0.05 s; inf for one UAV),
         ``collided``, ``terminated`` (a UAV touched something), ``truncated``, ``steps``,
-        ``return`` (summed over UAVs), ``plan_s_total``.
+        ``return`` (summed over UAVs), ``plan_s_total``, ``clipped_actions`` (UAV actions
+        outside their action space, which the env clips).
+
+    Raises:
+        EpisodeFailed: the team or the env raised; it carries the curve so far and the step.
     """
     obs, infos = env.reset(seed=seed)
     team.reset(env, seed)
@@ -104,10 +108,16 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
     total = 0.0
     plan_total = 0.0
     truncated = False
+    clipped = 0
     while env.agents and steps < max_steps:
-        actions, plan_s = timed(team.act, obs, env)
-        plan_total += plan_s
-        obs, rewards, terms, truncs, infos = env.step(actions)
+        try:
+            actions, plan_s = timed(team.act, obs, env)
+            plan_total += plan_s
+            clipped += sum(outside_space(act, env.action_space(a)) for a, act in actions.items())
+            obs, rewards, terms, truncs, infos = env.step(actions)
+        except Exception as exc:
+            raise EpisodeFailed(f"{type(exc).__name__}: {exc}", steps,
+                                {"curve": curve, "steps": steps, "clipped_actions": clipped}) from exc
         steps += 1
         collided |= any(terms.values())
         truncated = any(truncs.values())
@@ -129,4 +139,4 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
         curve.append(row)
     return {"curve": curve, "paths": {a: np.concatenate(p) for a, p in paths.items()}, "collided": collided,
             "min_separation_m": min_sep, "terminated": collided, "truncated": truncated and not collided,
-            "steps": steps, "return": total, "plan_s_total": plan_total}
+            "steps": steps, "return": total, "plan_s_total": plan_total, "clipped_actions": clipped}

@@ -424,6 +424,22 @@ class CoveragePlanner(BaseAgent):
             True, description="land once the route is done: the episode ends there and no more pictures are taken "
                               "(a reconstruction of the thesis's end location); false: hover until the budget ends")
 
+    @classmethod
+    def check_scenario(cls, params: "CoveragePlanner.Params", scenario) -> list[tuple[str, str]]:
+        """``(param, problem)`` for each parameter that cannot hold in ``scenario`` (a
+        :class:`~ipp_gym.config.ScenarioConfig`): the harness validates every agent of an
+        experiment against every scenario with this, before any trial runs."""
+        out = []
+        lo, hi = scenario.flight.min_height_m, scenario.flight.max_height_m
+        if not lo <= params.altitude_m <= hi:
+            out.append(("altitude_m", f"{params.altitude_m:g} m is outside the flight band [{lo:g}, {hi:g}] m"))
+        if params.region_x_m is not None:
+            x0, x1 = scenario.field.x_m
+            a, b = params.region_x_m
+            if not (a < b and x0 <= a and b <= x1):
+                out.append(("region_x_m", f"[{a:g}, {b:g}] m is not an x range inside the field [{x0:g}, {x1:g}] m"))
+        return out
+
     def __init__(self, params: Params | None = None) -> None:
         super().__init__()
         self.params = params if params is not None else self.Params()

@@ -13,8 +13,9 @@ claims to test::
       - ipp                               # configs/agents/ipp.yaml (or a YAML path)
       - {config: coverage, name: coverage_15m, params: {altitude_m: 15}}   # a config, changed
       - {name: mine, type: "pkg.mod:Planner", params: {}}                  # inline
+      - varfrontier                       # an agent type: entry point, built-in or "pkg.mod:Class"
     trials: 25
-    seed: 0                               # seeds are seed, seed+1, ... (or list them: seeds)
+    seed: 0                               # seeds are seed, seed+1, ... (or list them: seeds, alone)
     budget_s: 150                         # flight.budget_s of every scenario (a scenario's own overrides win)
     metrics: [rse]
     claims:
@@ -55,7 +56,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import AfterValidator, Field, ValidationInfo, field_validator, model_validator
 
-from ipp_gym.agents.config import AgentConfig, load_agent_config
+from ipp_gym.agents.config import AgentConfig, load_agent_config, resolve_agent_ref
+from ipp_gym.agents.registry import resolve_agent_class
 from ipp_gym import configio
 from ipp_gym.config import ScenarioConfig, load_scenario
 from ipp_gym.configio import ConfigError, StrictModel, raise_errors
@@ -362,9 +364,9 @@ class ExperimentConfig(StrictModel):
     scenarios: tuple[ScenarioRef, ...] = Field(min_length=1)
     overrides: dict[str, Any] = Field(default_factory=dict, description="merged onto every scenario")
     agents: tuple[AgentConfig, ...] = Field(min_length=1)
-    trials: int = Field(ge=1, description="trials per scenario and agent")
+    trials: int = Field(ge=1, description="trials per scenario and agent (default with seeds: as many as they are)")
     seed: int = Field(0, ge=0, description="base seed: the seeds are seed, seed+1, ..., seed+trials-1")
-    seeds: tuple[int, ...] | None = Field(None, description="explicit seeds (as many as trials)")
+    seeds: tuple[int, ...] | None = Field(None, description="explicit seeds (trials, if given, must count them)")
     budget_s: float | None = Field(None, gt=0, description="flight-time budget of every scenario")
     metrics: tuple[MetricName, ...] = Field(("rse",), min_length=1)
     claims: tuple[Claim, ...] = ()
@@ -397,6 +399,10 @@ class ExperimentConfig(StrictModel):
                     s = {**s, "name": _resolve_path(s["name"], base)}
                 out.append(s)
             data["scenarios"] = out
+        if data.get("trials") is None and isinstance(data.get("seeds"), (list, tuple)):
+            data["trials"] = len(data["seeds"]) or None  # seeds alone say how many trials
+        elif data.get("trials") is None and data.get("seeds") is None:
+            errors.append((("trials",), "give trials (with seed) or seeds", None))
         ags = data.get("agents")
         if isinstance(ags, (list, tuple)):
             out = []
@@ -404,7 +410,8 @@ class ExperimentConfig(StrictModel):
                 if isinstance(a, str) or (isinstance(a, dict) and "config" in a):
                     ref = a if isinstance(a, str) else a["config"]
                     if not isinstance(ref, str):
-                        errors.append((("agents", i, "config"), "must be an agent config name or YAML path", ref))
+                        errors.append((("agents", i, "config"), "must be an agent config name, a YAML path or an "
+                                       "agent type (entry point, built-in, 'package.module:Class')", ref))
                         continue
                     extra = {} if isinstance(a, str) else {k: v for k, v in a.items() if k != "config"}
                     bad = sorted(set(extra) - {"name", "params", "description"})
@@ -412,7 +419,7 @@ class ExperimentConfig(StrictModel):
                         errors.append((("agents", i, bad[0]), "unknown key (a {config: ...} entry takes name, params, description)", extra[bad[0]]))
                         continue
                     try:
-                        cfg = load_agent_config(_resolve_path(ref, base))
+                        cfg = resolve_agent_ref(_resolve_path(ref, base))
                     except ConfigError as exc:
                         loc = ("agents", i) if isinstance(a, str) else ("agents", i, "config")
                         errors.append((loc, "; ".join(exc.errors), ref))
@@ -467,6 +474,7 @@ class ExperimentConfig(StrictModel):
                 self._apply_overrides(i, base)
             except ConfigError as exc:
                 errors.append((("scenarios", i, "overrides"), "; ".join(exc.errors), None))
+        errors += self._agent_scenario_problems()
         for i, c in enumerate(self.claims):
             for field, ref in [(c.kind, c.subject)] + [("than", t) for t in c.than]:
                 problem = self._ref_problem(ref)
@@ -476,6 +484,29 @@ class ExperimentConfig(StrictModel):
                 errors.append((("claims", i, "scenario"), f"unknown scenario {c.scenario!r} (known: {', '.join(labels)})", c.scenario))
         raise_errors(errors)
         return self
+
+    def _agent_scenario_problems(self) -> list[tuple[tuple, str, Any]]:
+        """Agent by scenario: a parameter that cannot hold in a scenario (its class's
+        optional ``check_scenario(params, scenario) -> [(param, problem)]``), naming both."""
+        errors: list[tuple[tuple, str, Any]] = []
+        scenarios = []
+        for i, ref in enumerate(self.scenarios):
+            try:
+                scenarios.append((ref.key, self.scenario_config(i)))
+            except ConfigError:
+                continue  # reported as the scenario's own error
+        for j, a in enumerate(self.agents):
+            cls = resolve_agent_class(a.type)
+            hook = getattr(cls, "check_scenario", None)
+            model = getattr(cls, "Params", None)
+            if not callable(hook):
+                continue
+            params = model(**a.params) if model is not None else dict(a.params)
+            for key, cfg in scenarios:
+                for param, problem in hook(params, cfg) or ():
+                    errors.append((("agents", j, "params", param),
+                                   f"agent {a.name!r} in scenario {key!r}: {problem}", a.params.get(param)))
+        return errors
 
     def _ref_problem(self, ref: str, agents: list[str] | None = None) -> str | None:
         """What is wrong with a claim's agent reference (None: nothing), against ``agents``

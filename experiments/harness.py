@@ -26,8 +26,13 @@ Robustness:
   into place with ``os.replace``; the curve first, then the sidecar. Only the parent process
   writes (workers return their results), so a killed sweep leaves whole files or none.
 * **Resume.** A trial is complete when its sidecar says ``ok``, carries the fingerprint of the
-  trial's resolved scenario, agent and seed, and the curve's SHA-256 matches. A re-run skips
-  complete trials and re-runs the rest (errored ones included).
+  trial's resolved scenario, agent and seed and the *code key* of what flew it, and the
+  curve's SHA-256 matches. The code key (:func:`code_record`) covers the agent's class, its
+  distribution, version and a hash of its source (:mod:`ipp_gym.agents.provenance`; a
+  module file's hash when it is not packaged), the files it loads (a policy's checkpoint)
+  and ipp-gym's version and source hash. A re-run skips complete trials and re-runs the
+  rest (errored ones, other configs, changed code), saying how many and why
+  (:attr:`RunSummary.rerun`); ``force=True`` re-runs every trial.
 * **Errors.** An exception in a trial (the agent's ``act``, a bad config) is caught in the
   worker; the sidecar gets ``status: error``, the message and the traceback; the sweep goes on
   and :func:`run_experiment` reports the failures.
@@ -63,8 +68,9 @@ from typing import Any, Iterator
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ipp_gym.agents.registry import make_agent
-from ipp_gym.agents.rollout import run_episode
+from ipp_gym.agents.provenance import agent_provenance, ipp_gym_provenance
+from ipp_gym.agents.registry import make_agent, resolve_agent_class
+from ipp_gym.agents.rollout import EpisodeFailed, run_episode
 from ipp_gym.agents.team import TeamAgent, run_team_episode
 from ipp_gym.config import ScenarioConfig
 from ipp_gym.envs import SearchEnv
@@ -84,6 +90,8 @@ __all__ = [
     "run_trial",
     "run_experiment",
     "trial_status",
+    "trial_state",
+    "code_record",
     "atomic_write",
     "read_curve",
     "default_workers",
@@ -124,6 +132,16 @@ class Trial:
     n_uavs: int = 1
     start_spacing_m: float = 3.0
     time_axis: str = "flight"
+    code: dict = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def code_key(self) -> str:
+        """SHA-256 of :attr:`code` (:func:`code_record`): what must not change for a
+        recorded trial to stand."""
+        code = dict(self.code)
+        if isinstance(code.get("planner"), dict):  # where an unpackaged module lies is not what it is
+            code["planner"] = {k: v for k, v in code["planner"].items() if k != "file"}
+        return hashlib.sha256(json.dumps(code, sort_keys=True).encode()).hexdigest()
 
     @property
     def stem(self) -> Path:
@@ -150,15 +168,43 @@ class Trial:
         return f"{self.scenario}/{self.agent}/seed {self.seed}"
 
 
+def _file_sha256(path: Path) -> str | None:
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
+
+
+def code_record(agent_type: str, params: dict) -> dict:
+    """What produced a trial of an agent, besides its config: the agent's provenance
+    (:func:`~ipp_gym.agents.provenance.agent_provenance`: class, distribution, version,
+    source hash), the SHA-256 of every file the class says it loads (its optional
+    ``provenance_files(params)``: a learned policy's checkpoint) and ipp-gym's version and
+    source hash. :attr:`Trial.code_key` hashes it."""
+    planner = agent_provenance(agent_type)
+    cls = resolve_agent_class(agent_type)
+    files = {}
+    hook = getattr(cls, "provenance_files", None)
+    if callable(hook):
+        for f in hook(params) or ():
+            files[str(f)] = _file_sha256(Path(f))
+    lib = ipp_gym_provenance()
+    return {"planner": planner, "files": files,
+            "ipp_gym": {"version": lib.get("version"), "source_sha256": lib.get("source_sha256")}}
+
+
 def plan_trials(exp: ExperimentConfig) -> list[Trial]:
     """Every trial of ``exp``, seed by seed (so a partial sweep covers all agents evenly)."""
     scen = []
     for i, ref in enumerate(exp.scenarios):
         cfg = exp.scenario_config(i)
         scen.append((ref.key, cfg.model_dump(mode="json"), cfg.flight.control_points - 1))
-    agents = [(label, a.model_dump(mode="json"), n) for label, a, n in exp.teams()]
-    return [Trial(exp.name, label, name, int(seed), scfg, acfg, nwp, n, float(exp.start_spacing_m), exp.time_axis)
-            for seed in exp.trial_seeds() for (label, scfg, nwp) in scen for (name, acfg, n) in agents]
+    agents = []
+    codes: dict[str, dict] = {}
+    for label, a, n in exp.teams():
+        if a.name not in codes:
+            codes[a.name] = code_record(a.type, dict(a.params))
+        agents.append((label, a.model_dump(mode="json"), n, codes[a.name]))
+    return [Trial(exp.name, label, name, int(seed), scfg, acfg, nwp, n, float(exp.start_spacing_m), exp.time_axis,
+                  code)
+            for seed in exp.trial_seeds() for (label, scfg, nwp) in scen for (name, acfg, n, code) in agents]
 
 
 def _versions() -> dict:
@@ -169,6 +215,10 @@ def _versions() -> dict:
         except Exception:  # pragma: no cover
             out[mod] = None
     return out
+
+
+def _rows(curve: list[dict]) -> list[dict]:
+    return [{"step": i, **{k: r.get(k) for k in columns() if k != "step"}} for i, r in enumerate(curve)]
 
 
 def run_trial(payload: dict) -> dict:
@@ -191,15 +241,20 @@ def run_trial(payload: dict) -> dict:
             with threadpool_limits(limits=1):
                 res = run_team_episode(env, team, seed=int(payload["seed"]))
             out.update(n_uavs=n_uavs, min_separation_m=float(res["min_separation_m"]))
-        rows = []
-        for i, r in enumerate(res["curve"]):
-            rows.append({"step": i, **{k: r.get(k) for k in columns() if k != "step"}})
-        out.update(status="ok", curve=rows, terminated=res["terminated"], truncated=res["truncated"],
-                   steps=res["steps"], episode_return=float(res["return"]), plan_s_total=float(res["plan_s_total"]))
+        out.update(status="ok", curve=_rows(res["curve"]), terminated=res["terminated"], truncated=res["truncated"],
+                   steps=res["steps"], episode_return=float(res["return"]), plan_s_total=float(res["plan_s_total"]),
+                   clipped_actions=int(res.get("clipped_actions", 0)))
     except BaseException as exc:  # noqa: BLE001 - a trial's failure is data, the sweep goes on
         if isinstance(exc, KeyboardInterrupt):
             raise
-        out.update(error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+        if isinstance(exc, EpisodeFailed):  # keep the curve up to the failure and where it failed
+            cause = exc.__cause__ or exc
+            out.update(error=f"{exc} (at decision {exc.step})", failed_at_step=int(exc.step),
+                       partial_curve=_rows(exc.partial.get("curve") or []),
+                       clipped_actions=int(exc.partial.get("clipped_actions", 0)),
+                       traceback="".join(traceback.format_exception(type(cause), cause, cause.__traceback__)))
+        else:
+            out.update(error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
     out["wall_s"] = time.perf_counter() - t0
     out["versions"] = _versions()
     return out
@@ -282,22 +337,58 @@ def _sha256(path: Path) -> str:
 
 
 def trial_status(folder: Path, trial: Trial) -> str:
-    """``complete``, ``error``, ``stale`` (another config), ``partial`` or ``missing``."""
+    """``complete``, ``error``, ``stale`` (another config), ``code`` (other code flew it),
+    ``partial`` or ``missing`` (see :func:`trial_state` for why)."""
+    return trial_state(folder, trial)[0]
+
+
+def _code_change(old: dict | None, new: dict) -> str:
+    """In words, what differs between a sidecar's code record and the trial's."""
+    if not old:
+        return "recorded without a code key (before ipp-gym keyed trials on their code)"
+    parts = []
+    op, np_ = old.get("planner") or {}, new.get("planner") or {}
+    name = np_.get("distribution") or np_.get("file") or np_.get("class")
+    if op.get("class") != np_.get("class"):
+        parts.append(f"agent class {op.get('class')} -> {np_.get('class')}")
+    if (op.get("distribution"), op.get("version")) != (np_.get("distribution"), np_.get("version")):
+        parts.append(f"planner version {op.get('distribution')} {op.get('version')} -> "
+                     f"{np_.get('distribution')} {np_.get('version')}")
+    if op.get("source_sha256") != np_.get("source_sha256"):
+        own = np_.get("source_sha256") == (new.get("ipp_gym") or {}).get("source_sha256")
+        parts.append(f"planner source changed ({'ipp-gym, its own agent' if own else name})")
+    if old.get("files") != new.get("files"):
+        parts.append("a file the agent loads changed (" + ", ".join(
+            sorted(k for k in set(old.get("files", {})) | set(new.get("files", {}))
+                   if old.get("files", {}).get(k) != new.get("files", {}).get(k))) + ")")
+    oi, ni = old.get("ipp_gym") or {}, new.get("ipp_gym") or {}
+    if oi.get("version") != ni.get("version"):
+        parts.append(f"ipp-gym {oi.get('version')} -> {ni.get('version')}")
+    elif oi.get("source_sha256") != ni.get("source_sha256") and np_.get("source_sha256") != ni.get("source_sha256"):
+        parts.append("ipp-gym's source changed")  # (said above already when the planner is ipp-gym's own)
+    return "; ".join(parts) or "code key differs"
+
+
+def trial_state(folder: Path, trial: Trial) -> tuple[str, str]:
+    """``(status, why)``: :func:`trial_status` with the reason a trial is run again
+    (empty when complete)."""
     side = folder / trial.stem.with_suffix(".json")
     csv = folder / trial.stem.with_suffix(".csv")
     if not side.is_file():
-        return "partial" if csv.exists() else "missing"
+        return ("partial", "a curve without its sidecar") if csv.exists() else ("missing", "not run yet")
     try:
         meta = json.loads(side.read_text())
     except (OSError, ValueError):
-        return "partial"
+        return "partial", "unreadable sidecar"
     if meta.get("fingerprint") != trial.fingerprint:
-        return "stale"
+        return "stale", "its scenario, agent or seed config changed"
     if meta.get("status") != "ok":
-        return "error"
+        return "error", "it failed last time"
+    if trial.code and meta.get("code_key") != trial.code_key:
+        return "code", _code_change(meta.get("code"), trial.code)
     if not csv.is_file() or _sha256(csv) != meta.get("curve_sha256"):
-        return "partial"
-    return "complete"
+        return "partial", "its curve is missing or does not match the sidecar"
+    return "complete", ""
 
 
 def _write_trial(folder: Path, trial: Trial, result: dict, extra: dict) -> None:
@@ -305,12 +396,17 @@ def _write_trial(folder: Path, trial: Trial, result: dict, extra: dict) -> None:
     csv = folder / trial.stem.with_suffix(".csv")
     meta = {"schema": SCHEMA_VERSION, "experiment": trial.experiment, "scenario": trial.scenario,
             "agent": trial.agent, "seed": trial.seed, "status": result["status"], "fingerprint": trial.fingerprint}
+    if trial.code:
+        meta.update(code_key=trial.code_key, code=trial.code)
     if result["status"] == "ok":
         data = curve_csv(result["curve"])
         atomic_write(csv, data)
+        with contextlib.suppress(FileNotFoundError):
+            csv.with_suffix(".partial.csv").unlink()  # an earlier failure's
         meta.update(curve_file=csv.name, curve_sha256=hashlib.sha256(data).hexdigest(), rows=len(result["curve"]),
                     steps=result["steps"], terminated=result["terminated"], truncated=result["truncated"],
-                    episode_return=result["episode_return"], plan_s_total=result["plan_s_total"])
+                    episode_return=result["episode_return"], plan_s_total=result["plan_s_total"],
+                    clipped_actions=result.get("clipped_actions", 0))
         if "n_uavs" in result:
             sep = result.get("min_separation_m")
             meta.update(n_uavs=result["n_uavs"],
@@ -318,6 +414,15 @@ def _write_trial(folder: Path, trial: Trial, result: dict, extra: dict) -> None:
     else:
         with contextlib.suppress(FileNotFoundError):
             csv.unlink()
+        partial = csv.with_suffix(".partial.csv")
+        if result.get("partial_curve"):  # the curve up to the failure, beside (never as) a result
+            data = curve_csv(result["partial_curve"])
+            atomic_write(partial, data)
+            meta.update(partial_curve_file=partial.name, partial_curve_sha256=hashlib.sha256(data).hexdigest(),
+                        failed_at_step=result.get("failed_at_step"), clipped_actions=result.get("clipped_actions", 0))
+        else:
+            with contextlib.suppress(FileNotFoundError):
+                partial.unlink()
         meta.update(error=result.get("error"), traceback=result.get("traceback"))
     meta.update(wall_s=result.get("wall_s"), host=result.get("host"), pid=result.get("pid"),
                 finished_at=datetime.now(timezone.utc).isoformat(timespec="seconds"),
@@ -447,6 +552,9 @@ class RunSummary:
     skipped: int = 0
     ran: int = 0
     failed: list[tuple[str, str, Path]] = field(default_factory=list)  # (trial, error, sidecar)
+    #: trials that had a result and were run again, by reason (``force``, a changed
+    #: config, changed code, an error, a damaged curve)
+    rerun: dict[str, int] = field(default_factory=dict)
     wall_s: float = 0.0
     interrupted: bool = False
 
@@ -457,7 +565,7 @@ class RunSummary:
 
 def run_experiment(exp: ExperimentConfig, results: str | os.PathLike[str] = "results", *, workers: int | None = None,
                    backend: str = "local", address: str | None = None, progress: bool = True,
-                   log=None) -> RunSummary:
+                   log=None, force: bool = False) -> RunSummary:
     """Run every trial of ``exp`` not already complete under ``results/<exp.name>/``.
 
     Args:
@@ -468,6 +576,7 @@ def run_experiment(exp: ExperimentConfig, results: str | os.PathLike[str] = "res
         address: a Ray cluster's address (``backend="ray"``); None starts a local Ray.
         progress: show a progress bar (tqdm, on stderr).
         log: where to print one-line notes (default: stderr).
+        force: run every trial again, complete or not.
     """
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     folder = Path(results) / exp.name
@@ -476,10 +585,20 @@ def run_experiment(exp: ExperimentConfig, results: str | os.PathLike[str] = "res
     folder.mkdir(parents=True, exist_ok=True)
     remove_stale_temp_files(folder)
     _write_experiment(folder, exp, trials)
-    todo = [t for t in trials if trial_status(folder, t) != "complete"]
+    todo = []
+    for t in trials:
+        status, why = trial_state(folder, t)
+        if status == "complete" and not force:
+            continue
+        todo.append(t)
+        if status != "missing":
+            reason = "--force" if force else why
+            summary.rerun[reason] = summary.rerun.get(reason, 0) + 1
     summary.skipped = len(trials) - len(todo)
     if summary.skipped:
         say(f"{exp.name}: {summary.skipped} of {len(trials)} trials already complete, skipped")
+    for reason, n in sorted(summary.rerun.items(), key=lambda kv: -kv[1]):
+        say(f"{exp.name}: {n} trial(s) re-run: {reason}")
     workers = max(1, min(workers or default_workers(), max(1, len(todo))))
     extra = {"backend": backend if backend == "local" else f"ray{'@' + address if address else ' (local)'}",
              "versions": {"git_commit": _git_commit()}}

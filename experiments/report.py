@@ -38,6 +38,9 @@ they are, and the report says so.
 
 from __future__ import annotations
 
+import contextlib
+import csv
+import io
 import json
 import math
 import os
@@ -54,7 +57,7 @@ from ipp_gym.metrics import METRICS, lower_is_better
 
 __all__ = ["Results", "TrialData", "load_results", "step_values", "step_integral", "trial_value", "window_bounds",
            "window_mean", "band_grid", "band_matrix", "band_std", "band_std_permutation", "claim_lines", "ClaimResult",
-           "write_report", "summary_table"]
+           "write_report", "summary_table", "tidy_rows", "write_tidy_table", "TIDY_TRIAL_COLUMNS"]
 
 GRID_POINTS = 601
 
@@ -311,7 +314,9 @@ class ClaimResult:
             return f"time-averaged over [{at.t0:g}, {at.t1:g}] s"
         return f"at t = {float(at):g} s"
 
-    def line(self, multi_scenario: bool) -> str:
+    def line(self, multi_scenario: bool, thesis: bool = True) -> str:
+        """The claim, its verdict and its test in one sentence; its ``text`` is quoted as
+        the thesis's words only when the experiment reproduces the thesis (``thesis``)."""
         c = self.claim
         if self.other is None:
             sa, sb = ("/".join(self.subject) if "/" in c.subject else self.subject[1]), ""
@@ -344,7 +349,7 @@ class ClaimResult:
             what = f"{sa} has {m} {kind} {c.threshold:g} {at} in every trial{where}"
         else:
             what = f"{sa}'s {m} {'de' if kind == 'decreasing' else 'in'}creases over the flight in every trial{where}"
-        words = f" (thesis: \"{c.text}\")" if c.text else ""
+        words = (f" (thesis: \"{c.text}\")" if thesis else f" (\"{c.text}\")") if c.text else ""
         if self.p is not None and self.statistic is not None:
             sym = {"better": "U", "faster": "W", "decreasing": "W", "increasing": "W",
                    "lower_band_std": "Δ"}.get(kind, "t")
@@ -694,6 +699,10 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
     teams = any(n > 1 for _, _, n in exp.teams())
     if teams:
         head += ["UAVs", "closest UAVs [m]"]
+    # actions outside the action space (the env clipped them): a column only where any was
+    clipping = any(int(tr.meta.get("clipped_actions") or 0) for trs in res.trials.values() for tr in trs)
+    if clipping:
+        head += ["clipped actions"]
     sizes = {label: n for label, _, n in exp.teams()}
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     rows = []
@@ -721,9 +730,77 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
             seps = [float(x) for x in seps if x is not None]
             cells += [str(sizes.get(g[1], 1)), f"{min(seps):.3f}" if seps else "–"]
             row.update(n_uavs=sizes.get(g[1], 1), min_separation_m=min(seps) if seps else None)
+        clipped = [int(tr.meta.get("clipped_actions") or 0) for tr in trs]
+        row["clipped_actions"] = clipped
+        if clipping:
+            cells.append(f"{sum(clipped)} in {sum(c > 0 for c in clipped)}/{len(trs)} trials")
         rows.append(row)
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines), rows
+
+
+#: the per-trial columns of :func:`tidy_rows`, before the curve's own
+TIDY_TRIAL_COLUMNS = ("experiment", "scenario", "agent", "seed", "n_uavs", "terminated", "truncated",
+                      "clipped_actions", "episode_return")
+
+
+def tidy_rows(res: Results) -> tuple[list[str], list[dict]]:
+    """One row per complete trial and decision (its curve's rows: ``step``, ``t_s``, every
+    metric, ``collisions``, ``plan_s``, ``reward``, ...), each with the trial's
+    :data:`TIDY_TRIAL_COLUMNS`: the long ("tidy") table a pandas user filters and groups."""
+    curve_cols: list[str] = []
+    for trs in res.trials.values():
+        for tr in trs:
+            curve_cols += [k for k in tr.curve if k not in curve_cols]
+    cols = list(TIDY_TRIAL_COLUMNS) + curve_cols
+    rows = []
+    for (scen, agent), trs in res.trials.items():
+        for tr in trs:
+            head = {"experiment": res.experiment.name, "scenario": scen, "agent": agent, "seed": tr.seed,
+                    "n_uavs": int(tr.meta.get("n_uavs", 1)), "terminated": bool(tr.meta.get("terminated")),
+                    "truncated": bool(tr.meta.get("truncated")),
+                    "clipped_actions": int(tr.meta.get("clipped_actions") or 0),
+                    "episode_return": tr.meta.get("episode_return")}
+            n = len(next(iter(tr.curve.values()))) if tr.curve else 0
+            for i in range(n):
+                row = dict(head)
+                for k in curve_cols:
+                    v = tr.curve.get(k)
+                    row[k] = None if v is None or i >= len(v) or not math.isfinite(float(v[i])) else float(v[i])
+                if row.get("step") is not None:
+                    row["step"] = int(row["step"])
+                rows.append(row)
+    return cols, rows
+
+
+def write_tidy_table(res: Results, out_dir: Path) -> Path:
+    """:func:`tidy_rows` as ``<experiment>_trials.parquet`` when pyarrow is installed (the
+    ``tables`` extra), else ``<experiment>_trials.csv``; read either with pandas
+    (``pd.read_parquet`` / ``pd.read_csv``)."""
+    cols, rows = tidy_rows(res)
+    stem = out_dir / f"{res.experiment.name}_trials"
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        pa = None
+    if pa is not None:
+        table = pa.table({c: [r.get(c) for r in rows] for c in cols})
+        tmp = stem.with_suffix(f".parquet.{os.getpid()}.tmp")
+        pq.write_table(table, tmp)
+        os.replace(tmp, stem.with_suffix(".parquet"))
+        with contextlib.suppress(FileNotFoundError):
+            stem.with_suffix(".csv").unlink()  # not two tables that could disagree
+        return stem.with_suffix(".parquet")
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    writer.writeheader()
+    for r in rows:
+        writer.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    atomic_write(stem.with_suffix(".csv"), buf.getvalue().encode())
+    with contextlib.suppress(FileNotFoundError):
+        stem.with_suffix(".parquet").unlink()  # a stale Parquet would disagree with the CSV
+    return stem.with_suffix(".csv")
 
 
 def _label(g: tuple[str, str], exp: ExperimentConfig) -> str:
@@ -852,7 +929,7 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     table, rows = summary_table(res)
     claims = claim_lines(res)
     multi = len(exp.scenarios) > 1
-    claim_text = [c.line(multi) for c in claims]
+    claim_text = [c.line(multi, thesis=bool(exp.thesis)) for c in claims]
     md = [f"# {exp.name}" + (f" — thesis {exp.thesis}" if exp.thesis else ""), ""]
     if exp.description:
         md += [exp.description, ""]
@@ -870,7 +947,12 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
            "across-trial standard deviation of the metric at each time of the plot's grid, averaged over the whole "
            "flight (the mean half-width of the plotted band). \"All targets found at\": mean over the trials that "
            "found every target.", ""]
+    clipped = sum(int(tr.meta.get("clipped_actions") or 0) for trs in res.trials.values() for tr in trs)
+    md += [f"Actions outside the action space (the env clipped them): {clipped or 'none'}"
+           + (" — see the table's last column." if clipped else "."), ""]
     md += separation_lines(res)
+    tidy = write_tidy_table(res, out_dir)
+    md += [f"Every trial, decision by decision (one row each, for pandas): `{tidy.name}`.", ""]
     if claim_text:
         md += ["## Claims", ""] + [f"- {c}" for c in claim_text] + [""]
     if res.errored:
@@ -884,7 +966,7 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     text = "\n".join(md)
     report = out_dir / "report.md"
     atomic_write(report, text.encode())
-    summary = {"experiment": exp.name, "complete": res.complete, "expected": res.expected,
+    summary = {"experiment": exp.name, "complete": res.complete, "expected": res.expected, "tidy_table": tidy.name,
                "errored": [list(e) for e in res.errored], "missing": [list(m) for m in res.missing],
                "rows": rows,
                "claims": [{"line": line, "status": c.status, "p": c.p, "test": c.test, "n": list(c.n),
@@ -895,4 +977,4 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     atomic_write(out_dir / "summary.json", (json.dumps(summary, indent=1, default=float) + "\n").encode())
     return {"markdown": text, "table": table, "claims": claim_text, "claim_results": claims, "plots": plots,
             "report": report, "partial": res.partial, "complete": res.complete, "expected": res.expected,
-            "errored": res.errored, "missing": res.missing}
+            "errored": res.errored, "missing": res.missing, "tidy": tidy}

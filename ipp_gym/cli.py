@@ -1,4 +1,9 @@
-"""The ``ipp-gym`` command line."""
+"""The ``ipp-gym`` command line.
+
+Modules in the working directory import as they do under ``python -m``: the command puts
+the working directory first on ``sys.path`` (an agent ``type: best_of_n:BestOfN`` finds
+``./best_of_n.py`` without ``PYTHONPATH=.``); the workers of a run inherit the path.
+"""
 
 from __future__ import annotations
 
@@ -71,12 +76,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
           f"{' at ' + args.address if args.address else ''}", flush=True)
     try:
         summary = run_experiment(exp, args.results, workers=args.workers, backend=backend, address=args.address,
-                                 progress=not args.no_progress)
+                                 progress=not args.no_progress, force=args.force)
     except RuntimeError as exc:
         print(f"ipp-gym run: {exc}", file=sys.stderr)
         return 2
+    rerun = sum(summary.rerun.values())
     print(f"{exp.name}: {summary.ran} trial(s) run, {summary.skipped} skipped (already complete), "
           f"{len(summary.failed)} failed, in {summary.wall_s:.1f} s")
+    if rerun:
+        why = "; ".join(f"{r} ({n})" for r, n in sorted(summary.rerun.items(), key=lambda kv: -kv[1]))
+        print(f"{exp.name}: {rerun} of them re-run: {why}")
     if summary.interrupted:
         print("interrupted: the finished trials are written; run the same command again to resume", file=sys.stderr)
     print(f"results: {summary.folder}")
@@ -146,7 +155,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ipp-gym", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
 
-    p = sub.add_parser("validate", help="check config files; exit 2 if any is invalid")
+    p = sub.add_parser("validate", help="check config files; exit 2 if any is invalid",
+                       description="Check config files (scenario, agent, experiment). Agent types that name "
+                                   "modules in the working directory import as under python -m.")
     p.add_argument("paths", nargs="+", help="YAML config files (scenario, agent, experiment), or names of shipped ones")
     p.set_defaults(func=_cmd_validate)
 
@@ -161,8 +172,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("run", help="run an experiment's trials (none named: the quick IPP vs coverage vs random)",
                        description="Run every (scenario, agent, seed) trial of an experiment that is not already "
-                                   "complete, in parallel, then write its report. With no experiment: the main "
-                                   "job, fig6_11 --quick.")
+                                   "complete, in parallel, then write its report. A trial is complete when its "
+                                   "config and the code that flew it (the agent's class, distribution, version "
+                                   "and source hash; ipp-gym's) are unchanged: anything else is re-run, and the "
+                                   "command says how many and why. Modules in the working directory import as "
+                                   "under python -m. With no experiment: the main job, fig6_11 --quick.")
     p.add_argument("experiment", nargs="?", help="experiment name (configs/experiments) or YAML path")
     p.add_argument("--quick", action="store_true", help="the experiment's quick variant (results in <name>_quick)")
     p.add_argument("--workers", type=int, default=None, help="parallel trials (default: the CPU count)")
@@ -171,6 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--results", default="results", help="results root (default: ./results)")
     p.add_argument("--no-report", action="store_true", help="skip the plots and table at the end")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--force", action="store_true", help="run every trial again, complete ones included")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("report", help="plots, table and claim tests of one experiment's results folder")
@@ -189,7 +204,21 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _import_from_cwd() -> None:
+    """The working directory first on ``sys.path``, as ``python -m`` has it (a console
+    script's ``sys.path[0]`` is its bin folder); exported on PYTHONPATH for spawned workers."""
+    import os
+
+    cwd = os.getcwd()
+    if cwd not in sys.path and "" not in sys.path:
+        sys.path.insert(0, cwd)
+    parts = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
+    if cwd not in parts:
+        os.environ["PYTHONPATH"] = os.pathsep.join([cwd] + parts)
+
+
 def main(argv: list[str] | None = None) -> int:
+    _import_from_cwd()
     parser = build_parser()
     args = parser.parse_args(argv)
     return int(args.func(args) or 0)

@@ -242,7 +242,12 @@ def _short(value: Any, limit: int = 60) -> str:
 def format_validation_error(exc: ValidationError, model: type[BaseModel]) -> list[str]:
     """One ``dotted.path: message`` string per pydantic error."""
     lines = []
-    for err in exc.errors(include_url=False):
+    errors = exc.errors(include_url=False)
+    # a list whose bad items fail their own validation is then "too short" as well (pydantic
+    # drops failed items before the length check): only the items' errors are the news
+    parents = {tuple(e["loc"])[:k] for e in errors for k in range(len(e["loc"]))}
+    errors = [e for e in errors if not (e["type"] == "too_short" and tuple(e["loc"]) in parents)]
+    for err in errors:
         raw_loc = tuple(err["loc"])
         loc, _ = _walk(model, raw_loc)
         path = ".".join(str(p) for p in loc) or "<top level>"

@@ -216,8 +216,10 @@ class GaussianProcessMap:
         self.signal_var = float(np.exp(2 * log_sigma))
         self._mean = np.full(grid.n, float(prior_mean))
         self._cov = np.array(_matern_prior(grid, self.length_cells, self.signal_var), order="F", copy=True)
-        self._p2: np.ndarray | None = None
-        self._rows = np.arange(grid.n)[:, None]
+        # P² of this covariance, shared by every copy of the same state (a one-slot holder:
+        # the first copy that needs P² computes it for the others, e.g. a team's planning
+        # contexts; an update gives the changed map a new, empty holder)
+        self._p2: dict = {}
         if obstacle_mask is not None and np.any(obstacle_mask):
             idx = np.flatnonzero(obstacle_mask)
             self._kalman(idx, np.full(idx.size, float(obstacle_prior)), np.full(idx.size, float(obstacle_noise_var)))
@@ -271,7 +273,7 @@ class GaussianProcessMap:
         out.__dict__.update(self.__dict__)
         out._mean = self._mean.copy()
         out._cov = self._cov.copy(order="F")
-        out._p2 = self._p2  # read-only, shared until either map changes
+        out._p2 = self._p2  # the same holder: P² (read-only) is shared until either map changes
         return out
 
     def __getstate__(self) -> dict:
@@ -281,8 +283,8 @@ class GaussianProcessMap:
         n = self._cov.shape[0]
         iu = np.triu_indices(n)
         state["_cov"] = (n, self._cov[iu])
-        state["_p2"] = None
-        state.pop("_rows", None)
+        state["_p2"] = {}
+        state.pop("_rows", None)  # (older pickles carried a row-index helper)
         return state
 
     def __setstate__(self, state: dict) -> None:
@@ -290,18 +292,19 @@ class GaussianProcessMap:
         cov = np.zeros((n, n), order="F")
         cov[np.triu_indices(n)] = packed
         cov += np.triu(cov, 1).T
-        state = {**state, "_cov": np.asfortranarray(cov), "_rows": np.arange(n)[:, None]}
+        state = {**state, "_cov": np.asfortranarray(cov), "_p2": {}}
         self.__dict__.update(state)
 
     # ------------------------------------------------------------------ updates
     def _cols(self, idx: np.ndarray) -> np.ndarray:
         """Full symmetric columns P[:, idx] from the valid upper triangle (F-ordered)."""
-        a = self._cov[:, idx]
-        low = self._rows > idx[None, :]
-        if low.any():
-            b = self._cov[idx, :].T
-            a[low] = b[low]
-        return np.asfortranarray(a)
+        a = np.asfortranarray(self._cov[:, idx])
+        cov = self._cov
+        # below the diagonal, column i of the symmetric P is row i of the upper triangle
+        # (a contiguous tail per column: a slice each is ~3x faster than one boolean mask)
+        for j, i in enumerate(idx.tolist()):
+            a[i + 1:, j] = cov[i, i + 1:]
+        return a
 
     def _block(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """P[rows][:, cols] of the full symmetric covariance, read from the upper triangle."""
@@ -342,7 +345,7 @@ class GaussianProcessMap:
             y, info = lapack.dtrtrs(chol, v, lower=1)
             self._mean = self._mean + blas.dgemv(1.0, x, y)
         self._cov = blas.dsyrk(-1.0, x, beta=1.0, c=self._cov, trans=0, lower=0, overwrite_c=1)
-        self._p2 = None
+        self._p2 = {}
 
     def update(self, measurement: Measurement) -> None:
         """Fuse one look (4.2, 4.3) with the noise σ²(h) of its height."""
@@ -362,13 +365,15 @@ class GaussianProcessMap:
         return out
 
     def p_squared(self) -> np.ndarray:
-        """P², computed once per map state (the planning call's one O(n³) product)."""
-        if self._p2 is None:
+        """P², computed once per map state (the planning call's one O(n³) product) and
+        shared with every copy of that state (:meth:`copy`)."""
+        p2 = self._p2.get("p2")
+        if p2 is None:
             full = np.asfortranarray(self.covariance)
             p2 = blas.dsymm(1.0, full, full, side=0, lower=0)
             p2.setflags(write=False)
-            self._p2 = p2
-        return self._p2
+            self._p2["p2"] = p2
+        return p2
 
     def gain(self, shots: Sequence[Shot]) -> float:
         """tr(P) − tr(P⁺) for predicted shots, without forming P⁺ (see :meth:`gain_merged`)."""

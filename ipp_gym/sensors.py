@@ -103,6 +103,8 @@ class Measurement:
 
     @property
     def shot(self) -> Shot:
+        """This measurement's look without its values (its cells, height and models): what
+        a map's predicted update (:meth:`~ipp_gym.maps.GaussianProcessMap.predicted`) takes."""
         return Shot(self.cells, self.height, noise=self.noise, classifier=self.classifier)
 
 
@@ -314,7 +316,19 @@ class Sensor:
     def shot(self, pose: np.ndarray, grid: Grid, world: World | None = None,
              exclude: np.ndarray | None = None) -> Shot:
         """The predicted look from ``pose``: its cells, carrying this sensor's models and
-        where it was predicted."""
+        where it was predicted (no readings: :meth:`measure` draws those).
+
+        Args:
+            pose: (3,) camera position [m]; the footprint grows with its height (thesis 3.2).
+            grid: the field's cells.
+            world: the obstacles that block the view (line of sight, Alg. 1); None sees
+                through everything.
+            exclude: bool (n,) cells never seen (under buildings: the env's obstacle mask).
+
+        Returns:
+            A :class:`Shot`: ``cells`` (sorted indices seen), ``height`` [m], the noise and
+            classifier models of this sensor, and the pose. ``len(shot.cells)`` is what a
+            GP update costs, O(n · len²)."""
         p = np.asarray(pose, dtype=float).reshape(3)
         return Shot(self.camera.footprint(p, grid, world, exclude), float(p[2]), pose=p.copy(),
                     noise=self.noise, classifier=self.classifier, world=world, grid=grid, exclude=exclude)

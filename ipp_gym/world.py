@@ -60,6 +60,7 @@ class World:
     uav_radius_m: float = 0.5
     _boxes: tuple = field(init=False, repr=False, compare=False)
     _sight_boxes: tuple = field(init=False, repr=False, compare=False)
+    _boxes_only: bool = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
@@ -70,18 +71,25 @@ class World:
         check(self.uav_radius_m, PositiveFloat, "World.uav_radius_m")
         object.__setattr__(self, "_boxes", (_pack_boxes(self.obstacles, False), _pack_boxes(self.obstacles, True)))
         object.__setattr__(self, "_sight_boxes", _opaque_bounds(self.obstacles, _CLEAR_MARGIN))
+        object.__setattr__(self, "_boxes_only", all(isinstance(ob, Box) for ob in self.obstacles))
 
     # ------------------------------------------------------------------ distances
     def obstacle_distance(self, points: np.ndarray, opaque_only: bool = False) -> np.ndarray:
         """Signed distance to the nearest obstacle (no ground, no walls); +inf if none."""
         p = as_points(points)
-        best = np.full(len(p), np.inf)
         boxes = self._boxes[1 if opaque_only else 0]
         if boxes is not None:
             c, h = boxes
             q = np.abs(p[:, None, :] - c[None, :, :]) - h[None, :, :]
-            d = np.linalg.norm(np.maximum(q, 0.0), axis=2) + np.minimum(q.max(axis=2), 0.0)
-            best = np.minimum(best, d.min(axis=1))
+            out = np.maximum(q, 0.0)
+            # the Euclidean norm as numpy.linalg.norm computes it (the same bits), inlined:
+            # this runs in every step of the sphere traces
+            d = np.sqrt(np.add.reduce(out * out, axis=2)) + np.minimum(q.max(axis=2), 0.0)
+            best = d.min(axis=1)
+            if self._boxes_only:
+                return best
+        else:
+            best = np.full(len(p), np.inf)
         for ob in self.obstacles:
             if isinstance(ob, Box) or (opaque_only and not ob.opaque):
                 continue

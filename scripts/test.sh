@@ -3,7 +3,7 @@
 # The distributed extra (Ray) is installed so that the local-versus-Ray harness test runs.
 set -uo pipefail
 cd "$(dirname "$0")/.."
-IPP_GYM_EXTRAS=${IPP_GYM_EXTRAS:-dev,rl,sim,distributed,multi,video} bash scripts/setup.sh || exit 1
+IPP_GYM_EXTRAS=${IPP_GYM_EXTRAS:-dev,rl,sim,distributed,multi,video,tables} bash scripts/setup.sh || exit 1
 export MPLBACKEND=Agg
 .venv/bin/python -m pytest -q "$@"
 rc=$?

@@ -6,6 +6,9 @@
 #   - ipp-gym validate on a scenario name; gymnasium.make of every registered id;
 #   - an evaluation of each shipped policy (PPO; the team PPO with 2 UAVs);
 #   - the main job, ipp-gym run (fig6_11 --quick);
+#   - a third-party planner package (docs/examples/varfrontier) installed beside it and
+#     benchmarked by its bare entry-point name; its source changed and reinstalled, the
+#     same run again must re-run exactly its trials (issue 14);
 #   - import-linter's contracts (.importlinter) on the installed package.
 # Usage: bash scripts/wheel_check.sh [WORKDIR]   (default: a new temporary folder)
 set -euo pipefail
@@ -85,6 +88,38 @@ EOF
 
 "$V/ipp-gym" run --workers 2 --results "$user/results" --no-progress
 test -f "$user/results/fig6_11_quick/report/report.md"
+
+# A researcher's own planner package, installed from a copy, run by its bare name.
+cp -r "$repo/docs/examples/varfrontier" "$work/varfrontier"
+install_vf() {
+  "$V/python" -m pip install -q --no-deps --no-build-isolation --force-reinstall "$work/varfrontier" 2>/dev/null \
+    || "$V/python" -m pip install -q --no-deps --force-reinstall "$work/varfrontier"
+}
+install_vf
+mkdir -p "$work/vf_run"
+cp "$work/varfrontier/experiment.yaml" "$work/vf_run/"
+cd "$work/vf_run"
+"$V/ipp-gym" run experiment.yaml --workers 2 --no-progress > first.log 2>&1 || { cat first.log; exit 1; }
+grep -q "6 trial(s) run, 0 skipped" first.log || { cat first.log; echo "own planner: the first run did not run 6 trials" >&2; exit 1; }
+"$V/python" - <<'EOF'
+import json
+side = json.load(open("results/varfrontier_vs_baselines/people_one_side_og/varfrontier/seed_0000.json"))
+planner = side["code"]["planner"]
+assert planner["distribution"] == "varfrontier" and planner["version"] == "0.1.0", planner
+assert planner["class"] == "varfrontier.planner:VarFrontier", planner
+print(f"own planner: sidecar records {planner['distribution']} {planner['version']} ({planner['source_sha256'][:12]})")
+EOF
+"$V/ipp-gym" run experiment.yaml --workers 2 --no-progress > same.log 2>&1 || { cat same.log; exit 1; }
+grep -q "0 trial(s) run, 6 skipped" same.log || { cat same.log; echo "own planner: an unchanged re-run ran trials" >&2; exit 1; }
+echo "        # (changed by the wheel check: a new version of the planner's source)" >> "$work/varfrontier/varfrontier/planner.py"
+install_vf
+"$V/ipp-gym" run experiment.yaml --workers 2 --no-progress > changed.log 2>&1 || { cat changed.log; exit 1; }
+if ! { grep -q "4 trial(s) re-run: planner source changed (varfrontier)" changed.log \
+       && grep -q "4 trial(s) run, 2 skipped" changed.log && grep -q "4 of them re-run: planner source changed (varfrontier) (4)" changed.log; }; then
+  cat changed.log; echo "own planner: changing its source did not re-run exactly its 4 trials" >&2; exit 1
+fi
+echo "own planner: installed, run by its bare name, re-run after its source changed"
+cd "$user"
 
 "$V/lint-imports" "$repo/.importlinter"
 echo "wheel check: ok"

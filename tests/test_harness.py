@@ -86,7 +86,8 @@ def test_experiment_config_errors_name_the_field(tmp_path):
     assert errs == ["agents.1.params.altitud_m: unknown key (did you mean 'altitude_m'?)"] or \
         any(e.startswith("agents.1.params.altitud_m:") for e in errs), errs
     errs = errors(base + "agents: [random, no_such_agent]\n")
-    assert len(errs) == 1 and errs[0].startswith("agents.1: unknown agent config 'no_such_agent'")
+    assert len(errs) == 1 and errs[0].startswith("agents.1: unknown agent 'no_such_agent': it is not an agent config")
+    assert "entry point of the group 'ipp_gym.agents'" in errs[0] and "'package.module:Class'" in errs[0], errs
     errs = errors(base + "agents: [random]\nmetrics: [rse, rmse]\n")
     assert errs[0].startswith("metrics.1: unknown metric 'rmse'; registered: rse, trace")
     errs = errors("name: bad\nscenarios: [{name: people_one_side, overrides: {flight.budget_s: -1}}]\n"

@@ -67,6 +67,8 @@ class WaypointMapping:
 
     @classmethod
     def for_world(cls, world: World) -> "WaypointMapping":
+        """The mapping of ``world``: its field less the UAV radius and ``WALL_MARGIN_M`` in x
+        and y, its flight band less ``BAND_MARGIN_M`` in z (what the env's action reaches)."""
         b = world.bounds
         m = world.uav_radius_m + WALL_MARGIN_M
         low = np.array([b.x_min + m, b.y_min + m, world.min_height_m + BAND_MARGIN_M])
@@ -74,10 +76,15 @@ class WaypointMapping:
         return cls(low, high)
 
     def to_waypoints(self, action: np.ndarray) -> np.ndarray:
+        """The waypoints [m], (K, 3), of a normalised action (K·3 numbers in [-1, 1]; the env
+        clips an action outside the box before it maps it, and the harness counts those)."""
         a = np.asarray(action, dtype=float).reshape(-1, 3)
         return self.low + (a + 1.0) / 2.0 * (self.high - self.low)
 
     def to_action(self, waypoints: np.ndarray) -> np.ndarray:
+        """The normalised action (float32, (K·3,)) that flies through ``waypoints`` [m],
+        (K, 3): the inverse of :meth:`to_waypoints`. A waypoint outside the reachable volume
+        maps outside [-1, 1] and would be clipped: keep it within ``low``/``high``."""
         w = np.asarray(waypoints, dtype=float).reshape(-1, 3)
         return (2.0 * (w - self.low) / (self.high - self.low) - 1.0).reshape(-1).astype(np.float32)
 

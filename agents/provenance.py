@@ -1,0 +1,135 @@
+"""What produced an agent's results: its class, distribution, version and source hash.
+
+The harness keys a trial on this (:mod:`ipp_gym.experiments.harness`): a trial whose
+planner's source changed since it ran is re-run, not skipped. :func:`agent_provenance`
+answers, for an agent spec (a built-in name, an entry point, ``"package.module:Class"``):
+
+* ``class``: ``"module:QualName"`` of the class the spec resolves to;
+* ``distribution``, ``version``: the installed distribution that provides the class's
+  top-level package (``importlib.metadata.packages_distributions``), or None for code that
+  no distribution provides (a module in the working directory, say);
+* ``source``: ``"distribution"`` or ``"unpackaged"``, and ``source_sha256``: a SHA-256 over
+  the ``.py`` files of the class's top-level package (every one, relative path and
+  contents, so a change anywhere in the planner's package counts; an editable install's
+  files are read where they are), or of the module file alone when it is a bare module;
+  ``file``: that module file (unpackaged only).
+
+ipp-gym's own agents are a distribution like any other: their source is ipp-gym's
+(``ipp_gym`` and the folders the build maps under it). :func:`ipp_gym_provenance` is that
+record for the library itself, which flies every trial.
+
+Hashes are computed once per process and top-level package (reading a package's sources
+takes milliseconds); :func:`clear_cache` forgets them (tests that edit a planner).
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib
+import importlib.metadata as md
+import importlib.util
+import inspect
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+from ipp_gym.agents.registry import resolve_agent_class
+
+__all__ = ["agent_provenance", "ipp_gym_provenance", "source_record", "clear_cache"]
+
+#: the subpackages the ipp-gym build maps under ipp_gym from other folders (pyproject.toml)
+_IPP_GYM_MAPPED = ("ipp_gym.agents", "ipp_gym.baselines", "ipp_gym.experiments")
+
+
+def _package_dirs(top: str) -> list[Path]:
+    """The folders holding ``top``'s sources (for ipp_gym also the mapped ones)."""
+    names = [top] + (list(_IPP_GYM_MAPPED) if top == "ipp_gym" else [])
+    dirs: list[Path] = []
+    for name in names:
+        spec = importlib.util.find_spec(name)
+        for loc in (spec.submodule_search_locations or []) if spec else []:
+            p = Path(loc).resolve()
+            if p.is_dir() and not any(p == d or d in p.parents for d in dirs):
+                dirs.append(p)
+    return dirs
+
+
+def _hash_files(files: list[tuple[str, Path]]) -> str:
+    h = hashlib.sha256()
+    for rel, path in sorted(files):
+        h.update(rel.encode() + b"\0")
+        h.update(hashlib.sha256(path.read_bytes()).digest())
+    return h.hexdigest()
+
+
+@functools.lru_cache(maxsize=None)
+def _top_record(top: str, module_file: str | None) -> dict[str, Any]:
+    """The source record of a top-level package (or of a bare module's file)."""
+    dists = md.packages_distributions().get(top) or []
+    dist = sorted(set(dists))[0] if dists else None
+    version = None
+    if dist is not None:
+        try:
+            version = md.version(dist)
+        except md.PackageNotFoundError:  # pragma: no cover - listed but gone
+            dist = None
+    dirs = _package_dirs(top)
+    if dirs:
+        files = []
+        for i, d in enumerate(dirs):
+            for p in d.rglob("*.py"):
+                if "__pycache__" in p.parts:
+                    continue
+                files.append((f"{i}/{p.relative_to(d).as_posix()}", p))
+        digest = _hash_files(files)
+        record = {"distribution": dist, "version": version, "source": "distribution" if dist else "unpackaged",
+                  "source_sha256": digest}
+        if not dist:
+            record["file"] = str(dirs[0])
+        return record
+    path = Path(module_file) if module_file else None
+    digest = hashlib.sha256(path.read_bytes()).hexdigest() if path and path.is_file() else None
+    record = {"distribution": dist, "version": version, "source": "distribution" if dist else "unpackaged",
+              "source_sha256": digest}
+    if not dist:
+        record["file"] = str(path) if path else None
+    return record
+
+
+def source_record(module_name: str) -> dict[str, Any]:
+    """The record (see the module docstring, without ``class``) of an imported module."""
+    mod = sys.modules.get(module_name) or importlib.import_module(module_name)
+    top = module_name.partition(".")[0]
+    try:
+        file = inspect.getsourcefile(mod)
+    except TypeError:  # a built-in or a module without a file
+        file = None
+    return dict(_top_record(top, os.path.realpath(file) if file else None))
+
+
+def agent_provenance(spec: str) -> dict[str, Any]:
+    """The record of the class agent ``spec`` resolves to (raises AgentSpecError)."""
+    cls = resolve_agent_class(spec)
+    module = getattr(cls, "__module__", None) or "__main__"
+    record = {"class": f"{module}:{getattr(cls, '__qualname__', getattr(cls, '__name__', '?'))}"}
+    if module == "__main__":  # a class defined in a script: no stable source to key on
+        record.update(distribution=None, version=None, source="unpackaged", source_sha256=None, file=None)
+        return record
+    record.update(source_record(module))
+    return record
+
+
+def ipp_gym_provenance() -> dict[str, Any]:
+    """The record of ipp-gym itself (its version and the hash of its sources)."""
+    import ipp_gym
+
+    record = source_record("ipp_gym")
+    record["version"] = record.get("version") or getattr(ipp_gym, "__version__", None)
+    return record
+
+
+def clear_cache() -> None:
+    """Forget the computed hashes (the next call reads the sources again)."""
+    _top_record.cache_clear()
