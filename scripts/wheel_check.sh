@@ -9,6 +9,7 @@
 #   - a third-party planner package (docs/examples/varfrontier) installed beside it and
 #     benchmarked by its bare entry-point name; its source changed and reinstalled, the
 #     same run again must re-run exactly its trials (issue 14);
+#   - ipp-gym run from inside the source checkout still runs the installed wheel;
 #   - import-linter's contracts (.importlinter) on the installed package.
 # Usage: bash scripts/wheel_check.sh [WORKDIR]   (default: a new temporary folder)
 set -euo pipefail
@@ -119,6 +120,17 @@ if ! { grep -q "4 trial(s) re-run: planner source changed (varfrontier)" changed
   cat changed.log; echo "own planner: changing its source did not re-run exactly its 4 trials" >&2; exit 1
 fi
 echo "own planner: installed, run by its bare name, re-run after its source changed"
+
+# From inside a source checkout (whose ipp_gym/ folder lacks the mapped subpackages) the
+# installed wheel must still be the ipp-gym that runs, in the spawned workers too.
+printf 'kind: experiment\nname: from_checkout\nscenarios: [people_one_side_og]\nagents: [random]\nseeds: [0]\nbudget_s: 8\n' \
+  > "$work/from_checkout.yaml"
+cd "$repo"
+"$V/ipp-gym" run "$work/from_checkout.yaml" --results "$work/from_checkout" --workers 1 --no-progress --no-report \
+  > "$work/from_checkout.log" 2>&1 || { cat "$work/from_checkout.log"; echo "ipp-gym run from a source checkout failed" >&2; exit 1; }
+grep -q "1 trial(s) run, 0 skipped (already complete), 0 failed" "$work/from_checkout.log" \
+  || { cat "$work/from_checkout.log"; echo "ipp-gym run from a source checkout did not run its trial" >&2; exit 1; }
+echo "run from a source checkout: the installed wheel runs"
 cd "$user"
 
 "$V/lint-imports" "$repo/.importlinter"
