@@ -79,6 +79,8 @@ from ipp_gym.envs.multi import MultiSearchEnv
 from ipp_gym.experiments.config import ExperimentConfig
 from ipp_gym.metrics import map_metric_names
 from ipp_gym.parallel import THREAD_ENV, single_threaded_workers
+from ipp_gym.workdir import ENV_VAR as WORKDIR_ENV
+from ipp_gym.workdir import install_from_env
 
 __all__ = [
     "COLUMNS",
@@ -225,6 +227,7 @@ def run_trial(payload: dict) -> dict:
     """Fly one trial (in a worker); never raises: an exception becomes ``status: error``."""
     t0 = time.perf_counter()
     out: dict[str, Any] = {"status": "error", "host": platform.node(), "pid": os.getpid()}
+    install_from_env()  # the command line's working directory, when a finder serves it
     try:
         cfg = ScenarioConfig.model_validate(payload["scenario_config"], context={"base_dir": Path.cwd()})
         acfg = payload["agent_config"]
@@ -518,7 +521,11 @@ def _iter_ray(todo: list[Trial], workers: int, address: str | None) -> Iterator[
         raise RuntimeError("--ray needs Ray: pip install 'ipp-gym[distributed]'") from exc
     started = False
     if not ray.is_initialized():
-        kwargs: dict[str, Any] = {"runtime_env": {"env_vars": dict(THREAD_ENV)}, "log_to_driver": False}
+        env_vars = dict(THREAD_ENV)
+        for var in ("PYTHONPATH", WORKDIR_ENV):  # the command line's working directory (ipp_gym.workdir)
+            if os.environ.get(var):
+                env_vars[var] = os.environ[var]
+        kwargs: dict[str, Any] = {"runtime_env": {"env_vars": env_vars}, "log_to_driver": False}
         if address:
             ray.init(address=address, **kwargs)
         else:

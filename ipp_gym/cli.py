@@ -205,31 +205,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _import_from_cwd() -> None:
-    """The working directory first on ``sys.path``, as ``python -m`` has it (a console
-    script's ``sys.path[0]`` is its bin folder); exported on PYTHONPATH for spawned workers.
+    """The working directory's modules importable, as under ``python -m``
+    (:func:`ipp_gym.workdir.use_working_directory`: first on ``sys.path``, unless it holds
+    a source checkout's ``ipp_gym/`` folder, which must not shadow the installed package)."""
+    from ipp_gym.workdir import use_working_directory
 
-    One exception: run from a source checkout of ipp-gym with ipp-gym installed from
-    elsewhere (a wheel), the checkout's ``ipp_gym/`` folder would shadow the installed
-    package (whose ``ipp_gym.experiments`` etc. the build maps from other folders). Then
-    the working directory goes *last* on ``sys.path`` and is not exported: its own modules
-    still import, the installed ipp-gym stays the one that runs."""
-    import os
-    from pathlib import Path
-
-    import ipp_gym
-
-    cwd = os.getcwd()
-    if cwd in sys.path or "" in sys.path:
-        return
-    here = Path(cwd, "ipp_gym")
-    installed = Path(ipp_gym.__file__).resolve().parent
-    if here.is_dir() and here.resolve() != installed:
-        sys.path.append(cwd)  # spawned workers inherit sys.path (multiprocessing's spawn copies it)
-        return
-    sys.path.insert(0, cwd)
-    parts = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
-    if cwd not in parts:
-        os.environ["PYTHONPATH"] = os.pathsep.join([cwd] + parts)
+    use_working_directory()
 
 
 def main(argv: list[str] | None = None) -> int:

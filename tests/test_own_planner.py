@@ -310,3 +310,28 @@ def test_copies_of_a_gp_belief_share_one_p_squared():
     assert d.p_squared() is not p2 and a.p_squared() is p2
     full = d.covariance
     assert np.allclose(d.p_squared(), full @ full)
+
+
+def test_a_folder_named_ipp_gym_in_the_working_directory_does_not_shadow_the_installed_one(tmp_path):
+    """Run from a source checkout with ipp-gym installed from elsewhere: the checkout's
+    ``ipp_gym/`` must not replace the installed package, in the spawned workers neither."""
+    (tmp_path / "ipp_gym").mkdir()
+    (tmp_path / "ipp_gym" / "__init__.py").write_text("raise ImportError('the working directory shadowed ipp_gym')\n")
+    (tmp_path / "myplanner.py").write_text(PLANNER)
+    (tmp_path / "exp.yaml").write_text(textwrap.dedent("""\
+        kind: experiment
+        name: shadow
+        scenarios: [people_one_side_og]
+        agents: ["myplanner:Planner", random]
+        seeds: [0]
+        budget_s: 8
+        """))
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["MPLBACKEND"] = "Agg"
+    exe = Path(sys.executable).with_name("ipp-gym")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-c", "import sys; from ipp_gym.cli import main; "
+                                                                 "sys.path.remove(sys.path[0]); sys.exit(main())"]
+    run = subprocess.run(cmd + ["run", "exp.yaml", "--workers", "1", "--no-progress", "--no-report"], cwd=tmp_path,
+                         env=env, capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0 and "2 trial(s) run, 0 skipped" in run.stdout, run.stdout + run.stderr
+    assert "shadowed" not in run.stderr
