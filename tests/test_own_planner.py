@@ -267,6 +267,17 @@ def test_a_claim_is_labelled_thesis_only_with_a_thesis_field(tmp_path):
             assert "thesis:" not in rep["claims"][0]
 
 
+def _console_script() -> tuple[list[str], dict]:
+    """The ``ipp-gym`` console script (whose ``sys.path[0]`` is its bin folder, not the
+    working directory) and an environment without PYTHONPATH."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    env["MPLBACKEND"] = "Agg"
+    exe = Path(sys.executable).with_name("ipp-gym")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-c", "import sys; from ipp_gym.cli import main; "
+                                                                 "sys.path.remove(sys.path[0]); sys.exit(main())"]
+    return cmd, env
+
+
 def test_the_command_line_imports_from_the_working_directory(tmp_path):
     (tmp_path / "myplanner.py").write_text(PLANNER)
     (tmp_path / "exp.yaml").write_text(textwrap.dedent("""\
@@ -277,11 +288,7 @@ def test_the_command_line_imports_from_the_working_directory(tmp_path):
         seeds: [0]
         budget_s: 8
         """))
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    env["MPLBACKEND"] = "Agg"
-    exe = Path(sys.executable).with_name("ipp-gym")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-c", "import sys; from ipp_gym.cli import main; "
-                                                                 "sys.path.remove(sys.path[0]); sys.exit(main())"]
+    cmd, env = _console_script()
     val = subprocess.run(cmd + ["validate", "exp.yaml"], cwd=tmp_path, env=env, capture_output=True, text=True,
                          timeout=120)
     assert val.returncode == 0 and "exp.yaml: ok" in val.stdout, val.stdout + val.stderr
@@ -326,11 +333,7 @@ def test_a_folder_named_ipp_gym_in_the_working_directory_does_not_shadow_the_ins
         seeds: [0]
         budget_s: 8
         """))
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    env["MPLBACKEND"] = "Agg"
-    exe = Path(sys.executable).with_name("ipp-gym")
-    cmd = [str(exe)] if exe.exists() else [sys.executable, "-c", "import sys; from ipp_gym.cli import main; "
-                                                                 "sys.path.remove(sys.path[0]); sys.exit(main())"]
+    cmd, env = _console_script()
     run = subprocess.run(cmd + ["run", "exp.yaml", "--workers", "1", "--no-progress", "--no-report"], cwd=tmp_path,
                          env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0 and "2 trial(s) run, 0 skipped" in run.stdout, run.stdout + run.stderr
