@@ -8,8 +8,14 @@ thread per worker process), so the figures are "on one core".
 Keys written with ``--json`` (a flat object) are part of the interface:
 
 * ``gp_update_ms_m{50,150,400}``, ``gp_dense_update_ms_m{...}``, ``gp_update_speedup_m{...}``
-  — one GP Kalman update through the observed indices against the dense textbook form
-  P⁺ = P − K H P with K = P Hᵀ S⁻¹ and a dense H, on the 40 × 40 thesis grid.
+  — one GP Kalman update through the observed indices against the dense formula with a
+  dense H in its cheapest order (B = P Hᵀ first: S = H B + R, K = B S⁻¹, P⁺ = P − K Bᵀ,
+  O(n²m)), on the 40 × 40 thesis grid. ``gp_dense_naive_update_ms_m{...}`` and
+  ``gp_update_speedup_naive_m{...}`` keep the textbook order K H P, whose (K H) P is an
+  n³ product (the figure these keys once named). ``gp_update_fraction_of_peak_m{...}``:
+  the physical floor — the update's n²m multiply-adds (the rank-m covariance downdate) at
+  the core's measured FMA rate (``core_gflops``, a one-thread DGEMM) — over the update's
+  time (1 would be the floor).
 * ``candidate_gain_ms_9shot_m150``, ``candidate_sequential_ms_9shot_m150``,
   ``candidate_gain_speedup_9shot_m150``, ``candidate_unique_cells_9shot_m150``,
   ``p_squared_ms`` — the trace-only gain of a 9-shot candidate (150 cells a shot,
@@ -116,13 +122,38 @@ def _block(grid, rng, m: int) -> np.ndarray:
     return np.sort((iy * grid.nx + ix).ravel()[:m])
 
 
-def _dense_update(mu, p, idx, z, r):
-    n = len(mu)
+def _selector(idx, n: int) -> np.ndarray:
     h = np.zeros((len(idx), n))
     h[np.arange(len(idx)), idx] = 1.0
+    return h
+
+
+def _dense_update_naive(mu, p, idx, z, r):
+    """The textbook order: (K H) P is an n×n times n×n product, O(n³)."""
+    h = _selector(idx, len(mu))
     s = h @ p @ h.T + np.diag(r)
     k = p @ h.T @ np.linalg.inv(s)
     return mu + k @ (z - h @ mu), p - k @ h @ p
+
+
+def _dense_update(mu, p, idx, z, r):
+    """The same dense formula in its cheapest order: B = P Hᵀ (n²m), S = H B + R (nm²),
+    K = B S⁻¹ by a Cholesky solve (nm²), P⁺ = P − K Bᵀ (n²m)."""
+    from scipy.linalg import cho_factor, cho_solve
+
+    h = _selector(idx, len(mu))
+    b = p @ h.T
+    s = h @ b + np.diag(r)
+    k = cho_solve(cho_factor(s), b.T).T
+    return mu + k @ (z - h @ mu), p - k @ b.T
+
+
+def _core_gflops() -> float:
+    """Multiply-adds per second (×1e-9) of one core: the best of a few 1000² DGEMMs."""
+    rng = np.random.default_rng(0)
+    a, b = rng.random((1000, 1000)), rng.random((1000, 1000))
+    ms = _best_ms(lambda: a @ b, repeats=5)
+    return 1000.0 ** 3 / (ms * 1e-3) / 1e9
 
 
 @benchmark("gp")
@@ -137,6 +168,9 @@ def bench_gp() -> dict:
         base.update(Measurement(c, (rng.random(len(c)) < 0.1).astype(float), 10.0))
     out: dict = {}
     full = base.covariance
+    n = full.shape[0]
+    gflops = _core_gflops()
+    out["core_gflops"] = gflops
     for m in (50, 150, 400):
         idx = _block(grid, rng, m)
         z = (rng.random(m) < 0.2).astype(float)
@@ -144,9 +178,13 @@ def bench_gp() -> dict:
         r = np.full(m, base.noise.variance(12.0))
         fast = _best_ms(lambda mp: mp.update(meas), repeats=7, setup=base.copy)
         dense = _best_ms(lambda: _dense_update(base.mean, full, idx, z, r), repeats=3)
+        naive = _best_ms(lambda: _dense_update_naive(base.mean, full, idx, z, r), repeats=3)
         out[f"gp_update_ms_m{m}"] = fast
         out[f"gp_dense_update_ms_m{m}"] = dense
         out[f"gp_update_speedup_m{m}"] = dense / fast
+        out[f"gp_dense_naive_update_ms_m{m}"] = naive
+        out[f"gp_update_speedup_naive_m{m}"] = naive / fast
+        out[f"gp_update_fraction_of_peak_m{m}"] = (n * n * m / (gflops * 1e9) * 1e3) / fast
 
     t0 = time.perf_counter()
     base.p_squared()

@@ -146,3 +146,24 @@ def test_obstacle_prior_in_og():
     mask[3] = True
     og = OccupancyGridMap(SMALL, InverseSensorModel(), prior_mean=0.1, obstacle_mask=mask, obstacle_prior=0.02)
     assert og.mean[3] == pytest.approx(0.02) and og.mean[2] == pytest.approx(0.1)
+
+
+def test_the_speed_benchmarks_dense_yardsticks_are_the_same_kalman_update():
+    """experiments.speed times the index-form update against the dense formula in its
+    cheapest order and in the textbook order: all three must be the same update."""
+    from ipp_gym.experiments.speed import _dense_update, _dense_update_naive
+    from ipp_gym.grid import Grid
+    from ipp_gym.maps import GaussianProcessMap
+    from ipp_gym.sensors import GaussianNoise, Measurement
+
+    grid = Grid.from_extent((-3, 3), (-3, 3), 0.75)
+    gp = GaussianProcessMap(grid, GaussianNoise(a=1.0, b=0.05), prior_mean=0.1)
+    rng = np.random.default_rng(3)
+    idx = np.sort(rng.choice(grid.n, 12, replace=False))
+    z = (rng.random(12) < 0.3).astype(float)
+    r = np.full(12, gp.noise.variance(9.0))
+    mu0, p0 = gp.mean.copy(), gp.covariance.copy()
+    gp.update(Measurement(idx, z, 9.0))
+    for form in (_dense_update, _dense_update_naive):
+        mu, p = form(mu0, p0, idx, z, r)
+        assert np.allclose(mu, gp.mean, atol=1e-10) and np.allclose(p, gp.covariance, atol=1e-10), form.__name__

@@ -338,3 +338,16 @@ def test_a_folder_named_ipp_gym_in_the_working_directory_does_not_shadow_the_ins
                          env=env, capture_output=True, text=True, timeout=300)
     assert run.returncode == 0 and "2 trial(s) run, 0 skipped" in run.stdout, run.stdout + run.stderr
     assert "shadowed" not in run.stderr
+
+
+@pytest.mark.parametrize("owner,name", [("PlanningContext", "first_contact"), ("PlanningContext", "position"),
+                                        ("PlanningContext", "shot_times"), ("WaypointMapping", "to_action"),
+                                        ("WaypointMapping", "to_waypoints"), ("WaypointMapping", "for_world"),
+                                        ("Sensor", "shot"), ("Measurement", "shot")])
+def test_what_a_planner_author_calls_is_documented(owner, name):
+    import ipp_gym.envs.search as search
+    import ipp_gym.sensors as sensors
+
+    cls = getattr(search, owner, None) or getattr(sensors, owner)
+    doc = getattr(cls, name).__doc__ or ""
+    assert len(doc.split()) >= 8, f"{owner}.{name} has no real docstring: {doc!r}"
