@@ -497,6 +497,13 @@ def main(argv: list[str] | None = None) -> int:
 
     from threadpoolctl import threadpool_limits
 
+    # threadpool_limits reaches only the BLAS libraries loaded when it is entered, and
+    # SciPy ships its own OpenBLAS beside NumPy's: load both first (else the maps' LAPACK
+    # calls run on every core, and two threads on a busy 2-core machine made a 525-cell
+    # Cholesky 50x slower)
+    import scipy.linalg  # noqa: F401
+    import ipp_gym.maps  # noqa: F401
+
     figures: dict = {}
     with threadpool_limits(limits=args.threads):
         for name in args.only or list(BENCHMARKS):
