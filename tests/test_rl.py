@@ -309,3 +309,30 @@ def test_shipped_policy_is_small_documented_and_flies():
     assert res["truncated"] and not res["terminated"] and res["curve"][-1]["collisions"] == 0
     assert res["curve"][-1]["rse"] < 4.6
     assert res["steps"] == 16 and all(r["plan_s"] < 0.5 for r in res["curve"])
+
+
+@pytest.mark.parametrize("config,file", [("ppo_random_side", "ppo_people_random_side.zip"),
+                                         ("sac_random_side", "sac_people_random_side.zip")])
+def test_the_chapter_2_policies_are_shipped_recorded_and_fly_an_unseen_world(config, file):
+    """Issue 13, point 6: each shipped policy is the file its record hashes, its config
+    loads it, models/README states it, and it flies a test world of rl_random_side
+    (people redrawn per seed) for the whole budget without contact."""
+    pytest.importorskip("stable_baselines3")
+    import hashlib
+
+    from ipp_gym.agents.config import agent_from_config, load_agent_config
+    from ipp_gym.agents.rollout import run_episode
+    from ipp_gym.envs import SearchEnv
+
+    root = Path(__file__).resolve().parents[1]
+    path = root / "models" / file
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert meta["command"] == f"ipp-gym train configs/agents/{config}.yaml" and meta["seed"] == 0
+    assert file in (root / "models" / "README.md").read_text()
+    cfg = load_agent_config(config)
+    assert cfg.params["checkpoint"] == f"models/{file}"
+    res = run_episode(SearchEnv("people_random_side"), agent_from_config(cfg), seed=0)
+    assert res["truncated"] and not res["terminated"] and res["curve"][-1]["collisions"] == 0
+    # seed 0 of rl_random_side: both end below random sampling's mean final RSE there (7.63)
+    assert res["curve"][-1]["rse"] < 7.0
