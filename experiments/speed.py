@@ -15,7 +15,9 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   n³ product (the figure these keys once named). ``gp_update_fraction_of_peak_m{...}``:
   the physical floor — the update's n²m multiply-adds (the rank-m covariance downdate) at
   the core's measured FMA rate (``core_gflops``, a one-thread DGEMM) — over the update's
-  time (1 would be the floor).
+  time. The update's downdate is a symmetric rank-m DSYRK that writes one triangle, n²m/2
+  multiply-adds, so its own floor is a fraction of 2 (above 1: it beats any form that
+  writes the whole of P⁺).
 * ``candidate_gain_ms_9shot_m150``, ``candidate_sequential_ms_9shot_m150``,
   ``candidate_gain_speedup_9shot_m150``, ``candidate_unique_cells_9shot_m150``,
   ``p_squared_ms`` — the trace-only gain of a 9-shot candidate (150 cells a shot,
