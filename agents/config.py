@@ -22,7 +22,8 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from ipp_gym import configio
-from ipp_gym.agents.registry import AGENT_TYPES, ENTRY_POINT_GROUP, AgentSpecError, make_agent, resolve_agent_class
+from ipp_gym.agents.registry import (AGENT_TYPES, ENTRY_POINT_GROUP, AgentSpecError, entry_point_names, make_agent,
+                                     resolve_agent_class)
 
 __all__ = ["AgentConfig", "load_agent_config", "list_agent_configs", "agent_from_config", "resolve_agent_ref"]
 
@@ -71,12 +72,6 @@ def agent_from_config(cfg: AgentConfig):
     return make_agent(cfg.type, name=cfg.name, **cfg.params)
 
 
-def _entry_point_names() -> list[str]:
-    from importlib.metadata import entry_points
-
-    return sorted(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))
-
-
 def resolve_agent_ref(ref: str) -> AgentConfig:
     """An agent named the way an experiment's ``agents:`` list names one, in this order:
 
@@ -98,10 +93,10 @@ def resolve_agent_ref(ref: str) -> AgentConfig:
         try:
             resolve_agent_class(text)
         except AgentSpecError as exc:
-            if ":" in text or text in AGENT_TYPES or text in _entry_point_names():
+            if ":" in text or text in AGENT_TYPES or text in entry_point_names():
                 raise configio.ConfigError([str(exc)]) from None  # it exists but does not import
             configs = ", ".join(list_agent_configs()) or "(none)"
-            eps = ", ".join(_entry_point_names()) or "(none installed)"
+            eps = ", ".join(entry_point_names()) or "(none installed)"
             raise configio.ConfigError([
                 f"unknown agent {text!r}: it is not an agent config (shipped: {configs}; or a YAML path), "
                 f"a built-in type ({', '.join(sorted(AGENT_TYPES))}), an entry point of the group "

@@ -37,7 +37,7 @@ from typing import Any
 
 from ipp_gym.agents.registry import resolve_agent_class
 
-__all__ = ["agent_provenance", "ipp_gym_provenance", "source_record", "clear_cache"]
+__all__ = ["agent_provenance", "class_provenance", "ipp_gym_provenance", "source_record", "clear_cache"]
 
 #: the subpackages the ipp-gym build maps under ipp_gym from other folders (pyproject.toml)
 _IPP_GYM_MAPPED = ("ipp_gym.agents", "ipp_gym.baselines", "ipp_gym.experiments")
@@ -76,25 +76,18 @@ def _top_record(top: str, module_file: str | None) -> dict[str, Any]:
         except md.PackageNotFoundError:  # pragma: no cover - listed but gone
             dist = None
     dirs = _package_dirs(top)
-    if dirs:
-        files = []
-        for i, d in enumerate(dirs):
-            for p in d.rglob("*.py"):
-                if "__pycache__" in p.parts:
-                    continue
-                files.append((f"{i}/{p.relative_to(d).as_posix()}", p))
-        digest = _hash_files(files)
-        record = {"distribution": dist, "version": version, "source": "distribution" if dist else "unpackaged",
-                  "source_sha256": digest}
-        if not dist:
-            record["file"] = str(dirs[0])
-        return record
-    path = Path(module_file) if module_file else None
-    digest = hashlib.sha256(path.read_bytes()).hexdigest() if path and path.is_file() else None
+    if dirs:  # a package: every .py file of it
+        files = [(f"{i}/{p.relative_to(d).as_posix()}", p) for i, d in enumerate(dirs)
+                 for p in d.rglob("*.py") if "__pycache__" not in p.parts]
+        digest, where = _hash_files(files), str(dirs[0])
+    else:  # a bare module: its file
+        path = Path(module_file) if module_file else None
+        digest = hashlib.sha256(path.read_bytes()).hexdigest() if path and path.is_file() else None
+        where = str(path) if path else None
     record = {"distribution": dist, "version": version, "source": "distribution" if dist else "unpackaged",
               "source_sha256": digest}
     if not dist:
-        record["file"] = str(path) if path else None
+        record["file"] = where
     return record
 
 
@@ -111,7 +104,11 @@ def source_record(module_name: str) -> dict[str, Any]:
 
 def agent_provenance(spec: str) -> dict[str, Any]:
     """The record of the class agent ``spec`` resolves to (raises AgentSpecError)."""
-    cls = resolve_agent_class(spec)
+    return class_provenance(resolve_agent_class(spec))
+
+
+def class_provenance(cls) -> dict[str, Any]:
+    """The record (see the module docstring) of an agent class."""
     module = getattr(cls, "__module__", None) or "__main__"
     record = {"class": f"{module}:{getattr(cls, '__qualname__', getattr(cls, '__name__', '?'))}"}
     if module == "__main__":  # a class defined in a script: no stable source to key on

@@ -19,7 +19,7 @@ import importlib
 from importlib.metadata import entry_points
 from typing import Any
 
-__all__ = ["AGENT_TYPES", "ENTRY_POINT_GROUP", "make_agent", "resolve_agent_class", "AgentSpecError"]
+__all__ = ["AGENT_TYPES", "ENTRY_POINT_GROUP", "make_agent", "resolve_agent_class", "entry_point_names", "AgentSpecError"]
 
 ENTRY_POINT_GROUP = "ipp_gym.agents"
 
@@ -55,6 +55,11 @@ def _load(path: str):
         raise AgentSpecError(f"module {module!r} has no attribute {attr!r} (agent {path!r})") from exc
 
 
+def entry_point_names() -> list[str]:
+    """The agent names installed packages declare in the ``ipp_gym.agents`` group."""
+    return sorted(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))
+
+
 def resolve_agent_class(spec: str):
     """The class an agent spec names (see the module docstring)."""
     if spec in AGENT_TYPES:
@@ -67,7 +72,7 @@ def resolve_agent_class(spec: str):
                 return ep.load()
             except Exception as exc:  # a broken plugin is a clear error, not a deep traceback
                 raise AgentSpecError(f"entry point {spec!r} ({ep.value}) failed to load: {exc}") from exc
-    known = sorted(AGENT_TYPES) + sorted(ep.name for ep in entry_points(group=ENTRY_POINT_GROUP))
+    known = sorted(AGENT_TYPES) + entry_point_names()
     raise AgentSpecError(f"unknown agent {spec!r}; known: {', '.join(known)} (or 'package.module:ClassName')")
 
 

@@ -14,8 +14,7 @@ import numpy as np
 
 from ipp_gym.metrics import map_metric_names
 
-__all__ = ["run_episode", "METRIC_KEYS", "metric_keys", "curve_row", "timed", "TIME_AXES", "EpisodeFailed",
-           "outside_space"]
+__all__ = ["run_episode", "METRIC_KEYS", "metric_keys", "curve_row", "timed", "TIME_AXES", "EpisodeFailed"]
 
 
 class EpisodeFailed(RuntimeError):
@@ -28,20 +27,6 @@ class EpisodeFailed(RuntimeError):
         super().__init__(message)
         self.step = step
         self.partial = partial
-
-
-def outside_space(action, space) -> bool:
-    """Whether ``action`` lies outside a Box ``space`` (the env will clip it); False for
-    other spaces and for actions that are not arrays of the space's shape."""
-    low, high = getattr(space, "low", None), getattr(space, "high", None)
-    if low is None or high is None:
-        return False
-    try:
-        a = np.asarray(action, dtype=float).reshape(np.shape(low))
-    except (TypeError, ValueError):
-        return False
-    with np.errstate(invalid="ignore"):
-        return bool(np.any(a < low) or np.any(a > high))
 
 
 def metric_keys() -> tuple[str, ...]:
@@ -162,7 +147,6 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
                 break
             action, plan_s = timed(agent.act, obs, _context(env))
             plan_total += plan_s
-            clipped += outside_space(action, env.action_space)
             if time_axis == "run":
                 hover = base.hover(plan_s)
                 shots.append(tracer.step(hover)[1])
@@ -172,6 +156,7 @@ def run_episode(env, agent, seed: int, options: dict | None = None, max_steps: i
                     rows.append(curve_row(hover, 0.0, plan_s, keys, max_height_m=top))
                     break
             obs, reward, terminated, truncated, info = env.step(action)
+            clipped += bool(info.get("action_clipped", False))  # the env clipped it into the box
             steps += 1
             total += float(reward)
             flown, step_shots = tracer.step(info)

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from ipp_gym.agents.registry import make_agent
-from ipp_gym.agents.rollout import EpisodeFailed, curve_row, metric_keys, outside_space, timed
+from ipp_gym.agents.rollout import EpisodeFailed, curve_row, metric_keys, timed
 
 __all__ = ["TeamAgent", "plan_in_turn", "run_team_episode"]
 
@@ -113,12 +113,12 @@ def run_team_episode(env, team: TeamAgent, seed: int, max_steps: int = 10_000) -
         try:
             actions, plan_s = timed(team.act, obs, env)
             plan_total += plan_s
-            clipped += sum(outside_space(act, env.action_space(a)) for a, act in actions.items())
             obs, rewards, terms, truncs, infos = env.step(actions)
         except Exception as exc:
             raise EpisodeFailed(f"{type(exc).__name__}: {exc}", steps,
                                 {"curve": curve, "steps": steps, "clipped_actions": clipped}) from exc
         steps += 1
+        clipped += sum(bool(i.get("action_clipped", False)) for i in infos.values())  # the env clipped them
         collided |= any(terms.values())
         truncated = any(truncs.values())
         for a in infos:

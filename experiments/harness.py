@@ -68,7 +68,7 @@ from typing import Any, Iterator
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ipp_gym.agents.provenance import agent_provenance, ipp_gym_provenance
+from ipp_gym.agents.provenance import class_provenance, ipp_gym_provenance
 from ipp_gym.agents.registry import make_agent, resolve_agent_class
 from ipp_gym.agents.rollout import EpisodeFailed, run_episode
 from ipp_gym.agents.team import TeamAgent, run_team_episode
@@ -170,23 +170,19 @@ class Trial:
         return f"{self.scenario}/{self.agent}/seed {self.seed}"
 
 
-def _file_sha256(path: Path) -> str | None:
-    return hashlib.sha256(path.read_bytes()).hexdigest() if path.is_file() else None
-
-
 def code_record(agent_type: str, params: dict) -> dict:
     """What produced a trial of an agent, besides its config: the agent's provenance
-    (:func:`~ipp_gym.agents.provenance.agent_provenance`: class, distribution, version,
+    (:func:`~ipp_gym.agents.provenance.class_provenance`: class, distribution, version,
     source hash), the SHA-256 of every file the class says it loads (its optional
     ``provenance_files(params)``: a learned policy's checkpoint) and ipp-gym's version and
     source hash. :attr:`Trial.code_key` hashes it."""
-    planner = agent_provenance(agent_type)
     cls = resolve_agent_class(agent_type)
+    planner = class_provenance(cls)
     files = {}
     hook = getattr(cls, "provenance_files", None)
     if callable(hook):
         for f in hook(params) or ():
-            files[str(f)] = _file_sha256(Path(f))
+            files[str(f)] = _sha256(Path(f)) if Path(f).is_file() else None
     lib = ipp_gym_provenance()
     return {"planner": planner, "files": files,
             "ipp_gym": {"version": lib.get("version"), "source_sha256": lib.get("source_sha256")}}
