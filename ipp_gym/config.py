@@ -537,15 +537,44 @@ class OGParams(StrictModel):
     clamp_logodds: PositiveFloat = Field(6.0, description="log-odds clamped to +-this")
 
 
+class LocalGPParams(StrictModel):
+    """The windows of the scalable GP map (``type: local_gp``, ipp_gym.maps_local): tiles of
+    ``tile_cells`` cells, each with a dense GP over the tile grown by ``halo_cells``. The
+    prior is ``map.gp``'s, as the dense map's."""
+
+    tile_cells: int = Field(12, ge=1, description="edge of a tile [cells]; a cell's belief is its tile's window's")
+    halo_cells: int = Field(6, ge=0, description="how far a window reaches past its tile [cells], <= tile_cells")
+    dtype: Literal["float32", "float64"] = Field(
+        "float32", description="storage of the windows' covariances (products are float64)")
+
+    @model_validator(mode="after")
+    def _halo(self) -> LocalGPParams:
+        if self.halo_cells > self.tile_cells:
+            raise_errors([(("halo_cells",), f"must be <= tile_cells = {self.tile_cells} (got {self.halo_cells})",
+                           self.halo_cells)])
+        return self
+
+
 class MapConfig(StrictModel):
     """The belief map over the field."""
 
     type: Annotated[str, AfterValidator(MAP_TYPES.check)] = Field(
-        "gp", description="a registered map type (ipp_gym.maps.MAP_TYPES): gp, og")
+        "gp", description="a registered map type (ipp_gym.maps.MAP_TYPES): gp (dense GP), local_gp (GP on "
+                          "overlapping windows, for large fields), og")
     prior_mean: Probability = Field(0.1, description="prior belief outside obstacles")
     obstacle_prior: Probability = Field(0.02, description="belief inside buildings")
     gp: GPParams = GPParams()
     og: OGParams = OGParams()
+    local_gp: LocalGPParams = LocalGPParams()
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # ``local_gp`` came after results were fingerprinted from these dumps: left out while
+        # it is the default of a map of another type, so those trials keep their fingerprints
+        out = handler(self)
+        if isinstance(out, dict) and self.type != "local_gp" and self.local_gp == LocalGPParams():
+            out.pop("local_gp", None)
+        return out
 
     @model_validator(mode="after")
     def _map_type_rules(self) -> MapConfig:

@@ -1,0 +1,399 @@
+"""A Gaussian-process belief that scales to large fields: local GPs on overlapping windows.
+
+Map type ``local_gp`` (issue 15). The dense :class:`~ipp_gym.maps.GaussianProcessMap` keeps
+the whole n × n covariance: 160,000 cells (300 m × 300 m at 0.75 m) would need 205 GB and
+n²m multiply-adds per update. This map keeps the same prior (Matérn 3/2, the same
+hyper-parameters, the same obstacle pseudo-readings) and the same Kalman update, but on
+small windows:
+
+* The field is cut into square **tiles** of ``tile_cells`` × ``tile_cells`` cells. Tile t
+  owns its cells: the map's mean and variance of a cell are those of its tile.
+* Each tile carries a dense GP over its **window**: the tile grown by ``halo_cells`` on
+  every side (clipped at the field's edge). The window's prior is the exact marginal of the
+  field's prior on those cells; a look updates every window it falls into, with the cells
+  of the look inside that window, by the same Kalman equations as the dense map (4.2, 4.3).
+* What the approximation drops: a tile's posterior ignores readings farther than the halo
+  from its nearest cell, and correlations between cells farther apart than a window.
+  With the thesis's length scale (e^1.3 ≈ 3.7 cells) the Matérn 3/2 correlation at a
+  6-cell halo is 0.35, but the readings inside the halo screen the farther ones (the
+  screening effect of kriging: M. L. Stein, "The screening effect in kriging", Annals of
+  Statistics 30(1), 2002), so the error is far smaller than that: tests/test_maps_local.py
+  measures it against the dense map on the thesis's 40 × 40 grid (random flights: mean
+  within 0.05, variance within 0.01, trace within 0.5 %) and checks that a halo covering
+  the field gives the dense map exactly. The construction is the domain-decomposition
+  ("local GP with overlap") family: C. Park, J. Z. Huang and Y. Ding, "Domain decomposition
+  approach for fast Gaussian process regression of large spatial data sets", JMLR 12, 2011;
+  R. B. Gramacy and D. W. Apley, "Local Gaussian process approximation for large computer
+  experiments", JCGS 24(2), 2015. docs/architecture.md gives the reasoning against the
+  other candidates (a sparse-precision GMRF, a low-rank posterior).
+
+Cost. An update touches the windows its cells fall into (a 150-cell look: about 4 to 9),
+each a dense rank-m downdate of a w × w covariance (w ≤ (tile + 2·halo)² cells, 576 at
+the defaults): independent of the field's size. Memory is one w × w block per window ever
+touched (windows never touched cost nothing: their prior is rebuilt on demand), at most
+n·(tile + 2·halo)⁴/tile² numbers: 1.5 GB at 160,000 cells in ``float32`` (the default
+storage; every product is computed in float64). Copies share windows (an update replaces a
+window's arrays, never writes into them), so a plan's predicted maps cost only what they
+change.
+
+The planner's gain (``gain``: the drop of Σ variance over the field, the thesis's 5.2) is
+exact *for this map*: per touched window, the drop of its own cells' variances,
+tr(S⁻¹ P_UC P_CU) with S = P_UU + R, U the merged observed cells in the window and C the
+tile's cells. It never reads a window the shots do not reach.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+from scipy.linalg import cho_factor, cho_solve, solve_triangular
+
+from ipp_gym.grid import Grid
+from ipp_gym.maps import MAP_TYPES, _cholesky_lower, _noise_of, matern32, merge_shots
+from ipp_gym.sensors import GaussianNoise, Measurement, Shot
+
+__all__ = ["LocalGPMap", "TileLayout"]
+
+_DTYPES = {"float32": np.float32, "float64": np.float64}
+
+
+class TileLayout:
+    """Tiles and windows of a grid (pure geometry; no GP).
+
+    Tile (a, b) covers rows [a·T, (a+1)·T) and columns [b·T, (b+1)·T) (clipped); its window
+    adds ``halo`` cells on each side (clipped). Tile ids are a·n_tx + b.
+    """
+
+    def __init__(self, grid: Grid, tile: int, halo: int) -> None:
+        if int(tile) < 1:
+            raise ValueError(f"local_gp.tile_cells must be >= 1, got {tile}")
+        if not 0 <= int(halo) <= int(tile):
+            raise ValueError(f"local_gp.halo_cells must be in [0, tile_cells = {tile}], got {halo}")
+        self.grid = grid
+        self.tile = int(tile)
+        self.halo = int(halo)
+        self.n_ty = -(-grid.ny // self.tile)
+        self.n_tx = -(-grid.nx // self.tile)
+        self._cache: dict[int, tuple] = {}
+
+    @property
+    def n_tiles(self) -> int:
+        return self.n_ty * self.n_tx
+
+    def window(self, t: int) -> tuple:
+        """(y0, x0, wy, wx, cells, core_local, core_global) of tile ``t``'s window: its origin
+        and size in cells, its global cells (row-major), and the tile's own cells as local
+        indices into the window and as global indices."""
+        hit = self._cache.get(t)
+        if hit is not None:
+            return hit
+        g, T, h = self.grid, self.tile, self.halo
+        a, b = divmod(int(t), self.n_tx)
+        y0, y1 = max(a * T - h, 0), min((a + 1) * T + h, g.ny)
+        x0, x1 = max(b * T - h, 0), min((b + 1) * T + h, g.nx)
+        wy, wx = y1 - y0, x1 - x0
+        cells = (np.arange(y0, y1)[:, None] * g.nx + np.arange(x0, x1)[None, :]).ravel()
+        cy = np.arange(a * T, min((a + 1) * T, g.ny))
+        cx = np.arange(b * T, min((b + 1) * T, g.nx))
+        core_local = ((cy - y0)[:, None] * wx + (cx - x0)[None, :]).ravel()
+        core_global = (cy[:, None] * g.nx + cx[None, :]).ravel()
+        out = (y0, x0, wy, wx, cells, core_local, core_global)
+        if len(self._cache) > 4096:
+            self._cache.clear()
+        self._cache[t] = out
+        return out
+
+    def owner(self, cells: np.ndarray) -> np.ndarray:
+        """The tile that owns each cell."""
+        cells = np.asarray(cells, dtype=np.intp)
+        iy, ix = np.divmod(cells, self.grid.nx)
+        return (iy // self.tile) * self.n_tx + ix // self.tile
+
+    def split(self, cells: np.ndarray) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """For every window that ``cells`` fall into: (positions into ``cells``, local
+        indices into that window), tiles in increasing order, positions in input order."""
+        cells = np.asarray(cells, dtype=np.intp)
+        if cells.size == 0:
+            return {}
+        g, T, h = self.grid, self.tile, self.halo
+        iy, ix = np.divmod(cells, g.nx)
+        pos = np.arange(cells.size)
+        parts_t, parts_p = [], []
+        for da in (-1, 0, 1):
+            a = iy // T + da
+            oky = (a >= 0) & (a < self.n_ty) & (iy >= a * T - h) & (iy < (a + 1) * T + h)
+            if not oky.any():
+                continue
+            for db in (-1, 0, 1):
+                b = ix // T + db
+                ok = oky & (b >= 0) & (b < self.n_tx) & (ix >= b * T - h) & (ix < (b + 1) * T + h)
+                if ok.any():
+                    parts_t.append((a * self.n_tx + b)[ok])
+                    parts_p.append(pos[ok])
+        tiles = np.concatenate(parts_t)
+        where = np.concatenate(parts_p)
+        order = np.lexsort((where, tiles))
+        tiles, where = tiles[order], where[order]
+        cuts = np.flatnonzero(np.diff(tiles)) + 1
+        out = {}
+        for ts, ps in zip(np.split(tiles, cuts), np.split(where, cuts)):
+            t = int(ts[0])
+            y0, x0, wy, wx = self.window(t)[:4]
+            c = cells[ps]
+            local = (c // g.nx - y0) * wx + (c % g.nx - x0)
+            out[t] = (ps, local.astype(np.intp))
+        return out
+
+
+_PRIOR_BLOCKS: dict = {}
+
+
+def _prior_block(wy: int, wx: int, length: float, signal_var: float) -> np.ndarray:
+    """The Matérn 3/2 prior covariance of a wy × wx window (stationary: the same for every
+    window of that size), float64, read-only, cached."""
+    key = (wy, wx, length, signal_var)
+    hit = _PRIOR_BLOCKS.get(key)
+    if hit is None:
+        yy, xx = np.divmod(np.arange(wy * wx), wx)
+        d = np.hypot(yy[:, None] - yy[None, :], xx[:, None] - xx[None, :])
+        hit = matern32(d, length, signal_var)
+        hit.setflags(write=False)
+        if len(_PRIOR_BLOCKS) > 32:
+            _PRIOR_BLOCKS.clear()
+        _PRIOR_BLOCKS[key] = hit
+    return hit
+
+
+def _kalman_block(mean: np.ndarray, cov: np.ndarray, li: np.ndarray, z: np.ndarray | None,
+                  r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Kalman update (4.2, 4.3) of one window through local indices ``li``: new arrays
+    (float64), the inputs untouched. S = P_UU + R = L Lᵀ, X = P_{:,U} L⁻ᵀ; μ⁺ = μ + X L⁻¹ (z − μ_U),
+    P⁺ = P − X Xᵀ."""
+    p = np.asarray(cov, dtype=np.float64)
+    pu = p[:, li]
+    s = pu[li, :] + np.diag(r)
+    chol = _cholesky_lower(s, "innovation covariance S (local_gp window)")
+    x = solve_triangular(chol, pu.T, lower=True, check_finite=False).T
+    if z is not None:
+        v = np.asarray(z, dtype=np.float64) - mean[li]
+        mean = mean + x @ solve_triangular(chol, v, lower=True, check_finite=False)
+    p = p - x @ x.T
+    return np.asarray(mean, dtype=np.float64), p
+
+
+class LocalGPMap:
+    """A GP belief on overlapping local windows (see the module docstring).
+
+    Args: as :class:`~ipp_gym.maps.GaussianProcessMap`, and
+        tile_cells: the edge of a tile in cells (each tile's cells read their belief from its window).
+        halo_cells: how far a window reaches past its tile, in cells (0 … tile_cells).
+        dtype: how windows are stored, ``"float32"`` (half the memory) or ``"float64"``;
+            every product is computed in float64.
+    """
+
+    uncertainty_kind = "variance"
+
+    def __init__(
+        self,
+        grid: Grid,
+        noise: GaussianNoise | None = None,
+        prior_mean: float = 0.1,
+        log_length_cells: float = 1.3,
+        log_sigma: float = 0.3,
+        obstacle_mask: np.ndarray | None = None,
+        obstacle_prior: float = 0.02,
+        obstacle_noise_var: float = 1e-4,
+        tile_cells: int = 12,
+        halo_cells: int = 6,
+        dtype: str = "float32",
+    ) -> None:
+        if dtype not in _DTYPES:
+            raise ValueError(f"local_gp.dtype must be one of {sorted(_DTYPES)}, got {dtype!r}")
+        self.grid = grid
+        self.noise = noise
+        self.layout = TileLayout(grid, tile_cells, halo_cells)
+        self.length_cells = float(np.exp(log_length_cells))
+        self.signal_var = float(np.exp(2 * log_sigma))
+        self.prior_mean = float(prior_mean)
+        self.obstacle_prior = float(obstacle_prior)
+        self.obstacle_noise_var = float(obstacle_noise_var)
+        self.dtype = dtype
+        self._store = _DTYPES[dtype]
+        mask = np.zeros(grid.n, dtype=bool) if obstacle_mask is None else np.asarray(obstacle_mask, dtype=bool)
+        if mask.shape != (grid.n,):
+            raise ValueError(f"obstacle_mask must have shape ({grid.n},), got {mask.shape}")
+        self._obstacles = mask
+        self._mean = np.full(grid.n, self.prior_mean)
+        self._var = np.full(grid.n, self.signal_var)
+        #: tile id -> (mean (w,), covariance (w, w)) of every window that differs from its prior
+        self._tiles: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        if mask.any():  # the pinned prior next to buildings, tile by tile (windows not kept)
+            for t in self.layout.split(np.flatnonzero(mask)):
+                mean_w, cov_w = self._fresh(t)
+                self._write_core(t, mean_w, cov_w)
+
+    # ------------------------------------------------------------------ windows
+    def _fresh(self, t: int) -> tuple[np.ndarray, np.ndarray]:
+        """Tile ``t``'s window at the prior: the Matérn block, conditioned on the pseudo-
+        readings of its obstacle cells (float64)."""
+        _, _, wy, wx, cells, _, _ = self.layout.window(t)
+        cov = _prior_block(wy, wx, self.length_cells, self.signal_var)
+        mean = np.full(cells.size, self.prior_mean)
+        obst = np.flatnonzero(self._obstacles[cells])
+        if obst.size:
+            mean, cov = _kalman_block(mean, cov, obst, np.full(obst.size, self.obstacle_prior),
+                                      np.full(obst.size, self.obstacle_noise_var))
+        return mean, cov
+
+    def _get(self, t: int) -> tuple[np.ndarray, np.ndarray]:
+        """Tile ``t``'s window now (its prior if never updated; not stored)."""
+        hit = self._tiles.get(t)
+        return hit if hit is not None else self._fresh(t)
+
+    def _write_core(self, t: int, mean_w: np.ndarray, cov_w: np.ndarray) -> None:
+        _, _, _, _, _, core_local, core_global = self.layout.window(t)
+        self._mean[core_global] = mean_w[core_local]
+        self._var[core_global] = np.maximum(np.diagonal(cov_w)[core_local], 0.0)
+
+    def _kalman(self, cells: np.ndarray, z: np.ndarray | None, r: np.ndarray) -> None:
+        cells = np.asarray(cells, dtype=np.intp)
+        for t, (pos, li) in self.layout.split(cells).items():
+            mean_w, cov_w = self._get(t)
+            mean_w, cov_w = _kalman_block(mean_w, cov_w, li, None if z is None else z[pos], r[pos])
+            self._write_core(t, mean_w, cov_w)
+            self._tiles[t] = (mean_w, cov_w.astype(self._store, copy=False))
+
+    @property
+    def windows_stored(self) -> int:
+        """How many windows differ from their prior (each holds a w × w block)."""
+        return len(self._tiles)
+
+    def nbytes(self) -> int:
+        """Bytes held by the stored windows and the field-sized vectors."""
+        return int(sum(m.nbytes + c.nbytes for m, c in self._tiles.values()) + self._mean.nbytes + self._var.nbytes)
+
+    # ------------------------------------------------------------------ state
+    @property
+    def mean(self) -> np.ndarray:
+        return self._mean
+
+    @property
+    def variance(self) -> np.ndarray:
+        return self._var.copy()
+
+    @property
+    def uncertainty(self) -> np.ndarray:
+        return self.variance
+
+    def trace(self) -> float:
+        return float(self._var.sum())
+
+    def total_uncertainty(self) -> float:
+        return self.trace()
+
+    @property
+    def uncertainty_scale(self) -> float:
+        """The prior signal variance (the largest a cell's variance can be)."""
+        return self.signal_var
+
+    def mean_image(self) -> np.ndarray:
+        return self.grid.to_image(self._mean)
+
+    def uncertainty_image(self) -> np.ndarray:
+        return self.grid.to_image(self._var)
+
+    @classmethod
+    def from_config(cls, cfg, grid: Grid, obstacle_mask: np.ndarray | None) -> "LocalGPMap":
+        """The prior of a scenario's ``map`` section: ``type: local_gp``, the GP prior in
+        ``map.gp`` (the same as the dense map's), the windows in ``map.local_gp``."""
+        lp = cfg.local_gp
+        return cls(grid, prior_mean=cfg.prior_mean, log_length_cells=cfg.gp.log_length_cells,
+                   log_sigma=cfg.gp.log_sigma, obstacle_mask=obstacle_mask, obstacle_prior=cfg.obstacle_prior,
+                   obstacle_noise_var=cfg.gp.obstacle_noise_var, tile_cells=lp.tile_cells,
+                   halo_cells=lp.halo_cells, dtype=lp.dtype)
+
+    def copy(self) -> "LocalGPMap":
+        out = object.__new__(type(self))
+        out.__dict__.update(self.__dict__)
+        out._mean = self._mean.copy()
+        out._var = self._var.copy()
+        out._tiles = dict(self._tiles)  # windows are shared: an update replaces, never writes into, them
+        return out
+
+    # ------------------------------------------------------------------ updates
+    def update(self, measurement: Measurement) -> None:
+        """Fuse one look (4.2, 4.3) with the noise σ²(h) of its height, window by window."""
+        idx = np.asarray(measurement.cells, dtype=np.intp)
+        if idx.size == 0:
+            return
+        r = np.full(idx.size, _noise_of(measurement, self.noise).variance(measurement.height))
+        self._kalman(idx, np.asarray(measurement.values, dtype=float), r)
+
+    def update_many(self, measurements: Sequence[Measurement]) -> None:
+        for m in measurements:
+            self.update(m)
+
+    def predicted(self, shots: Sequence[Shot]) -> "LocalGPMap":
+        """A copy after the shots' covariance update, mean unchanged (5.4)."""
+        out = self.copy()
+        idx, r = merge_shots(shots, self.noise)
+        if idx.size:
+            out._kalman(idx, None, r)
+        return out
+
+    def gain(self, shots: Sequence[Shot]) -> float:
+        """tr(P) − tr(P⁺) of this map for predicted shots (see :meth:`gain_merged`)."""
+        idx, r = merge_shots(shots, self.noise)
+        return self.gain_merged(idx, r)
+
+    def gain_merged(self, idx: np.ndarray, r: np.ndarray) -> float:
+        """The drop of Σ variance when unique cells ``idx`` are observed with merged noise
+        ``r``: per window they reach, tr(S⁻¹ P_UC P_CU) = ‖L⁻¹ P_UC‖²_F over the tile's own
+        cells C (S = P_UU + R = L Lᵀ). Exact for this map; reads only those windows."""
+        idx = np.asarray(idx, dtype=np.intp)
+        r = np.asarray(r, dtype=float)
+        total = 0.0
+        for t, (pos, li) in self.layout.split(idx).items():
+            _, cov = self._get(t)
+            core = self.layout.window(t)[5]
+            s = np.asarray(cov[np.ix_(li, li)], dtype=np.float64)
+            s[np.diag_indices_from(s)] += r[pos]
+            chol = _cholesky_lower(s, "innovation covariance S (local_gp window)")
+            w = solve_triangular(chol, np.asarray(cov[np.ix_(li, core)], dtype=np.float64), lower=True,
+                                 check_finite=False)
+            total += float(np.einsum("ij,ij->", w, w))
+        return total
+
+    def sequential_variances(self, shots: Sequence[Shot]) -> list[np.ndarray]:
+        """For each shot, its cells' variances after the *earlier* shots' predicted update,
+        each cell read in its own tile's window (as :meth:`update` would leave it)."""
+        out = []
+        for k, s in enumerate(shots):
+            cells = np.asarray(s.cells, dtype=np.intp)
+            var = self._var[cells].copy()
+            if k and cells.size:
+                a_idx, a_r = merge_shots(shots[:k], self.noise)
+                if a_idx.size:
+                    owners = self.layout.owner(cells)
+                    a_split = self.layout.split(a_idx)
+                    for t in np.unique(owners).tolist():
+                        hit = a_split.get(t)
+                        if hit is None:
+                            continue
+                        pos_a, la = hit
+                        mine = np.flatnonzero(owners == t)
+                        y0, x0, wy, wx = self.layout.window(t)[:4]
+                        c = cells[mine]
+                        lb = (c // self.grid.nx - y0) * wx + (c % self.grid.nx - x0)
+                        _, cov = self._get(t)
+                        s_a = np.asarray(cov[np.ix_(la, la)], dtype=np.float64)
+                        s_a[np.diag_indices_from(s_a)] += a_r[pos_a]
+                        fac = cho_factor(s_a, lower=True, check_finite=False)
+                        p_ab = np.asarray(cov[np.ix_(la, lb)], dtype=np.float64)
+                        var[mine] -= np.einsum("ij,ij->j", p_ab, cho_solve(fac, p_ab, check_finite=False))
+            out.append(np.maximum(var, 0.0))
+        return out
+
+
+MAP_TYPES.register("local_gp", LocalGPMap)
