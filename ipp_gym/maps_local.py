@@ -44,10 +44,11 @@ tile's cells. It never reads a window the shots do not reach.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import Sequence
 
 import numpy as np
-from scipy.linalg import cho_factor, cho_solve, solve_triangular
+from scipy.linalg import solve_triangular
 
 from ipp_gym.grid import Grid
 from ipp_gym.maps import MAP_TYPES, _cholesky_lower, _noise_of, matern32, merge_shots
@@ -56,6 +57,8 @@ from ipp_gym.sensors import GaussianNoise, Measurement, Shot
 __all__ = ["LocalGPMap", "TileLayout"]
 
 _DTYPES = {"float32": np.float32, "float64": np.float64}
+#: prior windows next to buildings kept for re-reading (float64; 2.7 MB each at 24 x 24 cells)
+_FRESH_CACHE_WINDOWS = 48
 
 
 class TileLayout:
@@ -135,14 +138,17 @@ class TileLayout:
         where = np.concatenate(parts_p)
         order = np.lexsort((where, tiles))
         tiles, where = tiles[order], where[order]
+        a, b = np.divmod(tiles, self.n_tx)
+        y0 = np.maximum(a * T - h, 0)
+        x0 = np.maximum(b * T - h, 0)
+        wx = np.minimum((b + 1) * T + h, g.nx) - x0
+        local = ((iy[where] - y0) * wx + (ix[where] - x0)).astype(np.intp)
         cuts = np.flatnonzero(np.diff(tiles)) + 1
+        starts = np.concatenate(([0], cuts))
+        ends = np.concatenate((cuts, [tiles.size]))
         out = {}
-        for ts, ps in zip(np.split(tiles, cuts), np.split(where, cuts)):
-            t = int(ts[0])
-            y0, x0, wy, wx = self.window(t)[:4]
-            c = cells[ps]
-            local = (c // g.nx - y0) * wx + (c % g.nx - x0)
-            out[t] = (ps, local.astype(np.intp))
+        for i0, i1 in zip(starts.tolist(), ends.tolist()):
+            out[int(tiles[i0])] = (where[i0:i1], local[i0:i1])
         return out
 
 
@@ -228,6 +234,9 @@ class LocalGPMap:
         self._var = np.full(grid.n, self.signal_var)
         #: tile id -> (mean (w,), covariance (w, w)) of every window that differs from its prior
         self._tiles: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        #: recently read prior windows next to buildings (rebuilding one costs a Cholesky of its
+        #: obstacle cells); shared by copies, bounded, not pickled
+        self._fresh_cache: OrderedDict = OrderedDict()
         if mask.any():  # the pinned prior next to buildings, tile by tile (windows not kept)
             for t in self.layout.split(np.flatnonzero(mask)):
                 mean_w, cov_w = self._fresh(t)
@@ -247,9 +256,27 @@ class LocalGPMap:
         return mean, cov
 
     def _get(self, t: int) -> tuple[np.ndarray, np.ndarray]:
-        """Tile ``t``'s window now (its prior if never updated; not stored)."""
+        """Tile ``t``'s window now (its prior if never updated; not stored in the map)."""
         hit = self._tiles.get(t)
-        return hit if hit is not None else self._fresh(t)
+        if hit is not None:
+            return hit
+        cache = self._fresh_cache
+        hit = cache.get(t)
+        if hit is not None:
+            cache.move_to_end(t)
+            return hit
+        hit = self._fresh(t)
+        if hit[1].flags.writeable:  # conditioned on obstacles (a plain prior block is shared anyway)
+            hit[1].setflags(write=False)
+            cache[t] = hit
+            if len(cache) > _FRESH_CACHE_WINDOWS:
+                cache.popitem(last=False)
+        return hit
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state["_fresh_cache"] = OrderedDict()
+        return state
 
     def _write_core(self, t: int, mean_w: np.ndarray, cov_w: np.ndarray) -> None:
         _, _, _, _, _, core_local, core_global = self.layout.window(t)
@@ -367,33 +394,59 @@ class LocalGPMap:
 
     def sequential_variances(self, shots: Sequence[Shot]) -> list[np.ndarray]:
         """For each shot, its cells' variances after the *earlier* shots' predicted update,
-        each cell read in its own tile's window (as :meth:`update` would leave it)."""
-        out = []
-        for k, s in enumerate(shots):
-            cells = np.asarray(s.cells, dtype=np.intp)
-            var = self._var[cells].copy()
-            if k and cells.size:
-                a_idx, a_r = merge_shots(shots[:k], self.noise)
-                if a_idx.size:
-                    owners = self.layout.owner(cells)
-                    a_split = self.layout.split(a_idx)
-                    for t in np.unique(owners).tolist():
-                        hit = a_split.get(t)
-                        if hit is None:
-                            continue
-                        pos_a, la = hit
-                        mine = np.flatnonzero(owners == t)
-                        y0, x0, wy, wx = self.layout.window(t)[:4]
-                        c = cells[mine]
-                        lb = (c // self.grid.nx - y0) * wx + (c % self.grid.nx - x0)
-                        _, cov = self._get(t)
-                        s_a = np.asarray(cov[np.ix_(la, la)], dtype=np.float64)
-                        s_a[np.diag_indices_from(s_a)] += a_r[pos_a]
-                        fac = cho_factor(s_a, lower=True, check_finite=False)
-                        p_ab = np.asarray(cov[np.ix_(la, lb)], dtype=np.float64)
-                        var[mine] -= np.einsum("ij,ij->j", p_ab, cho_solve(fac, p_ab, check_finite=False))
-            out.append(np.maximum(var, 0.0))
-        return out
+        each cell read in its own tile's window (as :meth:`update` would leave it).
+
+        Per window, on the block of the cells the shots see there only: read the variances a
+        shot's own cells have, then condition the block on that shot (one shot at a time is
+        the merged update: their information adds)."""
+        cells_list = [np.asarray(s.cells, dtype=np.intp) for s in shots]
+        out = [self._var[c].copy() for c in cells_list]
+        sizes = [c.size for c in cells_list]
+        if len(shots) < 2 or sum(sizes[1:]) == 0:
+            return [np.maximum(v, 0.0) for v in out]
+        allc = np.concatenate(cells_list)
+        label = np.repeat(np.arange(len(shots)), sizes)
+        r_of = np.repeat([_noise_of(s, self.noise).variance(s.height) if len(s.cells) else 1.0 for s in shots],
+                         sizes)
+        offs = np.concatenate(([0], np.cumsum(sizes)))
+        owner = self.layout.owner(allc)
+        for t, (pos, loc) in self.layout.split(allc).items():
+            lab = label[pos]
+            owned = owner[pos] == t
+            if not (owned & (lab > 0)).any():
+                continue
+            last = int(lab[owned].max())  # the last shot whose own cells are read here
+            if int(lab.min()) >= last:
+                continue  # no earlier shot in this window: the reads are the current variances
+            # the block: the cells the earlier shots see here and the last shot's own reads
+            sel = (lab < last) | ((lab == last) & owned)
+            lab_s, pos_s, own_s = lab[sel], pos[sel], owned[sel]
+            q, qi = np.unique(loc[sel], return_inverse=True)
+            last_use = np.zeros(q.size, dtype=np.intp)
+            np.maximum.at(last_use, qi, lab_s)
+            cur = np.arange(q.size)  # block cells still in p, and where
+            at = np.arange(q.size)
+            _, cov = self._get(t)
+            p = np.array(cov[np.ix_(q, q)], dtype=np.float64)
+            for k in np.unique(lab_s).tolist():
+                here = lab_s == k
+                mine = here & own_s
+                if k and mine.any():
+                    out[k][pos_s[mine] - offs[k]] = np.diagonal(p)[at[qi[mine]]]
+                if k == last:
+                    break
+                # condition on shot k, keeping only the cells a later shot sees or reads
+                u = at[qi[here]]
+                keep = cur[last_use[cur] > k]
+                kp = at[keep]
+                s_u = p[np.ix_(u, u)]
+                s_u[np.diag_indices_from(s_u)] += r_of[pos_s[here]]
+                chol = _cholesky_lower(s_u, "innovation covariance S (local_gp window)")
+                x = solve_triangular(chol, p[np.ix_(u, kp)], lower=True, check_finite=False)
+                p = p[np.ix_(kp, kp)] - x.T @ x
+                cur = keep
+                at[cur] = np.arange(cur.size)
+        return [np.maximum(v, 0.0) for v in out]
 
 
 MAP_TYPES.register("local_gp", LocalGPMap)

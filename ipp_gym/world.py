@@ -144,7 +144,15 @@ class World:
         # box never come within _TRACE_EPS of a surface: the trace below would march them to
         # the end and call them visible, so they are visible without it (exactly the same
         # answer, per ray; the trace only runs on the rest).
-        clear = _segments_clear(o, g, *self._sight_boxes)
+        lo, hi = self._sight_boxes
+        if len(lo) > 8:
+            # only boxes that meet the rays' bounding box can meet a ray (the same answer;
+            # on a large field most buildings are far from one look)
+            seg_lo = np.minimum(o, g.min(axis=0))
+            seg_hi = np.maximum(o, g.max(axis=0))
+            near = np.all(lo <= seg_hi, axis=1) & np.all(hi >= seg_lo, axis=1)
+            lo, hi = lo[near], hi[near]
+        clear = _segments_clear(o, g, lo, hi)
         if clear.all():
             return np.ones(m, dtype=bool)
         if clear.any():
