@@ -442,6 +442,178 @@ def bench_train() -> dict:
             "train_cpu_parallel_ratio_2p": _cpu_parallel_ratio()}
 
 
+#: the growth table's field sizes [cells] (square fields at 0.75 m: 30, 75, 150, 300 m a side)
+GROWTH_SIDES = (40, 100, 200, 400)
+#: the dense GP is timed where its covariance fits comfortably (10,000 cells: 0.8 GB)
+GROWTH_DENSE_MAX_CELLS = 10_000
+
+
+def _local_update_ms(side: int, m: int = 150, updates: int = 24, seed: int = 0) -> tuple[float, float, float]:
+    """Median ms of a ``local_gp`` update of m cells (compact footprints at random places),
+    the MB its windows then hold, and the MB with every window stored (the upper bound)."""
+    from ipp_gym.grid import Grid
+    from ipp_gym.maps_local import LocalGPMap
+    from ipp_gym.sensors import GaussianNoise, Measurement
+
+    grid = Grid(0.0, 0.0, 0.75, side, side)
+    local = LocalGPMap(grid, GaussianNoise(a=1.0, b=0.05), prior_mean=0.1)
+    rng = np.random.default_rng(seed)
+    times = []
+    for _ in range(updates):
+        idx = _block(grid, rng, m)
+        meas = Measurement(idx, (rng.random(m) < 0.1).astype(float), 12.0)
+        t0 = time.perf_counter()
+        local.update(meas)
+        times.append(time.perf_counter() - t0)
+    lay = local.layout
+    itemsize = np.dtype(local.dtype).itemsize
+    full = sum(lay.window(t)[4].size ** 2 for t in range(lay.n_tiles)) * itemsize + 2 * grid.n * 8
+    return 1e3 * float(np.median(times[2:])), local.nbytes() / 1e6, full / 1e6
+
+
+@benchmark("growth")
+def bench_growth() -> dict:
+    """How a GP update's cost and memory grow with the field: the dense map (where it fits)
+    and ``local_gp`` at 1,600, 10,000, 40,000 and 160,000 cells, m = 150."""
+    from ipp_gym.grid import Grid
+    from ipp_gym.maps import GaussianProcessMap
+    from ipp_gym.sensors import GaussianNoise, Measurement
+
+    out: dict = {}
+    for side in GROWTH_SIDES:
+        n = side * side
+        ms, mb, mb_full = _local_update_ms(side)
+        out[f"growth_local_update_ms_{n}"] = ms
+        out[f"growth_local_mb_touched_{n}"] = mb
+        out[f"growth_local_mb_all_windows_{n}"] = mb_full
+        out[f"growth_dense_mb_{n}"] = n * n * 8 / 1e6  # its covariance alone (float64)
+        if n <= GROWTH_DENSE_MAX_CELLS:
+            grid = Grid(0.0, 0.0, 0.75, side, side)
+            dense = GaussianProcessMap(grid, GaussianNoise(a=1.0, b=0.05), prior_mean=0.1)
+            rng = np.random.default_rng(0)
+
+            def one(_=None):
+                idx = _block(grid, rng, 150)
+                dense.update(Measurement(idx, (rng.random(150) < 0.1).astype(float), 12.0))
+
+            out[f"growth_dense_update_ms_{n}"] = _best_ms(one, repeats=7)
+            del dense
+    out["map_update_ms_160k_m150"] = out[f"growth_local_update_ms_{GROWTH_SIDES[-1] ** 2}"]
+    return out
+
+
+def _large_field_episode(budget_s: float, agent: str = "ipp") -> dict:
+    """One whole large_field episode of ``agent`` (run in a fresh process by
+    :func:`bench_large_field`): its peak RSS, env-step and replan wall times."""
+    import resource
+
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.config import load_scenario, with_overrides
+    from ipp_gym.envs import SearchEnv
+
+    cfg = with_overrides(load_scenario("large_field"), {"flight": {"budget_s": budget_s}})
+    env = SearchEnv(cfg)
+    ag = make_agent(agent)
+    obs, _ = env.reset(seed=0)
+    ag.reset(env.planning_context(), 0)
+    walls, flights, steps = [], [], []
+    done = False
+    while not done:
+        ctx = env.planning_context()
+        t0 = time.perf_counter()
+        action = ag.act(obs, ctx)
+        walls.append(time.perf_counter() - t0)
+        traj = ctx.plan(ctx.mapping.to_waypoints(action))
+        flights.append(min(traj.duration, ctx.remaining_s))
+        t0 = time.perf_counter()
+        obs, _, term, trunc, info = env.step(action)
+        steps.append(time.perf_counter() - t0)
+        done = term or trunc
+    walls, flights = np.array(walls), np.array(flights)
+    belief = env.unwrapped._belief
+    return {
+        "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
+        "step_s": float(np.median(steps)),
+        "replan_to_flight": float(np.sum(walls) / max(float(np.sum(flights)), 1e-6)),
+        "replan_wall_s_median": float(np.median(walls)),
+        "decisions": int(len(walls)),
+        "windows": int(getattr(belief, "windows_stored", -1)),
+        "final_rse": float(info.get("rse", np.nan)),
+    }
+
+
+#: the large-field episode's budget: the experiment's quick variant (a tenth of the scenario's)
+LARGE_FIELD_BENCH_BUDGET_S = 1500.0
+
+
+@benchmark("large_field")
+def bench_large_field() -> dict:
+    """A whole large_field episode (300 m x 300 m, 160,000 cells, ``local_gp``) of the IPP
+    planner in a fresh process, at the experiment's quick budget."""
+    import subprocess
+
+    code = ("import json, sys; from ipp_gym.experiments import speed; "
+            f"print('RESULT' + json.dumps(speed._large_field_episode({LARGE_FIELD_BENCH_BUDGET_S!r})))")
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    t0 = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    wall = time.perf_counter() - t0
+    line = next((ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT")), None)
+    if proc.returncode != 0 or line is None:
+        raise RuntimeError(f"the large_field episode failed (exit {proc.returncode}): {proc.stderr[-2000:]}")
+    r = json.loads(line[len("RESULT"):])
+    return {
+        "large_field_peak_rss_gb": r["peak_rss_gb"],
+        "large_field_step_s": r["step_s"],
+        "large_field_replan_to_flight_ratio": r["replan_to_flight"],
+        "large_field_replan_wall_s_median": r["replan_wall_s_median"],
+        "large_field_decisions": r["decisions"],
+        "large_field_windows_stored": r["windows"],
+        "large_field_episode_budget_s": LARGE_FIELD_BENCH_BUDGET_S,
+        "large_field_episode_wall_s": wall,
+    }
+
+
+#: agents and seeds of the scalable-vs-dense comparison (Fig. 6.11's planners)
+SCALABLE_AGENTS = ("ipp", "coverage", "random")
+SCALABLE_SEEDS = (0, 1, 2, 3)
+
+
+@benchmark("scalable_vs_dense")
+def bench_scalable_vs_dense() -> dict:
+    """Fig. 6.11's planners on people_one_side (40 x 40 cells) with the dense GP and with
+    ``local_gp``, the same seeds: the ratio of their mean final RSE, per planner and the
+    one farthest from 1, and whether the planners' ordering by final RSE is the same."""
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.agents.rollout import run_episode
+    from ipp_gym.config import load_scenario, with_overrides
+    from ipp_gym.envs import SearchEnv
+
+    base = load_scenario("people_one_side")
+    maps = {"gp": base, "local_gp": with_overrides(base, {"map": {"type": "local_gp"}})}
+    finals: dict = {}
+    for kind, cfg in maps.items():
+        env = SearchEnv(cfg)
+        for name in SCALABLE_AGENTS:
+            vals = []
+            for seed in SCALABLE_SEEDS:
+                ep = run_episode(env, make_agent(name), seed)
+                vals.append(float(ep["curve"][-1]["rse"]))
+            finals[(kind, name)] = float(np.mean(vals))
+    out: dict = {}
+    worst = 1.0
+    for name in SCALABLE_AGENTS:
+        ratio = finals[("local_gp", name)] / finals[("gp", name)]
+        out[f"scalable_vs_dense_final_rse_ratio_{name}"] = ratio
+        if abs(ratio - 1.0) > abs(worst - 1.0):
+            worst = ratio
+    out["scalable_vs_dense_final_rse_ratio"] = worst
+    order = {k: tuple(sorted(SCALABLE_AGENTS, key=lambda a: finals[(k, a)])) for k in maps}
+    out["scalable_vs_dense_same_ordering"] = int(order["gp"] == order["local_gp"])
+    out["scalable_vs_dense_ordering"] = " < ".join(order["local_gp"])
+    return out
+
+
 def _burn(seconds: float) -> int:
     t0 = time.perf_counter()
     n = 0
@@ -473,7 +645,12 @@ TARGETS = {
     "render_fps_rgb_array": (">=", 10.0),
     "replan_to_flight_time_ratio": ("<=", 1.0),
     "harness_parallel_efficiency_2w": (">=", 0.8),
+    "large_field_peak_rss_gb": ("<=", 4.0),
+    "large_field_replan_to_flight_ratio": ("<=", 0.1),
+    "scalable_vs_dense_same_ordering": (">=", 1),
 }
+#: targets on the distance from 1 (a ratio that should be 1 within a tolerance)
+NEAR_ONE = {"scalable_vs_dense_final_rse_ratio": 0.05}
 
 
 def _format(figures: dict) -> str:
@@ -485,8 +662,27 @@ def _format(figures: dict) -> str:
             op, t = TARGETS[k]
             ok = v >= t if op == ">=" else v <= t
             tgt = f"{op} {t:g}  {'ok' if ok else 'MISSED'}"
+        elif k in NEAR_ONE:
+            ok = abs(v - 1.0) <= NEAR_ONE[k]
+            tgt = f"1 ± {NEAR_ONE[k]:g}  {'ok' if ok else 'MISSED'}"
         val = f"{v:12.4g}" if isinstance(v, float) else f"{v!s:>12s}"
         lines.append(f"{k:44s} {val}  {tgt}")
+    return "\n".join(lines)
+
+
+def _growth_table(figures: dict) -> str:
+    """The growth figures as one table (empty without the growth group)."""
+    sides = [s for s in GROWTH_SIDES if f"growth_local_update_ms_{s * s}" in figures]
+    if not sides:
+        return ""
+    lines = ["| cells | field | local_gp update [ms] | local_gp MB (touched / every window) | dense update [ms] | dense covariance MB |",
+             "|---|---|---|---|---|---|"]
+    for side in sides:
+        n = side * side
+        dense = figures.get(f"growth_dense_update_ms_{n}")
+        lines.append(f"| {n:,} | {side * 0.75:g} m | {figures[f'growth_local_update_ms_{n}']:.1f} | "
+                     f"{figures[f'growth_local_mb_touched_{n}']:.0f} / {figures[f'growth_local_mb_all_windows_{n}']:.0f} | "
+                     f"{'–' if dense is None else f'{dense:.1f}'} | {figures[f'growth_dense_mb_{n}']:,.0f} |")
     return "\n".join(lines)
 
 
@@ -513,6 +709,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"ipp-gym speed benchmark — python {platform.python_version()}, numpy {np.__version__}, "
           f"BLAS threads {args.threads}")
     print(_format(figures))
+    growth = _growth_table(figures)
+    if growth:
+        print()
+        print(growth)
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(figures, fh, indent=2, sort_keys=True)

@@ -48,7 +48,7 @@ from collections import OrderedDict
 from typing import Sequence
 
 import numpy as np
-from scipy.linalg import solve_triangular
+from scipy.linalg import blas, solve_triangular
 
 from ipp_gym.grid import Grid
 from ipp_gym.maps import MAP_TYPES, _cholesky_lower, _noise_of, matern32, merge_shots
@@ -176,15 +176,18 @@ def _kalman_block(mean: np.ndarray, cov: np.ndarray, li: np.ndarray, z: np.ndarr
     """The Kalman update (4.2, 4.3) of one window through local indices ``li``: new arrays
     (float64), the inputs untouched. S = P_UU + R = L Lᵀ, X = P_{:,U} L⁻ᵀ; μ⁺ = μ + X L⁻¹ (z − μ_U),
     P⁺ = P − X Xᵀ."""
-    p = np.asarray(cov, dtype=np.float64)
-    pu = p[:, li]
-    s = pu[li, :] + np.diag(r)
+    p = np.array(cov, dtype=np.float64)  # the one copy of the window (C order)
+    s = p[np.ix_(li, li)]
+    s[np.diag_indices_from(s)] += r
     chol = _cholesky_lower(s, "innovation covariance S (local_gp window)")
-    x = solve_triangular(chol, pu.T, lower=True, check_finite=False).T
+    xt = solve_triangular(chol, p[li, :], lower=True, check_finite=False)  # (m, w): X^T = L^-1 P_U
     if z is not None:
         v = np.asarray(z, dtype=np.float64) - mean[li]
-        mean = mean + x @ solve_triangular(chol, v, lower=True, check_finite=False)
-    p = p - x @ x.T
+        mean = mean + xt.T @ solve_triangular(chol, v, lower=True, check_finite=False)
+    # P -= X X^T in place: p.T is p's F-ordered view and, P being symmetric, the same matrix
+    out = blas.dgemm(-1.0, xt, xt, beta=1.0, c=p.T, trans_a=1, overwrite_c=1)
+    if not np.shares_memory(out, p):  # (not expected: BLAS wrote a copy)
+        p = np.ascontiguousarray(out)
     return np.asarray(mean, dtype=np.float64), p
 
 
@@ -418,34 +421,48 @@ class LocalGPMap:
             last = int(lab[owned].max())  # the last shot whose own cells are read here
             if int(lab.min()) >= last:
                 continue  # no earlier shot in this window: the reads are the current variances
-            # the block: the cells the earlier shots see here and the last shot's own reads
-            sel = (lab < last) | ((lab == last) & owned)
-            lab_s, pos_s, own_s = lab[sel], pos[sel], owned[sel]
-            q, qi = np.unique(loc[sel], return_inverse=True)
-            last_use = np.zeros(q.size, dtype=np.intp)
-            np.maximum.at(last_use, qi, lab_s)
-            cur = np.arange(q.size)  # block cells still in p, and where
-            at = np.arange(q.size)
+            # C: the cells the earlier shots see here (they condition); R: the last shot's own
+            # cells (only their variances are read: a column each, never an R x R block)
+            sel_c = lab < last
+            sel_r = (lab == last) & owned
+            lab_c, pos_c, own_c = lab[sel_c], pos[sel_c], owned[sel_c]
+            qc, qci = np.unique(loc[sel_c], return_inverse=True)
+            last_use = np.zeros(qc.size, dtype=np.intp)
+            np.maximum.at(last_use, qci, lab_c)
+            lr = loc[sel_r]
+            cur = np.arange(qc.size)  # cells of C still in the block, and where
+            at = np.arange(qc.size)
             _, cov = self._get(t)
-            p = np.array(cov[np.ix_(q, q)], dtype=np.float64)
-            for k in np.unique(lab_s).tolist():
-                here = lab_s == k
-                mine = here & own_s
+            rows = np.asarray(cov[qc], dtype=np.float64)  # row gathers, then column takes (faster than ix_)
+            pcc = rows[:, qc]
+            pcr = rows[:, lr]
+            dr = np.array(np.diagonal(cov)[lr], dtype=np.float64)
+            for k in np.unique(lab_c).tolist():
+                here = lab_c == k
+                mine = here & own_c
                 if k and mine.any():
-                    out[k][pos_s[mine] - offs[k]] = np.diagonal(p)[at[qi[mine]]]
-                if k == last:
-                    break
-                # condition on shot k, keeping only the cells a later shot sees or reads
-                u = at[qi[here]]
+                    out[k][pos_c[mine] - offs[k]] = np.diagonal(pcc)[at[qci[mine]]]
+                # condition on shot k, keeping only the cells of C a later shot of C sees
+                u = at[qci[here]]
                 keep = cur[last_use[cur] > k]
                 kp = at[keep]
-                s_u = p[np.ix_(u, u)]
-                s_u[np.diag_indices_from(s_u)] += r_of[pos_s[here]]
+                s_u = pcc[np.ix_(u, u)]
+                s_u[np.diag_indices_from(s_u)] += r_of[pos_c[here]]
                 chol = _cholesky_lower(s_u, "innovation covariance S (local_gp window)")
-                x = solve_triangular(chol, p[np.ix_(u, kp)], lower=True, check_finite=False)
-                p = p[np.ix_(kp, kp)] - x.T @ x
-                cur = keep
-                at[cur] = np.arange(cur.size)
+                x = solve_triangular(chol, np.hstack([pcc[np.ix_(u, kp)], pcr[u, :]]), lower=True,
+                                     check_finite=False)
+                xc, xr = x[:, :kp.size], x[:, kp.size:]
+                dr -= np.einsum("ij,ij->j", xr, xr)
+                if kp.size == 0:
+                    break  # no later shot of C: R's variances are final
+                if kp.size < cur.size:
+                    pcr = pcr[kp, :]
+                    pcc = pcc[kp][:, kp]
+                    cur = keep
+                    at[cur] = np.arange(cur.size)
+                pcr -= xc.T @ xr
+                pcc -= xc.T @ xc
+            out[last][pos[sel_r] - offs[last]] = dr
         return [np.maximum(v, 0.0) for v in out]
 
 

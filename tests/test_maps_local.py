@@ -202,3 +202,44 @@ def test_a_dense_scenario_keeps_its_fingerprint():
     cfg = load_scenario("people_one_side")
     assert "local_gp" not in cfg.map.model_dump()
     assert "local_gp" in with_overrides(cfg, {"map": {"type": "local_gp"}}).map.model_dump()
+
+
+def _generator():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "make_large_field.py"
+    spec = importlib.util.spec_from_file_location("make_large_field", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_large_field_yaml_is_its_generators_output():
+    from ipp_gym.config import find_config
+
+    gen = _generator()
+    assert find_config("scenario", "large_field").read_text() == gen.render(0)
+
+
+def test_large_field_builds_and_flies_a_step_on_the_local_map():
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.envs import SearchEnv
+
+    inst = build("large_field", 0)
+    assert inst.grid.shape == (400, 400) and inst.grid.n == 160_000
+    assert len(inst.target_cells) == 50 and len(inst.world.obstacles) == 40
+    assert inst.budget_s == 15_000
+    assert not inst.obstacle_mask[np.concatenate(inst.target_cells)].any()
+    env = SearchEnv("large_field")
+    obs, info = env.reset(seed=0)
+    belief = env.unwrapped._belief
+    assert isinstance(belief, LocalGPMap) and belief.windows_stored == 0
+    agent = make_agent("random")
+    agent.reset(env.planning_context(), 0)
+    before = belief.trace()
+    obs, reward, term, trunc, info = env.step(agent.act(obs, env.planning_context()))
+    assert np.isfinite(reward) and not term
+    after = env.unwrapped._belief
+    assert after.trace() < before and 0 < after.windows_stored < 200
+    assert after.nbytes() < 600e6
