@@ -61,6 +61,26 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   the 1-minute load average when it started. Other load on the machine shows in the
   efficiency first (where sessions share the cores, 2 workers get no more CPU than 1):
   read it on a quiet machine.
+* ``growth_local_update_ms_{1600,10000,40000,160000}`` — one ``local_gp`` update of 150
+  cells (a compact footprint at a random place; median of 22 after 2) on square fields of
+  those sizes at 0.75 m; ``growth_local_mb_touched_{n}`` the MB its windows then hold and
+  ``growth_local_mb_all_windows_{n}`` with every window stored (its upper bound);
+  ``growth_dense_update_ms_{1600,10000}`` the dense map's update (where its covariance fits
+  comfortably) and ``growth_dense_mb_{n}`` its covariance's size (n² float64: computed, not
+  allocated); ``map_update_ms_160k_m150`` = ``growth_local_update_ms_160000``. The script
+  prints them as one table after the figures.
+* ``large_field_peak_rss_gb``, ``large_field_step_s`` (median env step),
+  ``large_field_replan_to_flight_ratio`` (all replans' wall time over all plans' flight
+  time), ``large_field_replan_wall_s_median``, ``large_field_decisions``,
+  ``large_field_windows_stored``, ``large_field_episode_wall_s`` — one whole episode of the
+  default IPP planner on ``large_field`` (160,000 cells, ``local_gp``) in a fresh process,
+  at ``large_field_episode_budget_s`` (the experiment's quick budget, 1,500 s).
+* ``scalable_vs_dense_final_rse_ratio_{ipp,coverage,random}`` — Fig. 6.11's planners on
+  ``people_one_side`` (40 × 40 cells) with ``local_gp`` against the dense GP, seeds 0–3:
+  the ratio of the mean final RSE; ``scalable_vs_dense_final_rse_ratio`` the one farthest
+  from 1 (target: within 5 %); ``scalable_vs_dense_same_ordering`` 1 when the planners'
+  ordering by final RSE is the same on both maps, ``scalable_vs_dense_ordering`` that
+  ordering (best first).
 * ``train_steps_per_s_1w``, ``train_steps_per_s_2w`` — env steps per second of training
   (``ipp_gym.agents.rl_train``: PPO with the belief CNN on ``ipp_gym/Search-v0``, one-waypoint
   actions, 128 steps and one update, starting from the shipped policy so that episodes are

@@ -48,7 +48,7 @@ from collections import OrderedDict
 from typing import Sequence
 
 import numpy as np
-from scipy.linalg import blas, solve_triangular
+from scipy.linalg import blas, lapack, solve_triangular
 
 from ipp_gym.grid import Grid
 from ipp_gym.maps import MAP_TYPES, _cholesky_lower, _noise_of, matern32, merge_shots
@@ -189,6 +189,16 @@ def _kalman_block(mean: np.ndarray, cov: np.ndarray, li: np.ndarray, z: np.ndarr
     if not np.shares_memory(out, p):  # (not expected: BLAS wrote a copy)
         p = np.ascontiguousarray(out)
     return np.asarray(mean, dtype=np.float64), p
+
+
+def _cholesky_any(s: np.ndarray) -> np.ndarray:
+    """Lower Cholesky factor of S in its own precision (LAPACK ?potrf)."""
+    (potrf,) = lapack.get_lapack_funcs(("potrf",), (s,))
+    c, info = potrf(s, lower=1, clean=1, overwrite_a=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"innovation covariance S (local_gp window) is not positive definite "
+                                    f"(LAPACK potrf info={info})")
+    return c
 
 
 class LocalGPMap:
@@ -433,10 +443,12 @@ class LocalGPMap:
             cur = np.arange(qc.size)  # cells of C still in the block, and where
             at = np.arange(qc.size)
             _, cov = self._get(t)
-            rows = np.asarray(cov[qc], dtype=np.float64)  # row gathers, then column takes (faster than ix_)
+            # in the windows' storage precision (float32 by default: the reads carry no more
+            # digits than the stored covariances; tests/test_maps_local.py bounds the difference)
+            rows = cov[qc]  # row gathers, then column takes (faster than ix_)
             pcc = rows[:, qc]
             pcr = rows[:, lr]
-            dr = np.array(np.diagonal(cov)[lr], dtype=np.float64)
+            dr = np.array(np.diagonal(cov)[lr])
             for k in np.unique(lab_c).tolist():
                 here = lab_c == k
                 mine = here & own_c
@@ -448,7 +460,7 @@ class LocalGPMap:
                 kp = at[keep]
                 s_u = pcc[np.ix_(u, u)]
                 s_u[np.diag_indices_from(s_u)] += r_of[pos_c[here]]
-                chol = _cholesky_lower(s_u, "innovation covariance S (local_gp window)")
+                chol = _cholesky_any(s_u)
                 x = solve_triangular(chol, np.hstack([pcc[np.ix_(u, kp)], pcr[u, :]]), lower=True,
                                      check_finite=False)
                 xc, xr = x[:, :kp.size], x[:, kp.size:]

@@ -5,7 +5,7 @@ Each extension point of the library keeps one :class:`Registry`:
 ==========================================  ===================  =========================================
 registry                                    what it holds        registered by
 ==========================================  ===================  =========================================
-:data:`ipp_gym.maps.MAP_TYPES`              belief map classes   ``map.type`` in a scenario (``gp``, ``og``)
+:data:`ipp_gym.maps.MAP_TYPES`              belief map classes   ``map.type`` (``gp``, ``local_gp``, ``og``)
 :data:`ipp_gym.sensors.SENSOR_TYPES`        sensor builders      ``sensor.type`` (``simulated``, ``camera``)
 :data:`ipp_gym.objectives.OBJECTIVES`       information terms    ``objective.type``
 :data:`ipp_gym.metrics.METRICS`             map metrics          every curve, table and info dict

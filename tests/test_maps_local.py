@@ -101,15 +101,24 @@ def test_gain_is_the_trace_drop_of_the_predicted_map():
     assert l.gain([]) == 0.0
 
 
-def test_sequential_variances_are_the_predicted_maps_variances():
-    _, local = _pair()
+@pytest.mark.parametrize("dtype, atol", [("float64", 1e-10), ("float32", 1e-4)])
+def test_sequential_variances_are_the_predicted_maps_variances(dtype, atol):
+    # float32 windows are read in float32 (the planner's hot path): within 1e-4 of σ² = 1.82
+    _, local = _pair(dtype=dtype)
     rng = np.random.default_rng(2)
     l = local.new_belief()
-    plan = [s for s, _ in _looks(local, rng, 4)]
+    looks = _looks(local, rng, 12)
+    for _, meas in looks[:2]:
+        l.update(meas)
+    # a plan along a path: overlapping looks, as a candidate's
+    start = looks[2][0].pose
+    plan = [local.sensor.shot(start + [1.5 * k, 0.8 * k, 0.3 * k], local.grid, local.world,
+                              exclude=local.obstacle_mask) for k in range(8)]
+    plan += [s for s, _ in looks[3:7]]
     seq = l.sequential_variances(plan)
     for k, (shot, var) in enumerate(zip(plan, seq)):
         expect = l.predicted(plan[:k]).variance[shot.cells] if k else l.variance[shot.cells]
-        np.testing.assert_allclose(var, expect, atol=1e-10)
+        np.testing.assert_allclose(var, expect, atol=atol)
 
 
 def test_copies_share_windows_but_not_updates():

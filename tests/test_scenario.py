@@ -7,6 +7,7 @@ import pytest
 from ipp_gym.config import list_scenarios, load_scenario, with_overrides
 from ipp_gym.maps import GaussianProcessMap, OccupancyGridMap
 from ipp_gym.metrics import precision_recall, rse, targets_found
+from ipp_gym.maps_local import LocalGPMap
 from ipp_gym.scenario import build
 
 
@@ -16,7 +17,7 @@ def test_every_scenario_builds(name):
     assert inst.truth.shape == (inst.grid.n,)
     assert inst.world.signed_distance(inst.start_m[None])[0] >= inst.world.uav_radius_m
     belief = inst.new_belief()
-    expect = GaussianProcessMap if inst.config.map.type == "gp" else OccupancyGridMap
+    expect = {"gp": GaussianProcessMap, "local_gp": LocalGPMap, "og": OccupancyGridMap}[inst.config.map.type]
     assert isinstance(belief, expect)
     # nothing to find under a building, and the prior is low there
     assert not (inst.truth[inst.obstacle_mask] > 0).any()
