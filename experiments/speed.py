@@ -522,11 +522,25 @@ def bench_growth() -> dict:
     return out
 
 
+def _peak_rss_gb() -> float:
+    """This process's peak resident set size [GB]: VmHWM of /proc/self/status, the high-water
+    mark of its own address space (getrusage's ru_maxrss survives exec: a child started by a
+    big parent would report the parent's peak at the fork)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) * 1024 / 1e9
+    except OSError:
+        pass
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e9  # Linux: kB
+
+
 def _large_field_episode(budget_s: float, agent: str = "ipp") -> dict:
     """One whole large_field episode of ``agent`` (run in a fresh process by
     :func:`bench_large_field`): its peak RSS, env-step and replan wall times."""
-    import resource
-
     from ipp_gym.agents.registry import make_agent
     from ipp_gym.config import load_scenario, with_overrides
     from ipp_gym.envs import SearchEnv
@@ -552,7 +566,7 @@ def _large_field_episode(budget_s: float, agent: str = "ipp") -> dict:
     walls, flights = np.array(walls), np.array(flights)
     belief = env.unwrapped._belief
     return {
-        "peak_rss_gb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e6,
+        "peak_rss_gb": _peak_rss_gb(),
         "step_s": float(np.median(steps)),
         "replan_to_flight": float(np.sum(walls) / max(float(np.sum(flights)), 1e-6)),
         "replan_wall_s_median": float(np.median(walls)),

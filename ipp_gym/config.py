@@ -545,7 +545,7 @@ class LocalGPParams(StrictModel):
     tile_cells: int = Field(12, ge=1, description="edge of a tile [cells]; a cell's belief is its tile's window's")
     halo_cells: int = Field(6, ge=0, description="how far a window reaches past its tile [cells], <= tile_cells")
     dtype: Literal["float32", "float64"] = Field(
-        "float32", description="storage of the windows' covariances (products are float64)")
+        "float32", description="storage of the windows' covariances (updates and gains compute in float64)")
 
     @model_validator(mode="after")
     def _halo(self) -> LocalGPParams:

@@ -18,9 +18,12 @@ small windows:
   6-cell halo is 0.35, but the readings inside the halo screen the farther ones (the
   screening effect of kriging: M. L. Stein, "The screening effect in kriging", Annals of
   Statistics 30(1), 2002), so the error is far smaller than that: tests/test_maps_local.py
-  measures it against the dense map on the thesis's 40 × 40 grid (random flights: mean
-  within 0.05, variance within 0.01, trace within 0.5 %) and checks that a halo covering
-  the field gives the dense map exactly. The construction is the domain-decomposition
+  measures it against the dense map on the thesis's world (after 5 random looks the largest
+  errors were 0.093 in a cell's mean, 0.067 in a variance — 0.059 of it already in the
+  prior next to the building — 0.3 % in the trace and 1.3 % in a look's gain; after 30
+  looks 3e-4 in a mean) and checks that a halo covering the field gives the dense map
+  exactly. The "0.35" above is why it is not smaller: the halo is a trade of accuracy for
+  memory, (tile + 2·halo)⁴/tile² numbers a cell. The construction is the domain-decomposition
   ("local GP with overlap") family: C. Park, J. Z. Huang and Y. Ding, "Domain decomposition
   approach for fast Gaussian process regression of large spatial data sets", JMLR 12, 2011;
   R. B. Gramacy and D. W. Apley, "Local Gaussian process approximation for large computer
@@ -32,7 +35,8 @@ each a dense rank-m downdate of a w × w covariance (w ≤ (tile + 2·halo)² ce
 the defaults): independent of the field's size. Memory is one w × w block per window ever
 touched (windows never touched cost nothing: their prior is rebuilt on demand), at most
 n·(tile + 2·halo)⁴/tile² numbers: 1.5 GB at 160,000 cells in ``float32`` (the default
-storage; every product is computed in float64). Copies share windows (an update replaces a
+storage; updates and gains are computed in float64, the planner's sequential variances in the
+storage precision). Copies share windows (an update replaces a
 window's arrays, never writes into them), so a plan's predicted maps cost only what they
 change.
 
@@ -208,7 +212,7 @@ class LocalGPMap:
         tile_cells: the edge of a tile in cells (each tile's cells read their belief from its window).
         halo_cells: how far a window reaches past its tile, in cells (0 … tile_cells).
         dtype: how windows are stored, ``"float32"`` (half the memory) or ``"float64"``;
-            every product is computed in float64.
+            updates and gains are computed in float64, sequential variances in this precision.
     """
 
     uncertainty_kind = "variance"
