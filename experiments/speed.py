@@ -323,18 +323,12 @@ def bench_env_rl() -> dict:
     return out
 
 
-@benchmark("planner")
-def bench_planner() -> dict:
-    """Wall time of one replan of the default IPP planner against the flight time of the
-    plan it returns, over the decisions of one episode on the thesis scenario."""
-    from ipp_gym.agents.registry import make_agent
-    from ipp_gym.envs import SearchEnv
-
-    env = SearchEnv("people_one_side")
-    agent = make_agent("ipp")
-    obs, _ = env.reset(seed=0)
-    agent.reset(env.planning_context(), 0)
-    walls, flights = [], []
+def _timed_episode(env, agent, seed: int = 0):
+    """One episode: each decision's wall time, the flight time of the plan it returned (cut at
+    the budget) and the env step's wall time, as arrays, and the last step's info."""
+    obs, info = env.reset(seed=seed)
+    agent.reset(env.planning_context(), seed)
+    walls, flights, steps = [], [], []
     done = False
     while not done:
         ctx = env.planning_context()
@@ -343,9 +337,21 @@ def bench_planner() -> dict:
         walls.append(time.perf_counter() - t0)
         traj = ctx.plan(ctx.mapping.to_waypoints(action))
         flights.append(min(traj.duration, ctx.remaining_s))
-        obs, _, term, trunc, _ = env.step(action)
+        t0 = time.perf_counter()
+        obs, _, term, trunc, info = env.step(action)
+        steps.append(time.perf_counter() - t0)
         done = term or trunc
-    walls, flights = np.array(walls), np.array(flights)
+    return np.array(walls), np.array(flights), np.array(steps), info
+
+
+@benchmark("planner")
+def bench_planner() -> dict:
+    """Wall time of one replan of the default IPP planner against the flight time of the
+    plan it returns, over the decisions of one episode on the thesis scenario."""
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.envs import SearchEnv
+
+    walls, flights, _, _ = _timed_episode(SearchEnv("people_one_side"), make_agent("ipp"))
     return {
         "replan_wall_s_median": float(np.median(walls)),
         "replan_flight_s_median": float(np.median(flights)),
@@ -547,23 +553,7 @@ def _large_field_episode(budget_s: float, agent: str = "ipp") -> dict:
 
     cfg = with_overrides(load_scenario("large_field"), {"flight": {"budget_s": budget_s}})
     env = SearchEnv(cfg)
-    ag = make_agent(agent)
-    obs, _ = env.reset(seed=0)
-    ag.reset(env.planning_context(), 0)
-    walls, flights, steps = [], [], []
-    done = False
-    while not done:
-        ctx = env.planning_context()
-        t0 = time.perf_counter()
-        action = ag.act(obs, ctx)
-        walls.append(time.perf_counter() - t0)
-        traj = ctx.plan(ctx.mapping.to_waypoints(action))
-        flights.append(min(traj.duration, ctx.remaining_s))
-        t0 = time.perf_counter()
-        obs, _, term, trunc, info = env.step(action)
-        steps.append(time.perf_counter() - t0)
-        done = term or trunc
-    walls, flights = np.array(walls), np.array(flights)
+    walls, flights, steps, info = _timed_episode(env, make_agent(agent))
     belief = env.unwrapped._belief
     return {
         "peak_rss_gb": _peak_rss_gb(),
