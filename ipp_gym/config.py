@@ -29,6 +29,7 @@ from pydantic import AfterValidator, Field, PlainValidator, SerializeAsAny, Vali
 
 from ipp_gym import geometry, objectives, sensors
 from ipp_gym.maps import MAP_TYPES
+from ipp_gym import maps_local as _maps_local  # noqa: F401  (registers the map type local_gp)
 from ipp_gym.registry import Registry
 from ipp_gym.world import band_problem
 from ipp_gym.sim import camera as sim_camera

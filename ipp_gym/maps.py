@@ -548,6 +548,3 @@ def _logit(p):
 def _sigmoid(x):
     return 0.5 * (1.0 + np.tanh(0.5 * np.asarray(x, dtype=float)))
 
-
-# the scalable GP (issue 15) registers itself as "local_gp"; imported last (it builds on this module)
-from ipp_gym import maps_local as _maps_local  # noqa: E402,F401
