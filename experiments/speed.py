@@ -330,7 +330,7 @@ def _timed_episode(env, agent, seed: int = 0):
     agent.reset(env.planning_context(), seed)
     walls, flights, steps = [], [], []
     done = False
-    while not done:
+    while not done and not getattr(agent, "finished", False):  # (a landed agent stops, as in run_episode)
         ctx = env.planning_context()
         t0 = time.perf_counter()
         action = agent.act(obs, ctx)

@@ -195,16 +195,6 @@ def _kalman_block(mean: np.ndarray, cov: np.ndarray, li: np.ndarray, z: np.ndarr
     return np.asarray(mean, dtype=np.float64), p
 
 
-def _cholesky_any(s: np.ndarray) -> np.ndarray:
-    """Lower Cholesky factor of S in its own precision (LAPACK ?potrf)."""
-    (potrf,) = lapack.get_lapack_funcs(("potrf",), (s,))
-    c, info = potrf(s, lower=1, clean=1, overwrite_a=1)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"innovation covariance S (local_gp window) is not positive definite "
-                                    f"(LAPACK potrf info={info})")
-    return c
-
-
 class LocalGPMap:
     """A GP belief on overlapping local windows (see the module docstring).
 
@@ -448,11 +438,15 @@ class LocalGPMap:
             at = np.arange(qc.size)
             _, cov = self._get(t)
             # in the windows' storage precision (float32 by default: the reads carry no more
-            # digits than the stored covariances; tests/test_maps_local.py bounds the difference)
-            rows = cov[qc]  # row gathers, then column takes (faster than ix_)
-            pcc = rows[:, qc]
-            pcr = rows[:, lr]
-            dr = np.array(np.diagonal(cov)[lr])
+            # digits than the stored covariances; tests/test_maps_local.py bounds the difference).
+            # A window never updated is its float64 prior: read it in that precision too.
+            st = self._store
+            rows = cov.take(qc, axis=0)  # row gathers, then column takes (faster than ix_)
+            pcc = rows.take(qc, axis=1).astype(st, copy=False)
+            pcr = rows.take(lr, axis=1).astype(st, copy=False)
+            dr = np.diagonal(cov)[lr].astype(st)
+            potrf, = lapack.get_lapack_funcs(("potrf",), (pcc,))
+            gemm, trsm = blas.get_blas_funcs(("gemm", "trsm"), (pcc,))
             for k in np.unique(lab_c).tolist():
                 here = lab_c == k
                 mine = here & own_c
@@ -462,22 +456,30 @@ class LocalGPMap:
                 u = at[qci[here]]
                 keep = cur[last_use[cur] > k]
                 kp = at[keep]
-                s_u = pcc[np.ix_(u, u)]
+                rows_u = pcc.take(u, axis=0)
+                s_u = rows_u.take(u, axis=1)  # C order and symmetric: s_u.T is its F-order self
                 s_u[np.diag_indices_from(s_u)] += r_of[pos_c[here]]
-                chol = _cholesky_any(s_u)
-                x = solve_triangular(chol, np.hstack([pcc[np.ix_(u, kp)], pcr[u, :]]), lower=True,
-                                     check_finite=False)
+                chol, info = potrf(s_u.T, lower=1, clean=1, overwrite_a=1)
+                if info != 0:
+                    raise np.linalg.LinAlgError(
+                        f"innovation covariance S (local_gp window {t}) is not positive definite "
+                        f"(LAPACK potrf info={info})")
+                b = np.concatenate([rows_u.take(kp, axis=1), pcr.take(u, axis=0)], axis=1)
+                # X = L^-1 B, as X^T = B^T L^-T (B^T is B's F-order view: solved in place)
+                x = trsm(1.0, chol, b.T, side=1, lower=1, trans_a=1, overwrite_b=1).T
                 xc, xr = x[:, :kp.size], x[:, kp.size:]
                 dr -= np.einsum("ij,ij->j", xr, xr)
                 if kp.size == 0:
                     break  # no later shot of C: R's variances are final
                 if kp.size < cur.size:
-                    pcr = pcr[kp, :]
-                    pcc = pcc[kp][:, kp]
+                    pcr = pcr.take(kp, axis=0)
+                    pcc = pcc.take(kp, axis=0).take(kp, axis=1)
                     cur = keep
                     at[cur] = np.arange(cur.size)
-                pcr -= xc.T @ xr
-                pcc -= xc.T @ xc
+                # P_CR -= Xc^T Xr and P_CC -= Xc^T Xc, in place through their F-order views
+                # (P_CC is symmetric, so its transpose is itself)
+                pcr = gemm(-1.0, xr, xc, beta=1.0, c=pcr.T, trans_a=1, overwrite_c=1).T
+                pcc = gemm(-1.0, xc, xc, beta=1.0, c=pcc.T, trans_a=1, overwrite_c=1).T
             out[last][pos[sel_r] - offs[last]] = dr
         return [np.maximum(v, 0.0) for v in out]
 

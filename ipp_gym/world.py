@@ -79,13 +79,7 @@ class World:
         p = as_points(points)
         boxes = self._boxes[1 if opaque_only else 0]
         if boxes is not None:
-            c, h = boxes
-            q = np.abs(p[:, None, :] - c[None, :, :]) - h[None, :, :]
-            out = np.maximum(q, 0.0)
-            # the Euclidean norm as numpy.linalg.norm computes it (the same bits), inlined:
-            # this runs in every step of the sphere traces
-            d = np.sqrt(np.add.reduce(out * out, axis=2)) + np.minimum(q.max(axis=2), 0.0)
-            best = d.min(axis=1)
+            best = _box_distance(p, *boxes)
             if self._boxes_only:
                 return best
         else:
@@ -145,6 +139,7 @@ class World:
         # the end and call them visible, so they are visible without it (exactly the same
         # answer, per ray; the trace only runs on the rest).
         lo, hi = self._sight_boxes
+        subset = None
         if len(lo) > 8:
             # only boxes that meet the rays' bounding box can meet a ray (the same answer;
             # on a large field most buildings are far from one look)
@@ -152,18 +147,34 @@ class World:
             seg_hi = np.maximum(o, g.max(axis=0))
             near = np.all(lo <= seg_hi, axis=1) & np.all(hi >= seg_lo, axis=1)
             lo, hi = lo[near], hi[near]
+            if self._boxes_only:
+                # and the sphere trace needs only their distances: a box that does not meet
+                # the rays' bounding box grown by _CLEAR_MARGIN is never within _TRACE_EPS of
+                # a ray point, so leaving it out never changes a hit; it only lets the trace
+                # take longer (still safe) jumps. (_sight_boxes and the packed opaque boxes
+                # list the same boxes in the same order when every obstacle is a box.)
+                c, h = self._boxes[1]
+                subset = (c[near], h[near])
         clear = _segments_clear(o, g, lo, hi)
         if clear.all():
             return np.ones(m, dtype=bool)
         if clear.any():
             visible[clear] = True
             rest = np.flatnonzero(~clear)
-            visible[rest] = self._trace_sight(o, g[rest])
+            visible[rest] = self._trace_sight(o, g[rest], subset)
             return visible
-        return self._trace_sight(o, g)
+        return self._trace_sight(o, g, subset)
 
-    def _trace_sight(self, o: np.ndarray, g: np.ndarray) -> np.ndarray:
-        """The sphere trace of :meth:`line_of_sight` (each ray on its own)."""
+    def _trace_sight(self, o: np.ndarray, g: np.ndarray, boxes: tuple | None = None) -> np.ndarray:
+        """The sphere trace of :meth:`line_of_sight` (each ray on its own), on the distance to
+        the opaque obstacles, or only to ``boxes`` (centres, half-sizes) where given."""
+        if boxes is None:
+            sight_distance = self.sight_distance
+        elif len(boxes[0]) == 0:
+            return np.ones(len(g), dtype=bool)  # (the slab test already cleared every ray)
+        else:
+            def sight_distance(p: np.ndarray) -> np.ndarray:
+                return _box_distance(p, *boxes)
         m = len(g)
         visible = np.zeros(m, dtype=bool)
         seg = g - o
@@ -171,7 +182,7 @@ class World:
         length_safe = np.maximum(length, 1e-12)
         direction = seg / length_safe[:, None]
         t = np.zeros(m)
-        d0 = self.sight_distance(o[None, :])[0]
+        d0 = sight_distance(o[None, :])[0]
         if d0 < _TRACE_EPS:
             # Alg. 1, line 3: start just outside the obstacle the camera touches.
             t[:] = self.uav_radius_m
@@ -184,7 +195,7 @@ class World:
             if idx.size == 0:
                 break
             p = o + t[idx, None] * direction[idx]
-            d = self.sight_distance(p)
+            d = sight_distance(p)
             at_end = t[idx] >= length[idx] - _GROUND_TOL
             near_ground = p[:, 2] <= _GROUND_TOL
             hit = d < _TRACE_EPS
@@ -296,6 +307,17 @@ def _segments_clear(o: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray
         leave = np.minimum(t_far.min(axis=1), 1.0)
         clear &= ~(enter <= leave)
     return clear
+
+
+def _box_distance(p: np.ndarray, c: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Signed distance of points p (N, 3) to the nearest of the boxes with centres c (K, 3)
+    and half-sizes h (K, 3)."""
+    q = np.abs(p[:, None, :] - c[None, :, :]) - h[None, :, :]
+    out = np.maximum(q, 0.0)
+    # the Euclidean norm as numpy.linalg.norm computes it (the same bits), inlined:
+    # this runs in every step of the sphere traces
+    d = np.sqrt(np.add.reduce(out * out, axis=2)) + np.minimum(q.max(axis=2), 0.0)
+    return d.min(axis=1)
 
 
 def _pack_boxes(obstacles, opaque_only: bool):

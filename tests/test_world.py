@@ -143,3 +143,24 @@ def test_line_of_sight_prefilter_gives_the_traced_answer_ray_by_ray(seed, n_boxe
     roof = obstacles[0]
     top = np.array([*roof.center_m[:2], roof.upper[2] + 1e-4])  # a camera grazing a roof
     np.testing.assert_array_equal(w.line_of_sight(top, targets), w._trace_sight(top, targets))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), n_boxes=st.integers(9, 30), z=st.floats(2.0, 26.0))
+def test_line_of_sight_on_many_boxes_traces_only_the_near_ones_with_the_same_answer(seed, n_boxes, z):
+    """With more than 8 boxes (all boxes), line_of_sight traces only the boxes that meet the
+    look's bounding box: the answer equals the trace over every obstacle, ray by ray, for
+    looks of a few metres (most boxes left out) and over the whole field, grazing included."""
+    rng = np.random.default_rng(seed)
+    obstacles = tuple(random_boxes(B, n_boxes, (3, 3), 26, rng, max_tries=20_000))
+    w = World(B, obstacles)
+    assert w._boxes_only and len(w._sight_boxes[0]) > 8
+    grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)
+    for _ in range(4):
+        o = np.array([rng.uniform(-14, 14), rng.uniform(-14, 14), z])
+        near = grid.centers3d[np.max(np.abs(grid.centers3d[:, :2] - o[:2]), axis=1) < rng.uniform(2, 8)]
+        for targets in (near, grid.centers3d):
+            np.testing.assert_array_equal(w.line_of_sight(o, targets), w._trace_sight(o, targets))
+    roof = obstacles[0]
+    top = np.array([*roof.center_m[:2], roof.upper[2] + 1e-4])  # a camera grazing a roof
+    np.testing.assert_array_equal(w.line_of_sight(top, grid.centers3d), w._trace_sight(top, grid.centers3d))
