@@ -386,6 +386,10 @@ def _resolve_groups(res: Results, claim: Claim) -> list[tuple[tuple[str, str], t
     return pairs
 
 
+#: up to this many relabellings, a Mann–Whitney test with ties enumerates them all
+_EXACT_PERMUTATIONS = 100_000
+
+
 def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str, float | None, float | None, str]:
     """``better`` (one-sided Mann–Whitney U) and ``lower_std`` (one-sided Brown–Forsythe) on the
     per-trial values ``a``, ``b``. ``lower_std`` compares the spread of one number per trial
@@ -399,7 +403,15 @@ def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str,
         test = "one-sided Mann–Whitney U"
         if len(a) < 1 or len(b) < 1:
             return test, None, None, "no trials"
-        r = stats.mannwhitneyu(a, b, alternative="less" if lower else "greater", method="auto")
+        alt = "less" if lower else "greater"
+        arrangements = math.comb(len(a) + len(b), len(a))
+        if np.unique(np.concatenate([a, b])).size < len(a) + len(b) and arrangements <= _EXACT_PERMUTATIONS:
+            # ties: scipy's "auto" falls back to the normal approximation, whose p can go below
+            # what so few trials allow; enumerate every relabelling instead (tie-aware, exact)
+            r = stats.mannwhitneyu(a, b, alternative=alt,
+                                   method=stats.PermutationMethod(n_resamples=_EXACT_PERMUTATIONS))
+        else:
+            r = stats.mannwhitneyu(a, b, alternative=alt, method="auto")
         detail = f"median {np.median(a):.4g} vs {np.median(b):.4g}, mean {a.mean():.4g} vs {b.mean():.4g}"
         floor = 1.0 / math.comb(len(a) + len(b), len(a))  # the exact test's smallest p (complete separation)
         if floor >= claim.alpha:

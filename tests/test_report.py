@@ -87,6 +87,28 @@ def test_better_claim_mann_whitney_known_answer(tmp_path):
     assert "Mann–Whitney" in line and "p = 0.00108" in line and "n = 6 vs 6" in line
 
 
+def test_better_claim_with_ties_in_small_samples_uses_the_exact_permutation_p(tmp_path):
+    """Ties make scipy's "auto" fall back to the normal approximation, whose p can go below
+    what any arrangement of so few trials allows (2 vs 2, B tied: 0.11 < 1 / C(4, 2)); the
+    report's p is the exact permutation p, tie-aware, so it never does."""
+    exp = _experiment([{"better": "A", "than": "B", "metric": "rse", "at": "final"}], trials=2)
+    folder = _write(tmp_path, exp, {(S, "A"): [1.0, 1.5], (S, "B"): [2.0, 2.0]})
+    (c,) = claim_lines(load_results(folder))
+    assert stats.mannwhitneyu([1.0, 1.5], [2.0, 2.0], alternative="less").pvalue < 1 / 6  # the fallback
+    assert c.p == pytest.approx(1 / 6) and c.status == "not supported"
+    # 4 vs 4 with ties on both sides: the p of enumerating all C(8, 4) = 70 relabellings
+    a, b = [1.0, 1.0, 2.0, 3.0], [3.0, 4.0, 4.0, 5.0]
+    exp = _experiment([{"better": "A", "than": "B", "metric": "rse", "at": "final"}], trials=4)
+    folder = _write(tmp_path / "four", exp, {(S, "A"): a, (S, "B"): b})
+    (c,) = claim_lines(load_results(folder))
+    pooled = np.array(a + b)
+    ranks = stats.rankdata(pooled)
+    u_obs = ranks[:4].sum()
+    import itertools
+    sums = [ranks[list(ix)].sum() for ix in itertools.combinations(range(8), 4)]
+    assert c.p == pytest.approx(np.mean(np.array(sums) <= u_obs + 1e-12))
+
+
 def test_better_claim_respects_the_metric_direction(tmp_path):
     exp = _experiment([{"better": "A", "than": "B", "metric": "targets_found", "at": "final"}],
                       metrics=("rse", "targets_found"))
