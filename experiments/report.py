@@ -413,7 +413,7 @@ def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str,
         else:
             r = stats.mannwhitneyu(a, b, alternative=alt, method="auto")
         detail = f"median {np.median(a):.4g} vs {np.median(b):.4g}, mean {a.mean():.4g} vs {b.mean():.4g}"
-        floor = 1.0 / math.comb(len(a) + len(b), len(a))  # the exact test's smallest p (complete separation)
+        floor = 1.0 / arrangements  # the exact test's smallest p (complete separation)
         if floor >= claim.alpha:
             detail += f"; with {len(a)} vs {len(b)} trials p cannot go below {floor:.3g}: too few to support it"
         return test, float(r.statistic), float(r.pvalue), detail

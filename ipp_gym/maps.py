@@ -159,10 +159,14 @@ def merge_shots(shots: Iterable[Shot], noise: GaussianNoise | None = None) -> tu
     return uniq, 1.0 / tot
 
 
-def _cholesky_lower(s: np.ndarray, what: str) -> np.ndarray:
-    c, info = lapack.dpotrf(s, lower=1, clean=1, overwrite_a=0)
+def _cholesky_lower(s: np.ndarray, what: str, overwrite: bool = False) -> np.ndarray:
+    """Lower Cholesky factor of the symmetric ``s`` in its own precision (LAPACK ?potrf);
+    ``overwrite`` lets LAPACK factor an F-contiguous ``s`` in place. ``what`` names the
+    matrix in the error."""
+    (potrf,) = lapack.get_lapack_funcs(("potrf",), (s,))
+    c, info = potrf(s, lower=1, clean=1, overwrite_a=int(overwrite))
     if info != 0:
-        raise np.linalg.LinAlgError(f"{what} is not positive definite (LAPACK dpotrf info={info})")
+        raise np.linalg.LinAlgError(f"{what} is not positive definite (LAPACK {potrf.typecode}potrf info={info})")
     return c
 
 

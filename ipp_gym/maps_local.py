@@ -52,7 +52,7 @@ from collections import OrderedDict
 from typing import Sequence
 
 import numpy as np
-from scipy.linalg import blas, lapack, solve_triangular
+from scipy.linalg import blas, solve_triangular
 
 from ipp_gym.grid import Grid
 from ipp_gym.maps import MAP_TYPES, _cholesky_lower, _noise_of, matern32, merge_shots
@@ -417,6 +417,7 @@ class LocalGPMap:
                          sizes)
         offs = np.concatenate(([0], np.cumsum(sizes)))
         owner = self.layout.owner(allc)
+        gemm, trsm = blas.get_blas_funcs(("gemm", "trsm"), dtype=self._store)
         for t, (pos, loc) in self.layout.split(allc).items():
             lab = label[pos]
             owned = owner[pos] == t
@@ -445,8 +446,6 @@ class LocalGPMap:
             pcc = rows.take(qc, axis=1).astype(st, copy=False)
             pcr = rows.take(lr, axis=1).astype(st, copy=False)
             dr = np.diagonal(cov)[lr].astype(st)
-            potrf, = lapack.get_lapack_funcs(("potrf",), (pcc,))
-            gemm, trsm = blas.get_blas_funcs(("gemm", "trsm"), (pcc,))
             for k in np.unique(lab_c).tolist():
                 here = lab_c == k
                 mine = here & own_c
@@ -459,11 +458,7 @@ class LocalGPMap:
                 rows_u = pcc.take(u, axis=0)
                 s_u = rows_u.take(u, axis=1)  # C order and symmetric: s_u.T is its F-order self
                 s_u[np.diag_indices_from(s_u)] += r_of[pos_c[here]]
-                chol, info = potrf(s_u.T, lower=1, clean=1, overwrite_a=1)
-                if info != 0:
-                    raise np.linalg.LinAlgError(
-                        f"innovation covariance S (local_gp window {t}) is not positive definite "
-                        f"(LAPACK potrf info={info})")
+                chol = _cholesky_lower(s_u.T, "innovation covariance S (local_gp window)", overwrite=True)
                 b = np.concatenate([rows_u.take(kp, axis=1), pcr.take(u, axis=0)], axis=1)
                 # X = L^-1 B, as X^T = B^T L^-T (B^T is B's F-order view: solved in place)
                 x = trsm(1.0, chol, b.T, side=1, lower=1, trans_a=1, overwrite_b=1).T

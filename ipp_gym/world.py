@@ -170,8 +170,6 @@ class World:
         the opaque obstacles, or only to ``boxes`` (centres, half-sizes) where given."""
         if boxes is None:
             sight_distance = self.sight_distance
-        elif len(boxes[0]) == 0:
-            return np.ones(len(g), dtype=bool)  # (the slab test already cleared every ray)
         else:
             def sight_distance(p: np.ndarray) -> np.ndarray:
                 return _box_distance(p, *boxes)
