@@ -447,20 +447,40 @@ class OccupancyGridMap:
     def logodds(self) -> np.ndarray:
         return self._logodds
 
+    def _derived(self, name: str) -> np.ndarray:
+        """``mean`` or ``uncertainty`` of the current log-odds, computed once per map state
+        (an env step reads them several times: metrics, reward, observation). The state is
+        the log-odds' values, compared with a snapshot (a few microseconds), so a change
+        made through :attr:`logodds` is seen too."""
+        cache = self.__dict__.get("_cache")
+        if cache is None or not np.array_equal(cache["logodds"], self._logodds):
+            cache = {"logodds": self._logodds.copy()}
+            self._cache = cache
+        value = cache.get(name)
+        if value is None:
+            value = _sigmoid(self._logodds) if name == "mean" else entropy(self._derived("mean"))
+            cache[name] = value
+        return value
+
     @property
     def mean(self) -> np.ndarray:
-        return _sigmoid(self._logodds)
+        return self._derived("mean").copy()
 
     @property
     def uncertainty(self) -> np.ndarray:
-        return entropy(self.mean)
+        return self._derived("uncertainty").copy()
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_cache", None)  # derived values: recomputed on demand
+        return state
 
     def total_uncertainty(self) -> float:
-        return float(self.uncertainty.sum())
+        return float(self._derived("uncertainty").sum())
 
     def trace(self) -> float:
         """Σ p(1 − p): the covariance trace of independent Bernoulli cells."""
-        pm = np.clip(self.mean, 0.0, 1.0)
+        pm = np.clip(self._derived("mean"), 0.0, 1.0)
         return float(np.sum(pm * (1.0 - pm)))
 
     @property

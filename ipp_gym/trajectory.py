@@ -362,36 +362,47 @@ def _constraint_system(
         start: Start state (its velocity..jerk, and snap if not None, are imposed).
         end_at_rest: Whether velocity, acceleration and jerk are zero at the end.
     """
+    a_mat, kinds = _constraint_rows(times, _imposed_orders(start), end_at_rest)
+    return a_mat, _constraint_rhs(kinds, rel_points, times, start)
+
+
+def _imposed_orders(start: State) -> tuple[int, ...]:
+    """The start derivative orders (1..4) the plan imposes: those the state carries."""
+    derivs = start.derivatives()
+    return tuple(m for m in range(1, 5) if derivs[m] is not None)
+
+
+def _constraint_rows(times: np.ndarray, orders: tuple[int, ...], end_at_rest: bool
+                     ) -> tuple[np.ndarray, list[tuple[str, int, float]]]:
+    """The rows of A, each scaled by its largest entry, and what each row's right-hand side
+    is: ``(kind, index, scale)`` with kind ``"point"`` (control point ``index``), ``"start"``
+    (start derivative of order ``index``) or ``"zero"``. A depends on the times only through
+    the ratios of the continuity rows (none for one segment)."""
     n_seg = times.shape[0]
     n = n_seg * _N_COEF
     rows: list[np.ndarray] = []
-    rhs: list[np.ndarray] = []
+    kinds: list[tuple[str, int, float]] = []
 
-    def add(row: np.ndarray, value: np.ndarray) -> None:
+    def add(row: np.ndarray, kind: str, index: int) -> None:
         scale = np.max(np.abs(row))
         rows.append(row / scale)
-        rhs.append(np.asarray(value, dtype=float) / scale)
+        kinds.append((kind, index, scale))
 
     def block(k: int) -> slice:
         return slice(k * _N_COEF, (k + 1) * _N_COEF)
 
-    zero3 = np.zeros(3)
     for k in range(n_seg):
         row = np.zeros(n)
         row[k * _N_COEF] = 1.0  # p_k(tau = 0)
-        add(row, rel_points[k])
+        add(row, "point", k)
         row = np.zeros(n)
         row[block(k)] = 1.0  # p_k(tau = 1)
-        add(row, rel_points[k + 1])
+        add(row, "point", k + 1)
 
-    derivs = start.derivatives()
-    for m in range(1, 5):
-        value = derivs[m]
-        if value is None:
-            continue
+    for m in orders:
         row = np.zeros(n)
         row[m] = _DERIV[m, m]  # m! a_{0,m} = T_0^m * (d^m p / dt^m)(0)
-        add(row, value * times[0] ** m)
+        add(row, "start", m)
 
     for k in range(n_seg - 1):
         t_a, t_b = times[k], times[k + 1]
@@ -400,15 +411,32 @@ def _constraint_system(
             row = np.zeros(n)
             row[block(k)] = _DERIV[m] * (g / t_a) ** m  # T_a^-m p_k^(m)(1), times g^m
             row[(k + 1) * _N_COEF + m] = -_DERIV[m, m] * (g / t_b) ** m
-            add(row, zero3)
+            add(row, "zero", 0)
 
     if end_at_rest:
         for m in _END_REST_ORDERS:
             row = np.zeros(n)
             row[block(n_seg - 1)] = _DERIV[m]
-            add(row, zero3)
+            add(row, "zero", 0)
 
-    return np.array(rows), np.array(rhs)
+    return np.array(rows), kinds
+
+
+def _constraint_rhs(kinds: list[tuple[str, int, float]], rel_points: np.ndarray, times: np.ndarray,
+                    start: State) -> np.ndarray:
+    """The right-hand sides b (m, 3) of :func:`_constraint_rows`' rows."""
+    derivs = start.derivatives()
+    zero3 = np.zeros(3)
+    rhs = []
+    for kind, index, scale in kinds:
+        if kind == "point":
+            value = rel_points[index]
+        elif kind == "start":
+            value = derivs[index] * times[0] ** index
+        else:
+            value = zero3
+        rhs.append(np.asarray(value, dtype=float) / scale)
+    return np.array(rhs)
 
 
 def _cost_matrix(times: np.ndarray) -> np.ndarray:
@@ -417,11 +445,26 @@ def _cost_matrix(times: np.ndarray) -> np.ndarray:
     return scipy.linalg.block_diag(*[w * _Q_SNAP for w in weights])
 
 
-def _solve_min_snap(
-    rel_points: np.ndarray, times: np.ndarray, start: State, end_at_rest: bool
-) -> np.ndarray:
-    """Normalised coefficients of the minimum-snap solution, shape (K, 3, 10)."""
-    a_mat, b = _constraint_system(rel_points, times, start, end_at_rest)
+#: what a min-snap solve needs besides the right-hand sides, for the last few constraint
+#: structures (one segment from rest repeats every plan: A, its QR and the reduced cost's
+#: Cholesky factor are the same every time; the solve with them is unchanged, bit for bit)
+_SOLVER_CACHE: dict = {}
+_SOLVER_CACHE_SIZE = 32
+
+
+def _solver(times: np.ndarray, orders: tuple[int, ...], end_at_rest: bool):
+    """``(kinds, q1, r1, z, h, h_red, cho)`` of the constraint structure, cached."""
+    n_seg = times.shape[0]
+    if n_seg > 1:
+        g = np.minimum(times[:-1], times[1:])
+        ratios = np.concatenate([g / times[:-1], g / times[1:], times.min() / times])
+        key = (n_seg, orders, end_at_rest, ratios.tobytes())
+    else:
+        key = (1, orders, end_at_rest)
+    hit = _SOLVER_CACHE.get(key)
+    if hit is not None:
+        return hit
+    a_mat, kinds = _constraint_rows(times, orders, end_at_rest)
     m, n = a_mat.shape
     q, r = scipy.linalg.qr(a_mat.T)  # A^T = Q R, Q (n, n), R (n, m)
     r1 = r[:m, :m]
@@ -429,15 +472,31 @@ def _solve_min_snap(
     if diag.min() <= 1e-12 * diag.max():
         raise ValueError("degenerate trajectory constraints (linearly dependent); check segment_times")
     q1, z = q[:, :m], q[:, m:]
-    x_p = q1 @ scipy.linalg.solve_triangular(r1, b, trans="T")  # A x_p = b, x_p in range(A^T)
     h = _cost_matrix(times)
     h_red = z.T @ h @ z
-    g = z.T @ (h @ x_p)
     try:
         cho = scipy.linalg.cho_factor(h_red)
+    except np.linalg.LinAlgError:  # pragma: no cover - only for pathological scaling
+        cho = None
+    hit = (kinds, q1, r1, z, h, h_red, cho)
+    if len(_SOLVER_CACHE) >= _SOLVER_CACHE_SIZE:
+        _SOLVER_CACHE.pop(next(iter(_SOLVER_CACHE)))
+    _SOLVER_CACHE[key] = hit
+    return hit
+
+
+def _solve_min_snap(
+    rel_points: np.ndarray, times: np.ndarray, start: State, end_at_rest: bool
+) -> np.ndarray:
+    """Normalised coefficients of the minimum-snap solution, shape (K, 3, 10)."""
+    kinds, q1, r1, z, h, h_red, cho = _solver(times, _imposed_orders(start), bool(end_at_rest))
+    b = _constraint_rhs(kinds, rel_points, times, start)
+    x_p = q1 @ scipy.linalg.solve_triangular(r1, b, trans="T")  # A x_p = b, x_p in range(A^T)
+    g = z.T @ (h @ x_p)
+    if cho is not None:
         step = scipy.linalg.cho_solve(cho, g)
         step += scipy.linalg.cho_solve(cho, g - h_red @ step)  # one refinement step
-    except np.linalg.LinAlgError:  # pragma: no cover - only for pathological scaling
+    else:  # pragma: no cover - only for pathological scaling
         step = np.linalg.lstsq(h_red, g, rcond=None)[0]
     x = x_p - z @ step  # (n, 3)
     return x.reshape(times.shape[0], _N_COEF, 3).transpose(0, 2, 1)
@@ -807,13 +866,43 @@ def first_contact(
     i = int(np.argmax(bad))
     if i == 0:
         return 0.0
-    lo, hi = float(times[i - 1]), float(times[i])
+    return _bisect_contact(traj, clearance_fn, r, z_min, z_max, float(times[i - 1]), float(times[i]), tol)
+
+
+#: bisection levels evaluated in one vectorised call (2^levels - 1 midpoints)
+_BISECT_LEVELS = 6
+
+
+def _bisect_contact(traj, clearance_fn, r, z_min, z_max, lo: float, hi: float, tol: float) -> float:
+    """The bisection of :func:`first_contact` between the last safe time ``lo`` and the
+    first unsafe ``hi``: halve while the bracket is wider than ``tol``, keeping the unsafe
+    end. Every midpoint the halving could visit in its next :data:`_BISECT_LEVELS` steps is
+    computed as the loop computes it (``0.5 * (lo + hi)`` of the same brackets) and checked
+    in one call, then the loop walks them: the same midpoints and verdicts, so the same
+    answer, bit for bit, as checking one midpoint at a time."""
     while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if _unsafe(traj.position(np.array([mid])), clearance_fn, r, z_min, z_max)[0]:
-            hi = mid
-        else:
-            lo = mid
+        # the tree of brackets reachable in _BISECT_LEVELS steps, breadth first
+        brackets = [(lo, hi)]
+        mids: list[float] = []
+        for _ in range(_BISECT_LEVELS):
+            nxt = []
+            for a, b in brackets:
+                if b - a > tol:
+                    m = 0.5 * (a + b)
+                    mids.append(m)
+                    nxt.extend(((a, m), (m, b)))
+            brackets = nxt
+            if not brackets:
+                break
+        verdict = dict(zip(mids, _unsafe(traj.position(np.array(mids)), clearance_fn, r, z_min, z_max).tolist()))
+        for _ in range(_BISECT_LEVELS):
+            if not hi - lo > tol:
+                break
+            mid = 0.5 * (lo + hi)
+            if verdict[mid]:
+                hi = mid
+            else:
+                lo = mid
     return hi
 
 

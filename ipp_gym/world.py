@@ -158,12 +158,26 @@ class World:
         clear = _segments_clear(o, g, lo, hi)
         if clear.all():
             return np.ones(m, dtype=bool)
-        if clear.any():
-            visible[clear] = True
-            rest = np.flatnonzero(~clear)
+        visible[clear] = True
+        rest = np.flatnonzero(~clear)
+        # Rays that cross deep into an opaque box, above the ground tolerance and before
+        # their end, are blocked: the trace, which never jumps past a surface, meets that
+        # box (or an earlier obstacle, higher up) before the crossing and calls them
+        # blocked (exactly the same answer, per ray; see _segments_surely_blocked).
+        opaque_boxes = self._boxes[1] if subset is None else subset
+        if opaque_boxes is not None and rest.size:
+            t_start = self.uav_radius_m if self._sight_start_inside(o, subset) else 0.0
+            sure = _segments_surely_blocked(o, g[rest], *opaque_boxes, t_start)
+            rest = rest[~sure]
+        if rest.size:
             visible[rest] = self._trace_sight(o, g[rest], subset)
-            return visible
-        return self._trace_sight(o, g, subset)
+        return visible
+
+    def _sight_start_inside(self, o: np.ndarray, boxes: tuple | None) -> bool:
+        """Whether the trace of :meth:`_trace_sight` starts a UAV radius along each ray (the
+        camera within ``_TRACE_EPS`` of an opaque surface, Alg. 1 line 3)."""
+        d0 = self.sight_distance(o[None, :])[0] if boxes is None else _box_distance(o[None, :], *boxes)[0]
+        return bool(d0 < _TRACE_EPS)
 
     def _trace_sight(self, o: np.ndarray, g: np.ndarray, boxes: tuple | None = None) -> np.ndarray:
         """The sphere trace of :meth:`line_of_sight` (each ray on its own), on the distance to
@@ -305,6 +319,55 @@ def _segments_clear(o: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray
         leave = np.minimum(t_far.min(axis=1), 1.0)
         clear &= ~(enter <= leave)
     return clear
+
+
+#: [m] how deep a ray must cross into a box for the slab test to call it blocked without
+#: the trace (far above the distance field's rounding, ~1e-15 m)
+_SURE_DEPTH = 1e-6
+
+
+def _segments_surely_blocked(o: np.ndarray, g: np.ndarray, c: np.ndarray, h: np.ndarray, t_start: float
+                             ) -> np.ndarray:
+    """True for each ray o → g[i] that the sphere trace of :meth:`World._trace_sight` is
+    certain to call blocked: it descends (g below o), and it enters one of the boxes
+    (centres ``c``, half-sizes ``h``) shrunk by ``_SURE_DEPTH`` at a distance along the ray
+    beyond ``t_start`` (where the trace starts), short of its last ``_GROUND_TOL``, and
+    higher than ``_GROUND_TOL`` above the ground.
+
+    Why the trace agrees: its jumps are the distance to the nearest obstacle, so it never
+    passes the first surface on the ray, and before that crossing it comes within
+    ``_TRACE_EPS`` of a surface (or runs out of steps, and the exact segment test from
+    there finds the crossing). Every point before the crossing is higher than it (the ray
+    descends) and short of the end, so the hit is neither "at the ground" nor "at the end":
+    blocked. Rays this does not settle are traced as before."""
+    m = len(g)
+    sure = np.zeros(m, dtype=bool)
+    d = g - o
+    length = np.sqrt(np.add.reduce(d * d, axis=1))
+    ok = (d[:, 2] < 0.0) & (length > 2 * _GROUND_TOL)
+    if not ok.any():
+        return sure
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+    flat = d == 0.0
+    lo_all = c - h + _SURE_DEPTH
+    hi_all = c + h - _SURE_DEPTH
+    for k in range(len(c)):
+        lo, hi = lo_all[k], hi_all[k]
+        if np.any(lo >= hi):
+            continue  # thinner than twice the depth: leave it to the trace
+        t0 = (lo - o) * inv
+        t1 = (hi - o) * inv
+        inside = (o > lo) & (o < hi)
+        t_near = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t0, t1))
+        t_far = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t0, t1))
+        enter = t_near.max(axis=1)  # fraction of the ray where it enters the shrunk box
+        leave = t_far.min(axis=1)
+        at = enter * length
+        z = o[2] + enter * d[:, 2]
+        sure |= (ok & (enter < leave) & (at > t_start + _SURE_DEPTH) & (at < length - _GROUND_TOL - _SURE_DEPTH)
+                 & (z > _GROUND_TOL + _SURE_DEPTH))
+    return sure
 
 
 def _box_distance(p: np.ndarray, c: np.ndarray, h: np.ndarray) -> np.ndarray:

@@ -453,7 +453,8 @@ class SearchEnv(Rendering, gym.Env):
         d = min(float(duration_s), max(inst.budget_s - self._elapsed, 0.0))
         pos = np.asarray(self._state.position, dtype=float).copy()
         times, phase = measurement_times(d, inst.sensor.frequency_hz, self._phase)
-        shots = [inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask) for _ in times]
+        # the same pose every time: one look, taken len(times) times (each read afresh)
+        shots = [inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask)] * len(times) if len(times) else []
         gain = fuse_plain(self._belief, shots, inst, self.np_random)
         self._elapsed += d
         self._phase = phase
