@@ -99,14 +99,36 @@ def plan_through(state: State, waypoints: np.ndarray, speed_mps: float, accel_mp
     return Trajectory.through(state, np.asarray(waypoints, dtype=float).reshape(-1, 3), speed_mps, accel_mps2)
 
 
-def contact_time(traj: Trajectory, world: "World", others: Teammates | None = None) -> float | None:
+def _shared_distance(world: "World"):
+    """``world.signed_distance`` that remembers its first answer (the contact check's samples
+    of the whole plan): the penalty reads the same points, or a prefix of them, and each
+    point's distance is its own (per-row arithmetic), so the answer is the same bits."""
+    first: list = []
+
+    def distance(points: np.ndarray) -> np.ndarray:
+        p = np.asarray(points, dtype=float)
+        if first:
+            q, d = first
+            if p.ndim == 2 and len(p) <= len(q) and np.array_equal(p, q[:len(p)]):
+                return d[:len(p)].copy()
+        d = world.signed_distance(p)
+        if not first:
+            first[:] = [p.copy(), d.copy()]
+        return d
+
+    return distance
+
+
+def contact_time(traj: Trajectory, world: "World", others: Teammates | None = None, *,
+                 distance=None) -> float | None:
     """The first contact along ``traj`` [s] (Alg. 4, every :data:`CONTACT_DT_S`, bisected):
     an obstacle, the ground or a wall closer than the UAV radius, or leaving the flight band;
     with ``others``, also a teammate closer than twice the radius, checked on the same grid
     of sample times (without bisection) until the longest of the flights ends, the UAV
     hovering at its end point after ``traj``. None if nothing is touched."""
     r = world.uav_radius_m
-    t = first_contact(traj, world.signed_distance, r, CONTACT_DT_S, z_min=world.min_height_m, z_max=world.max_height_m)
+    t = first_contact(traj, distance or world.signed_distance, r, CONTACT_DT_S, z_min=world.min_height_m,
+                      z_max=world.max_height_m)
     if not others:
         return t
     horizon = max(traj.duration, others.horizon_s)
@@ -120,7 +142,7 @@ def contact_time(traj: Trajectory, world: "World", others: Teammates | None = No
 
 
 def sample_clearance(traj: Trajectory, world: "World", *, t_contact: float | None = None, band: bool = False,
-                     others: Teammates | None = None) -> np.ndarray:
+                     others: Teammates | None = None, distance=None) -> np.ndarray:
     """Signed clearance [m] of ``traj``'s samples (every :data:`CONTACT_DT_S`, both ends).
 
     Args:
@@ -130,12 +152,13 @@ def sample_clearance(traj: Trajectory, world: "World", *, t_contact: float | Non
             radius, so below the radius outside the band). The env's penalty does not (a
             band exit is a contact all the same); the IPP planner's score does.
         others: also the clearance to teammates (:meth:`Teammates.clearance`).
+        distance: the world's signed distance to use (default ``world.signed_distance``).
     """
     times, pts = traj.sample(CONTACT_DT_S)
     if t_contact is not None:
         k = max(2, int(np.ceil(t_contact / CONTACT_DT_S)) + 1)
         times, pts = times[:k], pts[:k]
-    d = world.signed_distance(pts)
+    d = (distance or world.signed_distance)(pts)
     if band:
         b = np.minimum(pts[:, 2] - world.min_height_m, world.max_height_m - pts[:, 2]) + world.uav_radius_m
         d = np.minimum(d, b)
@@ -204,14 +227,14 @@ class Flight:
         return np.atleast_2d(self.flown.position(times))
 
 
-def _budget_cut(state, waypoints, remaining_s, world, speed_mps, accel_mps2, others=None):
+def _budget_cut(state, waypoints, remaining_s, world, speed_mps, accel_mps2, others=None, distance=None):
     """The plan, its time within the budget, whether it reaches the budget, the plan cut
     there, and the first contact along the cut plan."""
     plan = plan_through(state, waypoints, speed_mps, accel_mps2)
     t_fly = min(plan.duration, remaining_s)
     reaches_budget = plan.duration >= remaining_s - _BUDGET_TOL_S
     cut = plan.truncated(t_fly)
-    return plan, t_fly, reaches_budget, cut, contact_time(cut, world, others)
+    return plan, t_fly, reaches_budget, cut, contact_time(cut, world, others, distance=distance)
 
 
 def _end_state(flown: Trajectory, t_end: float, stopped: bool) -> State:
@@ -224,14 +247,15 @@ def _end_state(flown: Trajectory, t_end: float, stopped: bool) -> State:
 
 
 def _flight(plan, cut, flown, t_end, shot_horizon, *, t_contact, own_contact, terminated, truncated, contact,
-            phase_s, camera, band=False, others=None) -> Flight:
+            phase_s, camera, band=False, others=None, distance=None) -> Flight:
     """Assemble a Flight: the clearance (up to the own contact, else of ``cut`` up to
     ``t_end``), the shots along ``flown`` over ``[0, shot_horizon]``, the end state."""
     world = camera[2]
     if own_contact:
-        clearance = sample_clearance(cut, world, t_contact=t_contact, band=band, others=others)
+        clearance = sample_clearance(cut, world, t_contact=t_contact, band=band, others=others, distance=distance)
     else:
-        clearance = sample_clearance(cut.truncated(min(cut.duration, t_end)), world, band=band, others=others)
+        clearance = sample_clearance(cut.truncated(min(cut.duration, t_end)), world, band=band, others=others,
+                                     distance=distance)
     times, poses, next_phase = shot_poses(flown, shot_horizon, camera[0].frequency_hz, phase_s)
     return Flight(plan=plan, flown=flown, t_flown=t_end, t_contact=t_contact, terminated=terminated,
                   truncated=truncated, contact=contact, clearance=clearance, shot_times=times, shot_poses=poses,
@@ -256,8 +280,9 @@ def fly(state: State, waypoints: np.ndarray, *, remaining_s: float, world: "Worl
             (:func:`sample_clearance`'s ``band``).
     """
     camera = (sensor, grid, world, obstacle_mask)
+    distance = _shared_distance(world)
     plan, t_fly, truncated, cut, t_contact = _budget_cut(state, waypoints, remaining_s, world, speed_mps,
-                                                         accel_mps2, others)
+                                                         accel_mps2, others, distance)
     stopped = stop_at_contact and t_contact is not None
     flown = cut
     if stopped:
@@ -266,7 +291,7 @@ def fly(state: State, waypoints: np.ndarray, *, remaining_s: float, world: "Worl
         flown = cut.truncated(t_fly)
     return _flight(plan, cut, flown, t_fly, flown.duration, t_contact=t_contact, own_contact=stopped,
                    terminated=t_contact is not None, truncated=truncated, contact="obstacle" if stopped else None,
-                   phase_s=phase_s, camera=camera, band=band_clearance, others=others)
+                   phase_s=phase_s, camera=camera, band=band_clearance, others=others, distance=distance)
 
 
 @dataclass(frozen=True, eq=False)

@@ -12,6 +12,7 @@ metric is one function and one :func:`register_metric` call.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Callable, Sequence
 
 import numpy as np
@@ -65,6 +66,11 @@ class MapView:
     target_cells: Sequence[np.ndarray]
     threshold: float
 
+    @cached_property
+    def precision_recall(self) -> tuple[float, float]:
+        """:func:`precision_recall` of the view, computed once for both metrics."""
+        return precision_recall(self.mean, self.truth, self.threshold)
+
 
 @dataclass(frozen=True)
 class Metric:
@@ -100,8 +106,8 @@ register_metric("trace", lambda v: v.belief.trace(), "Trace of covariance", True
 register_metric("entropy", lambda v: float(entropy(np.clip(v.mean, 0.0, 1.0)).sum()), "Entropy (nats)", True)
 register_metric("targets_found", lambda v: targets_found(v.mean, v.target_cells, v.threshold), "Targets found", False)
 register_metric("targets_total", lambda v: len(v.target_cells), "Targets", None)
-register_metric("precision", lambda v: precision_recall(v.mean, v.truth, v.threshold)[0], "Precision", False)
-register_metric("recall", lambda v: precision_recall(v.mean, v.truth, v.threshold)[1], "Recall", False)
+register_metric("precision", lambda v: v.precision_recall[0], "Precision", False)
+register_metric("recall", lambda v: v.precision_recall[1], "Recall", False)
 register_metric("collisions", None, "Collisions", True)
 register_metric("reward", None, "Reward", False)
 register_metric("plan_s", None, "Planning time per decision (s)", True)

@@ -485,17 +485,43 @@ def _solver(times: np.ndarray, orders: tuple[int, ...], end_at_rest: bool):
     return hit
 
 
+_TRTRS, _POTRS = scipy.linalg.lapack.get_lapack_funcs(("trtrs", "potrs"), (np.zeros((1, 1)),))
+
+
+def _solve_rt(r: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``scipy.linalg.solve_triangular(r, b, trans="T")`` for upper-triangular float64
+    ``r``: the LAPACK call it makes (on the transposed view when ``r`` is not
+    F-contiguous), without its per-call checks; the same bits."""
+    if r.flags.f_contiguous:
+        x, info = _TRTRS(r, b, lower=0, trans=1, unitdiag=0)
+    else:
+        x, info = _TRTRS(r.T, b, lower=1, trans=0, unitdiag=0)
+    if info != 0:  # pragma: no cover - R's diagonal is checked when it is factored
+        raise np.linalg.LinAlgError(f"singular constraint factor (LAPACK dtrtrs info={info})")
+    return x
+
+
+def _cho_solve(cho: tuple, b: np.ndarray) -> np.ndarray:
+    """``scipy.linalg.cho_solve(cho, b)`` for float64: its LAPACK call (dpotrs), without
+    its per-call checks; the same bits."""
+    c, lower = cho
+    x, info = _POTRS(c, b, lower=lower)
+    if info != 0:  # pragma: no cover
+        raise ValueError(f"illegal value in {-info}th argument of internal potrs")
+    return x
+
+
 def _solve_min_snap(
     rel_points: np.ndarray, times: np.ndarray, start: State, end_at_rest: bool
 ) -> np.ndarray:
     """Normalised coefficients of the minimum-snap solution, shape (K, 3, 10)."""
     kinds, q1, r1, z, h, h_red, cho = _solver(times, _imposed_orders(start), bool(end_at_rest))
     b = _constraint_rhs(kinds, rel_points, times, start)
-    x_p = q1 @ scipy.linalg.solve_triangular(r1, b, trans="T")  # A x_p = b, x_p in range(A^T)
+    x_p = q1 @ _solve_rt(r1, b)  # A x_p = b, x_p in range(A^T)
     g = z.T @ (h @ x_p)
     if cho is not None:
-        step = scipy.linalg.cho_solve(cho, g)
-        step += scipy.linalg.cho_solve(cho, g - h_red @ step)  # one refinement step
+        step = _cho_solve(cho, g)
+        step += _cho_solve(cho, g - h_red @ step)  # one refinement step
     else:  # pragma: no cover - only for pathological scaling
         step = np.linalg.lstsq(h_red, g, rcond=None)[0]
     x = x_p - z @ step  # (n, 3)
@@ -539,13 +565,26 @@ class Trajectory:
             raise ValueError("coefficients must be finite")
         if not np.all(np.isfinite(times)) or np.any(times < 0):
             raise ValueError("segment_times must be finite and non-negative")
+        self._set(coef, times)
+
+    def _set(self, coef: np.ndarray, times: np.ndarray) -> None:
         self.coefficients = coef
         self.segment_times = times
         self.knot_times = np.concatenate([[0.0], np.cumsum(times)])
         self.duration = float(self.knot_times[-1])
         self.degree = coef.shape[2] - 1
+        self._dcoef: dict = {}
+        self._samples: dict = {}
         for arr in (self.coefficients, self.segment_times, self.knot_times):
             arr.setflags(write=False)
+
+    @classmethod
+    def _checked(cls, coef: np.ndarray, times: np.ndarray) -> "Trajectory":
+        """A trajectory of arrays already known valid (a cut of a valid one): the
+        constructor less its checks. ``coef`` and ``times`` must be owned by it (fresh)."""
+        out = object.__new__(cls)
+        out._set(coef, times)
+        return out
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -648,11 +687,32 @@ class Trajectory:
         flat = np.atleast_1d(tt)
         out = np.zeros((flat.shape[0], 3))
         if order <= self.degree:
-            idx, s = self._locate(flat)
-            coef = self.coefficients[idx][:, :, order:] * _falling_row(self.degree, order)  # (T,3,P)
-            s = s[:, None]
-            for j in range(coef.shape[2] - 1, -1, -1):  # Horner over powers, vectorised
-                out = out * s + coef[:, :, j]
+            dcoef = self._dcoef.get(order)
+            if dcoef is None:  # the order-th derivative's coefficients, (K, 3, P), once
+                dcoef = self._dcoef[order] = self.coefficients[:, :, order:] * _falling_row(self.degree, order)
+            t = np.minimum(np.maximum(flat, 0.0), self.duration)
+            if t.shape[0] == 1:  # one time: Horner in Python floats (the same IEEE operations)
+                k = int(np.searchsorted(self.knot_times[1:-1], t[0], side="right"))
+                s1 = float(t[0] - self.knot_times[k])
+                rows = dcoef[k].tolist()
+                vals = []
+                for row in rows:
+                    v = 0.0
+                    for c in reversed(row):
+                        v = v * s1 + c
+                    vals.append(v)
+                out[0] = vals
+            elif len(self.segment_times) == 1:  # one segment: local time is t, one coefficient row
+                s = t[:, None]
+                coef = dcoef[0]
+                for j in range(coef.shape[1] - 1, -1, -1):  # Horner over powers, vectorised
+                    out = out * s + coef[:, j]
+            else:
+                idx = np.searchsorted(self.knot_times[1:-1], t, side="right")
+                s = (t - self.knot_times[idx])[:, None]
+                coef = dcoef[idx]  # (T, 3, P)
+                for j in range(coef.shape[2] - 1, -1, -1):
+                    out = out * s + coef[:, :, j]
         return out[0] if tt.ndim == 0 else out
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
@@ -693,12 +753,15 @@ class Trajectory:
             ``(times (N,), points (N, 3))``; N = 1 for a zero-length trajectory.
         """
         step = _positive_finite(dt, "dt")
-        if self.duration == 0.0:
-            times = np.array([0.0])
-        else:
-            n = max(1, int(np.ceil(self.duration / step - 1e-9)))
-            times = np.linspace(0.0, self.duration, n + 1)
-        return times, self.position(times)
+        hit = self._samples.get(step)  # the contact check and the penalty sample alike
+        if hit is None:
+            if self.duration == 0.0:
+                times = np.array([0.0])
+            else:
+                n = max(1, int(np.ceil(self.duration / step - 1e-9)))
+                times = np.linspace(0.0, self.duration, n + 1)
+            hit = self._samples[step] = (times, self.position(times))
+        return hit[0].copy(), hit[1].copy()
 
     def measurement_times(self, frequency_hz: float, phase_s: float = 0.0) -> tuple[np.ndarray, float]:
         """Shot times at the sensor frequency, with the phase carried across plans.
@@ -753,11 +816,13 @@ class Trajectory:
         if not np.isfinite(t) or t < 0.0:
             raise ValueError(f"t_end must be finite and >= 0, got {t_end!r}")
         if t >= self.duration:
-            return Trajectory(self.coefficients, self.segment_times)
+            out = Trajectory._checked(self.coefficients.copy(), self.segment_times.copy())
+            out._dcoef, out._samples = self._dcoef, self._samples  # the same polynomials
+            return out
         k = int(np.searchsorted(self.knot_times[1:], t, side="left"))  # segment ending at/after t
         times = self.segment_times[: k + 1].copy()
         times[k] = t - self.knot_times[k]
-        return Trajectory(self.coefficients[: k + 1], times)
+        return Trajectory._checked(self.coefficients[: k + 1].copy(), times)
 
     def __repr__(self) -> str:
         p0 = np.round(self.position(0.0), 3).tolist()

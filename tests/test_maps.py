@@ -167,3 +167,23 @@ def test_the_speed_benchmarks_dense_yardsticks_are_the_same_kalman_update():
     for form in (_dense_update, _dense_update_naive):
         mu, p = form(mu0, p0, idx, z, r)
         assert np.allclose(mu, gp.mean, atol=1e-10) and np.allclose(p, gp.covariance, atol=1e-10), form.__name__
+
+
+def test_occupancy_mean_and_entropy_follow_every_change_of_the_log_odds():
+    """The grid computes mean and entropy once per state; a change through ``update`` or
+    through the ``logodds`` array is seen, and the arrays handed out are the caller's."""
+    grid = Grid.from_extent((-5, 5), (-5, 5), 1.0)
+    m = OccupancyGridMap(grid, prior_mean=0.1)
+    before = m.mean
+    before[:] = 0.9  # the caller's copy
+    np.testing.assert_allclose(m.mean, 0.1)
+    m.logodds[3] = 2.0
+    assert np.isclose(m.mean[3], 1 / (1 + np.exp(-2.0)))
+    assert np.isclose(m.total_uncertainty(), entropy(m.mean).sum())
+    model = InverseSensorModel()
+    m.update(Measurement(np.array([3, 4]), np.array([1.0, 1.0]), model.h_opt_m, classifier=model))
+    assert m.mean[4] > 0.1 and m.mean[3] > 1 / (1 + np.exp(-2.0))
+    np.testing.assert_allclose(m.uncertainty, entropy(m.mean))
+    c = m.copy()
+    c.logodds[0] = 4.0
+    assert m.mean[0] < 0.2 < c.mean[0]

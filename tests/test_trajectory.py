@@ -500,3 +500,90 @@ def test_bad_collision_arguments():
         first_contact(traj, lambda p: np.ones(3), 0.5)
     with pytest.raises(ValueError, match="dt"):
         is_collision_free(traj, lambda p: np.ones(len(p)), 0.5, dt=0.0)
+
+
+# ---------------------------------------------------------------------- the step's fast paths
+def _bits(a) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(a, dtype=float)).view(np.int64)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), k=st.integers(1, 3))
+def test_cached_min_snap_solve_is_the_uncached_solve_bit_for_bit(seed, k):
+    """The solver cache keys on the constraint structure (segments, imposed start orders,
+    the time ratios): a plan solved after others, with the factorisations cached, has the
+    same coefficients, to the bit, as the same plan solved with an empty cache."""
+    from ipp_gym import trajectory as tj
+
+    rng = np.random.default_rng(seed)
+    plans = [(State(position=rng.uniform(-10, 10, 3)) if rng.random() < 0.5 else
+              State(position=rng.uniform(-10, 10, 3), velocity=rng.normal(size=3), snap=rng.normal(size=3)),
+              rng.uniform(-10, 10, (k, 3))) for _ in range(4)]
+    tj._SOLVER_CACHE.clear()
+    warm = [Trajectory.through(s, w) for s, w in plans]
+    assert tj._SOLVER_CACHE
+    for (s, w), tr in zip(plans, warm):
+        tj._SOLVER_CACHE.clear()
+        cold = Trajectory.through(s, w)
+        np.testing.assert_array_equal(_bits(tr.coefficients), _bits(cold.coefficients))
+
+
+def test_one_time_evaluation_is_the_vectorised_one_bit_for_bit():
+    """derivative() at one time (Horner in Python floats) gives the bits of the vectorised
+    evaluation, every order, on one and on several segments."""
+    for wps in (WAYPOINTS[:1], WAYPOINTS):
+        tr = Trajectory.through(MOVING, wps)
+        ts = np.linspace(-0.5, tr.duration + 0.5, 41)
+        for order in range(7):
+            vec = tr.derivative(ts, order)
+            one = np.array([tr.derivative(float(t), order) for t in ts])
+            np.testing.assert_array_equal(_bits(vec), _bits(one))
+
+
+def test_samples_are_remembered_but_handed_out_as_copies():
+    tr = Trajectory.through(State(position=START), WAYPOINTS)
+    t1, p1 = tr.sample(0.05)
+    p1[:] = 0.0
+    t1[:] = -1.0
+    t2, p2 = tr.sample(0.05)
+    assert t2[0] == 0.0 and np.isclose(t2[-1], tr.duration)
+    np.testing.assert_allclose(p2[0], START)
+    np.testing.assert_allclose(p2, tr.position(t2))
+
+
+def _plain_first_contact(traj, fn, radius, dt, tol=1e-3):
+    """Alg. 4 as first written: samples, then one midpoint at a time."""
+    times, points = traj.sample(dt)
+    bad = ~(fn(points) >= radius)
+    if not bad.any():
+        return None
+    i = int(np.argmax(bad))
+    if i == 0:
+        return 0.0
+    lo, hi = float(times[i - 1]), float(times[i])
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if not fn(traj.position(np.array([mid])))[0] >= radius:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), tol=st.sampled_from([1e-3, 1e-5, 0.02]))
+def test_batched_bisection_finds_the_one_at_a_time_contact_exactly(seed, tol):
+    """first_contact checks several bisection levels' midpoints in one call: the contact
+    time is exactly (==) the one-midpoint-at-a-time bisection's, for brackets that need
+    fewer or more levels than one batch holds."""
+    rng = np.random.default_rng(seed)
+    centre = rng.uniform(-5, 5, 3)
+    radius = rng.uniform(1, 6)
+
+    def sphere(points):
+        return np.linalg.norm(np.atleast_2d(points) - centre, axis=1) - radius
+
+    tr = Trajectory.through(State(position=rng.uniform(-12, 12, 3)), rng.uniform(-12, 12, (2, 3)))
+    want = _plain_first_contact(tr, sphere, 0.5, 0.05, tol)
+    got = first_contact(tr, sphere, 0.5, 0.05, tol=tol)
+    assert got == want

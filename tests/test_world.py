@@ -164,3 +164,32 @@ def test_line_of_sight_on_many_boxes_traces_only_the_near_ones_with_the_same_ans
     roof = obstacles[0]
     top = np.array([*roof.center_m[:2], roof.upper[2] + 1e-4])  # a camera grazing a roof
     np.testing.assert_array_equal(w.line_of_sight(top, grid.centers3d), w._trace_sight(top, grid.centers3d))
+
+
+def test_line_of_sight_settles_deep_crossings_without_the_trace_and_agrees_with_it():
+    """Behind the thesis's central building most rays cross deep into it: the slab test
+    settles them (the trace is not asked about them) and every verdict equals the trace's,
+    also for a camera low beside a wall and for targets at the building's foot."""
+    from unittest import mock
+
+    from ipp_gym.scenario import build
+
+    w = build("people_one_side", 0).world
+    grid = Grid.from_extent((w.bounds.x_min, w.bounds.x_max), (w.bounds.y_min, w.bounds.y_max), 0.75)
+    box = next(ob for ob in w.obstacles if isinstance(ob, Box) and ob.opaque)
+    lo, hi = box.xy_extent()
+    cams = [np.array([lo[0] - 6.0, box.center_m[1], 5.0]),  # beside a wall, below the roof
+            np.array([lo[0] - 0.5 - 1e-5, box.center_m[1], 2.0]),  # a UAV radius from the wall
+            np.array([*box.center_m[:2], box.upper[2] + 3.0])]  # above the roof
+    settled = 0
+    for o in cams:
+        traced = []
+        real = w._trace_sight
+        with mock.patch.object(type(w), "_trace_sight", autospec=True,
+                               side_effect=lambda self, oo, g, b=None: traced.append(len(g)) or real(oo, g, b)):
+            got = w.line_of_sight(o, grid.centers3d)
+        np.testing.assert_array_equal(got, w._trace_sight(o, grid.centers3d))
+        settled += len(grid.centers3d) - sum(traced)
+        if o[2] < box.upper[2]:
+            assert (~got).sum() > 50  # the building hides a good part of the field
+    assert settled > 0.3 * 3 * len(grid.centers3d)
