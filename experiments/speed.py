@@ -35,7 +35,12 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   (the thesis ids' end within two steps, so their figures above are mostly resets), with
   ``cartpole_steps_per_s_rl`` measured in the same group; ``env_pickle_mb`` — the pickled
   size of a SearchSafe-v0 env mid-episode (``_before_reset`` too); ``render_fps_rgb_array``
-  — ``render()`` calls per second of that env in ``rgb_array`` mode.
+  — ``render()`` calls per second of that env in ``rgb_array`` mode;
+  ``env_{gp,og}_random_vs_cartpole`` — the two throughputs over CartPole's in the same run;
+  ``env_gp_update_bound_steps_per_s`` — the ceiling the GP map's updates alone put on
+  SearchSafe-v0's throughput: 1 / (``env_gp_updates_per_step`` × ``env_gp_update_syrk_ms``),
+  the second being one dsyrk of n × ``env_gp_update_cells_mean`` (the symmetric downdate
+  P − XXᵀ, the cheapest dense form of the update's O(n²m) part, one BLAS thread).
 * ``replan_to_flight_time_ratio`` (median over one episode's decisions; ``_max`` too),
   ``replan_wall_s_median``, ``replan_flight_s_median`` — one replan of the default IPP
   planner (``configs/agents/ipp.yaml``) on ``people_one_side`` against the flight time of
@@ -285,6 +290,56 @@ def bench_env() -> dict:
     return out
 
 
+def _gp_update_bound(steps: int = 150, seed: int = 0) -> dict:
+    """What the GP map's Kalman updates alone allow a random policy on SearchSafe-v0: the
+    updates per step and their mean size m (cells a look covers) over ``steps`` random
+    steps, and the time of the cheapest dense form of one update's O(n²m) part, the
+    symmetric rank-m downdate P − XXᵀ (one dsyrk, n × m̄, one BLAS thread as the env runs):
+    ``env_gp_update_bound_steps_per_s`` = 1 / (updates per step × that time), a ceiling no
+    step overhead can lift (the env's update also solves the m × m innovation system)."""
+    import gymnasium as gym
+    from scipy.linalg import blas
+    from threadpoolctl import threadpool_limits
+
+    from ipp_gym.maps import GaussianProcessMap
+
+    sizes: list[int] = []
+    original = GaussianProcessMap.update
+
+    def counting(self, measurement):
+        sizes.append(int(np.size(measurement.cells)))
+        return original(self, measurement)
+
+    env = gym.make("ipp_gym/SearchSafe-v0")
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    n_cells = env.unwrapped.instance.grid.n
+    GaussianProcessMap.update = counting  # a look's fusion (not the prior's obstacle pseudo-reading)
+    try:
+        episode = 0
+        for _ in range(steps):
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            if term or trunc:
+                episode += 1
+                env.reset(seed=seed + episode)
+    finally:
+        GaussianProcessMap.update = original
+    looks = [m for m in sizes if m]
+    per_step = len(looks) / steps
+    m_mean = int(round(float(np.mean(looks)))) if looks else 1
+    rng = np.random.default_rng(seed)
+    x = np.asfortranarray(rng.standard_normal((n_cells, m_mean)))
+    c = np.asfortranarray(np.eye(n_cells))
+    with threadpool_limits(1):
+        syrk_ms = _best_ms(lambda: blas.dsyrk(-1.0, x, beta=1.0, c=c, trans=0, lower=0, overwrite_c=1), repeats=7)
+    return {
+        "env_gp_updates_per_step": per_step,
+        "env_gp_update_cells_mean": float(m_mean),
+        "env_gp_update_syrk_ms": syrk_ms,
+        "env_gp_update_bound_steps_per_s": 1e3 / (per_step * syrk_ms) if per_step else float("inf"),
+    }
+
+
 @benchmark("env_rl")
 def bench_env_rl() -> dict:
     """What an RL user sees: random-policy throughput of the learnable ids (resets
@@ -301,6 +356,9 @@ def bench_env_rl() -> dict:
         "env_steps_per_s_gp_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v0"), seconds=6.0),
         "env_steps_per_s_og_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeOG-v0"), seconds=4.0),
     }
+    out.update(_gp_update_bound())
+    out["env_og_random_vs_cartpole"] = out["env_steps_per_s_og_random"] / out["cartpole_steps_per_s_rl"]
+    out["env_gp_random_vs_cartpole"] = out["env_steps_per_s_gp_random"] / out["cartpole_steps_per_s_rl"]
     env = gym.make("ipp_gym/SearchSafe-v0")
     env.reset(seed=0)
     env.action_space.seed(0)

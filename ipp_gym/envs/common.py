@@ -244,8 +244,20 @@ def belief_image(belief: BeliefMap, inst: Instance, unc_scale: float) -> np.ndar
     """The observation's uint8 (ny, nx, 3) image: mean, normalised uncertainty, obstacle mask."""
     mean = np.clip(belief.mean_image(), 0.0, 1.0)
     unc = np.clip(belief.uncertainty_image() / unc_scale, 0.0, 1.0)
-    mask = inst.grid.to_image(inst.obstacle_mask).astype(float)
-    return np.round(np.stack([mean, unc, mask], axis=-1) * 255.0).astype(np.uint8)
+    out = np.empty(mean.shape + (3,), dtype=np.uint8)
+    out[..., 0] = np.round(mean * 255.0)
+    out[..., 1] = np.round(unc * 255.0)
+    out[..., 2] = _mask_channel(inst)
+    return out
+
+
+def _mask_channel(inst: Instance) -> np.ndarray:
+    """The image's obstacle channel (255 under buildings), once per instance."""
+    hit = inst.__dict__.get("_mask_channel")
+    if hit is None:
+        hit = np.round(inst.grid.to_image(inst.obstacle_mask).astype(float) * 255.0).astype(np.uint8)
+        inst.__dict__["_mask_channel"] = hit
+    return hit
 
 
 def normalise_pose(position, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
