@@ -38,9 +38,11 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   — ``render()`` calls per second of that env in ``rgb_array`` mode;
   ``env_{gp,og}_random_vs_cartpole`` — the two throughputs over CartPole's in the same run;
   ``env_gp_update_bound_steps_per_s`` — the ceiling the GP map's updates alone put on
-  SearchSafe-v0's throughput: 1 / (``env_gp_updates_per_step`` × ``env_gp_update_syrk_ms``),
-  the second being one dsyrk of n × ``env_gp_update_cells_mean`` (the symmetric downdate
-  P − XXᵀ, the cheapest dense form of the update's O(n²m) part, one BLAS thread).
+  SearchSafe-v0's throughput: 1 / (``env_gp_updates_per_step`` × ``env_gp_update_ms``),
+  the second the mean time of one of the env's own updates, its recorded looks fused again
+  alone into the prior (one BLAS thread); ``env_gp_update_syrk_ms`` — the update's O(n²m)
+  part alone, one dsyrk of n × ``env_gp_update_cells_mean`` (the symmetric downdate
+  P − XXᵀ, the cheapest dense form).
 * ``replan_to_flight_time_ratio`` (median over one episode's decisions; ``_max`` too),
   ``replan_wall_s_median``, ``replan_flight_s_median`` — one replan of the default IPP
   planner (``configs/agents/ipp.yaml``) on ``people_one_side`` against the flight time of
@@ -291,30 +293,31 @@ def bench_env() -> dict:
 
 
 def _gp_update_bound(steps: int = 150, seed: int = 0) -> dict:
-    """What the GP map's Kalman updates alone allow a random policy on SearchSafe-v0: the
-    updates per step and their mean size m (cells a look covers) over ``steps`` random
-    steps, and the time of the cheapest dense form of one update's O(n²m) part, the
-    symmetric rank-m downdate P − XXᵀ (one dsyrk, n × m̄, one BLAS thread as the env runs):
-    ``env_gp_update_bound_steps_per_s`` = 1 / (updates per step × that time), a ceiling no
-    step overhead can lift (the env's update also solves the m × m innovation system)."""
+    """What the GP map's Kalman updates alone allow a random policy on SearchSafe-v0. The
+    looks the env fuses over ``steps`` random steps are recorded (the measurements as the
+    env draws them), then fused again, alone, into fresh copies of the episode's prior and
+    timed: ``env_gp_update_bound_steps_per_s`` = 1 / (updates per step × the mean time of
+    one update), the ceiling no saving elsewhere in the step can lift.
+    ``env_gp_update_syrk_ms`` is the update's O(n²m) part on its own, one dsyrk at the
+    looks' mean size m (the cheapest dense form of the downdate P − XXᵀ)."""
     import gymnasium as gym
     from scipy.linalg import blas
     from threadpoolctl import threadpool_limits
 
     from ipp_gym.maps import GaussianProcessMap
 
-    sizes: list[int] = []
+    looks: list = []
     original = GaussianProcessMap.update
 
-    def counting(self, measurement):
-        sizes.append(int(np.size(measurement.cells)))
+    def recording(self, measurement):
+        looks.append(measurement)
         return original(self, measurement)
 
     env = gym.make("ipp_gym/SearchSafe-v0")
     env.action_space.seed(seed)
     env.reset(seed=seed)
-    n_cells = env.unwrapped.instance.grid.n
-    GaussianProcessMap.update = counting  # a look's fusion (not the prior's obstacle pseudo-reading)
+    prior = env.unwrapped.instance.new_belief()
+    GaussianProcessMap.update = recording  # a look's fusion (not the prior's obstacle pseudo-reading)
     try:
         episode = 0
         for _ in range(steps):
@@ -324,19 +327,32 @@ def _gp_update_bound(steps: int = 150, seed: int = 0) -> dict:
                 env.reset(seed=seed + episode)
     finally:
         GaussianProcessMap.update = original
-    looks = [m for m in sizes if m]
+    looks = [m for m in looks if len(m.cells)]
     per_step = len(looks) / steps
-    m_mean = int(round(float(np.mean(looks)))) if looks else 1
-    rng = np.random.default_rng(seed)
-    x = np.asfortranarray(rng.standard_normal((n_cells, m_mean)))
-    c = np.asfortranarray(np.eye(n_cells))
+    sizes = [len(m.cells) for m in looks]
     with threadpool_limits(1):
+        best = float("inf")
+        for _ in range(2):  # the same looks into fresh priors, in chunks of one episode's length
+            total = 0.0
+            for k in range(0, len(looks), 25):
+                belief = prior.copy()
+                t0 = time.perf_counter()
+                for m in looks[k:k + 25]:
+                    belief.update(m)
+                total += time.perf_counter() - t0
+            best = min(best, total)
+        update_ms = 1e3 * best / max(len(looks), 1)
+        n_cells = prior.grid.n
+        m_mean = int(round(float(np.mean(sizes)))) if sizes else 1
+        x = np.asfortranarray(np.random.default_rng(seed).standard_normal((n_cells, m_mean)))
+        c = np.asfortranarray(np.eye(n_cells))
         syrk_ms = _best_ms(lambda: blas.dsyrk(-1.0, x, beta=1.0, c=c, trans=0, lower=0, overwrite_c=1), repeats=7)
     return {
         "env_gp_updates_per_step": per_step,
-        "env_gp_update_cells_mean": float(m_mean),
+        "env_gp_update_cells_mean": float(np.mean(sizes)) if sizes else 0.0,
+        "env_gp_update_ms": update_ms,
         "env_gp_update_syrk_ms": syrk_ms,
-        "env_gp_update_bound_steps_per_s": 1e3 / (per_step * syrk_ms) if per_step else float("inf"),
+        "env_gp_update_bound_steps_per_s": 1e3 / (per_step * update_ms) if per_step else float("inf"),
     }
 
 
