@@ -348,24 +348,6 @@ def allocate_segment_times(
     return np.maximum(scale * _ALLOCATORS[method](d, speed_mps, accel_mps2), floor)
 
 
-def _constraint_system(
-    rel_points: np.ndarray,
-    times: np.ndarray,
-    start: State,
-    end_at_rest: bool,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Constraint matrix A (m, 10K) and right-hand sides b (m, 3) in normalised coefficients.
-
-    Args:
-        rel_points: Control points relative to the start position, shape (K + 1, 3).
-        times: Segment durations, shape (K,).
-        start: Start state (its velocity..jerk, and snap if not None, are imposed).
-        end_at_rest: Whether velocity, acceleration and jerk are zero at the end.
-    """
-    a_mat, kinds = _constraint_rows(times, _imposed_orders(start), end_at_rest)
-    return a_mat, _constraint_rhs(kinds, rel_points, times, start)
-
-
 def _imposed_orders(start: State) -> tuple[int, ...]:
     """The start derivative orders (1..4) the plan imposes: those the state carries."""
     derivs = start.derivatives()
@@ -581,7 +563,8 @@ class Trajectory:
     @classmethod
     def _checked(cls, coef: np.ndarray, times: np.ndarray) -> "Trajectory":
         """A trajectory of arrays already known valid (a cut of a valid one): the
-        constructor less its checks. ``coef`` and ``times`` must be owned by it (fresh)."""
+        constructor less its checks. It makes them read-only; a valid trajectory's own
+        (read-only) arrays, or views of them, may be shared."""
         out = object.__new__(cls)
         out._set(coef, times)
         return out
@@ -660,12 +643,6 @@ class Trajectory:
         return cls(coef, times)
 
     # ------------------------------------------------------------------ evaluation
-    def _locate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Segment index and local time for clipped times ``t``."""
-        t = np.clip(t, 0.0, self.duration)
-        idx = np.searchsorted(self.knot_times[1:-1], t, side="right")
-        return idx, t - self.knot_times[idx]
-
     def derivative(self, t: float | np.ndarray, order: int) -> np.ndarray:
         """Derivative of the given order at time(s) ``t``.
 
@@ -702,17 +679,14 @@ class Trajectory:
                         v = v * s1 + c
                     vals.append(v)
                 out[0] = vals
-            elif len(self.segment_times) == 1:  # one segment: local time is t, one coefficient row
-                s = t[:, None]
-                coef = dcoef[0]
-                for j in range(coef.shape[1] - 1, -1, -1):  # Horner over powers, vectorised
-                    out = out * s + coef[:, j]
             else:
-                idx = np.searchsorted(self.knot_times[1:-1], t, side="right")
-                s = (t - self.knot_times[idx])[:, None]
-                coef = dcoef[idx]  # (T, 3, P)
-                for j in range(coef.shape[2] - 1, -1, -1):
-                    out = out * s + coef[:, :, j]
+                if len(self.segment_times) == 1:  # one segment: local time is t, one row of coefficients
+                    s, coef = t[:, None], dcoef[0]  # (3, P), the same for every time
+                else:
+                    idx = np.searchsorted(self.knot_times[1:-1], t, side="right")
+                    s, coef = (t - self.knot_times[idx])[:, None], dcoef[idx]  # (T, 3, P)
+                for j in range(coef.shape[-1] - 1, -1, -1):  # Horner over powers, vectorised
+                    out = out * s + coef[..., j]
         return out[0] if tt.ndim == 0 else out
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
@@ -816,13 +790,13 @@ class Trajectory:
         if not np.isfinite(t) or t < 0.0:
             raise ValueError(f"t_end must be finite and >= 0, got {t_end!r}")
         if t >= self.duration:
-            out = Trajectory._checked(self.coefficients.copy(), self.segment_times.copy())
+            out = Trajectory._checked(self.coefficients, self.segment_times)
             out._dcoef, out._samples = self._dcoef, self._samples  # the same polynomials
             return out
         k = int(np.searchsorted(self.knot_times[1:], t, side="left"))  # segment ending at/after t
         times = self.segment_times[: k + 1].copy()
         times[k] = t - self.knot_times[k]
-        return Trajectory._checked(self.coefficients[: k + 1].copy(), times)
+        return Trajectory._checked(self.coefficients[: k + 1], times)
 
     def __repr__(self) -> str:
         p0 = np.round(self.position(0.0), 3).tolist()

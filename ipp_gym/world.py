@@ -194,8 +194,7 @@ class World:
         length_safe = np.maximum(length, 1e-12)
         direction = seg / length_safe[:, None]
         t = np.zeros(m)
-        d0 = sight_distance(o[None, :])[0]
-        if d0 < _TRACE_EPS:
+        if self._sight_start_inside(o, boxes):
             # Alg. 1, line 3: start just outside the obstacle the camera touches.
             t[:] = self.uav_radius_m
         active = np.ones(m, dtype=bool)
@@ -303,6 +302,10 @@ def _segments_clear(o: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray
     if not len(lo):
         return clear
     d = g - o  # (m, 3)
+    for k in range(len(lo)):
+        clear &= ~_slab_hits(o, d, lo[k], hi[k])
+    return clear
+    d = g - o  # (m, 3)
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / d
     for k in range(len(lo)):
@@ -347,22 +350,13 @@ def _segments_surely_blocked(o: np.ndarray, g: np.ndarray, c: np.ndarray, h: np.
     ok = (d[:, 2] < 0.0) & (length > 2 * _GROUND_TOL)
     if not ok.any():
         return sure
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / d
-    flat = d == 0.0
     lo_all = c - h + _SURE_DEPTH
     hi_all = c + h - _SURE_DEPTH
     for k in range(len(c)):
         lo, hi = lo_all[k], hi_all[k]
         if np.any(lo >= hi):
             continue  # thinner than twice the depth: leave it to the trace
-        t0 = (lo - o) * inv
-        t1 = (hi - o) * inv
-        inside = (o > lo) & (o < hi)
-        t_near = np.where(flat, np.where(inside, -np.inf, np.inf), np.minimum(t0, t1))
-        t_far = np.where(flat, np.where(inside, np.inf, -np.inf), np.maximum(t0, t1))
-        enter = t_near.max(axis=1)  # fraction of the ray where it enters the shrunk box
-        leave = t_far.min(axis=1)
+        enter, leave = _slab_interval(o, d, lo, hi, closed=False, clip=False)  # the shrunk box, open
         at = enter * length
         z = o[2] + enter * d[:, 2]
         sure |= (ok & (enter < leave) & (at > t_start + _SURE_DEPTH) & (at < length - _GROUND_TOL - _SURE_DEPTH)
@@ -422,7 +416,10 @@ def _segment_hits(ob: Obstacle, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     raise TypeError(f"unknown obstacle type {type(ob).__name__}")
 
 
-def _slab_interval(a, d, lo, hi):
+def _slab_interval(a, d, lo, hi, *, closed: bool = True, clip: bool = True):
+    """Where segments a + s·d (s in [0, 1]) enter and leave the box [lo, hi]: ``(t0, t1)``,
+    each (m,), a miss when t0 > t1. ``closed``: a segment on a face is inside; ``clip``:
+    the interval cut to [0, 1] (False: the whole line's, for where a ray enters)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / d
         ta = (lo - a) * inv
@@ -431,11 +428,12 @@ def _slab_interval(a, d, lo, hi):
     tmax = np.maximum(ta, tb)
     # Axis with zero direction: inside the slab -> (-inf, inf), outside -> empty.
     par = d == 0
-    inside = (a >= lo) & (a <= hi)
+    inside = ((a >= lo) & (a <= hi)) if closed else ((a > lo) & (a < hi))
     tmin = np.where(par, np.where(inside, -np.inf, np.inf), tmin)
     tmax = np.where(par, np.where(inside, np.inf, -np.inf), tmax)
-    t0 = np.maximum(np.nanmax(tmin, axis=1), 0.0)
-    t1 = np.minimum(np.nanmin(tmax, axis=1), 1.0)
+    t0, t1 = np.nanmax(tmin, axis=1), np.nanmin(tmax, axis=1)
+    if clip:
+        t0, t1 = np.maximum(t0, 0.0), np.minimum(t1, 1.0)
     return t0, t1
 
 
