@@ -30,19 +30,23 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   resets included; ``cartpole_steps_per_s`` — CartPole-v1 in the same run, the machine's
   yardstick, and the ratios ``env_{gp,og}_vs_cartpole``.
 * ``env_steps_per_s_gp_random``, ``env_steps_per_s_og_random`` — random-policy steps per
-  second, resets included, one process, of the learnable ids ``ipp_gym/SearchSafe-v0``
-  (GP) and ``ipp_gym/SearchSafeOG-v0`` (OG), whose random episodes last the whole budget
-  (the thesis ids' end within two steps, so their figures above are mostly resets), with
-  ``cartpole_steps_per_s_rl`` measured in the same group; ``env_pickle_mb`` — the pickled
-  size of a SearchSafe-v0 env mid-episode (``_before_reset`` too); ``render_fps_rgb_array``
+  second, resets included, one process, of the learnable ids ``ipp_gym/SearchSafe-v1``
+  (GP, float32 covariance) and ``ipp_gym/SearchSafeOG-v0`` (OG), whose random episodes
+  last the whole budget (the thesis ids' end within two steps, so their figures above are
+  mostly resets), with ``cartpole_steps_per_s_rl`` measured in the same group;
+  ``env_steps_per_s_gp_random_v0`` — the same for ``SearchSafe-v0`` (float64, the
+  training records' id); ``env_pickle_mb`` — the pickled size of a SearchSafe-v1 env
+  mid-episode (``_before_reset`` too; ``_v0`` for SearchSafe-v0); ``render_fps_rgb_array``
   — ``render()`` calls per second of that env in ``rgb_array`` mode;
   ``env_{gp,og}_random_vs_cartpole`` — the two throughputs over CartPole's in the same run;
   ``env_gp_update_bound_steps_per_s`` — the ceiling the GP map's updates alone put on
-  SearchSafe-v0's throughput: 1 / (``env_gp_updates_per_step`` × ``env_gp_update_ms``),
+  SearchSafe-v1's throughput: 1 / (``env_gp_updates_per_step`` × ``env_gp_update_ms``),
   the second the mean time of one of the env's own updates, its recorded looks fused again
   alone into the prior (one BLAS thread); ``env_gp_update_syrk_ms`` — the update's O(n²m)
-  part alone, one dsyrk of n × ``env_gp_update_cells_mean`` (the symmetric downdate
-  P − XXᵀ, the cheapest dense form).
+  part alone, one syrk (in the map's precision, ssyrk for v1) of n ×
+  ``env_gp_update_cells_mean`` (the symmetric downdate P − XXᵀ, the cheapest dense form);
+  ``env_gp_update_bound_steps_per_s_v0`` and ``env_gp_update_ms_v0`` — the same for
+  SearchSafe-v0 (dsyrk).
 * ``replan_to_flight_time_ratio`` (median over one episode's decisions; ``_max`` too),
   ``replan_wall_s_median``, ``replan_flight_s_median`` — one replan of the default IPP
   planner (``configs/agents/ipp.yaml``) on ``people_one_side`` against the flight time of
@@ -292,14 +296,15 @@ def bench_env() -> dict:
     return out
 
 
-def _gp_update_bound(steps: int = 150, seed: int = 0) -> dict:
-    """What the GP map's Kalman updates alone allow a random policy on SearchSafe-v0. The
+def _gp_update_bound(steps: int = 150, seed: int = 0, env_id: str = "ipp_gym/SearchSafe-v1") -> dict:
+    """What the GP map's Kalman updates alone allow a random policy on ``env_id``. The
     looks the env fuses over ``steps`` random steps are recorded (the measurements as the
     env draws them), then fused again, alone, into fresh copies of the episode's prior and
     timed: ``env_gp_update_bound_steps_per_s`` = 1 / (updates per step × the mean time of
     one update), the ceiling no saving elsewhere in the step can lift.
     ``env_gp_update_syrk_ms`` is the update's O(n²m) part on its own, one dsyrk at the
-    looks' mean size m (the cheapest dense form of the downdate P − XXᵀ)."""
+    looks' mean size m in the map's precision (the cheapest dense form of the downdate
+    P − XXᵀ)."""
     import gymnasium as gym
     from scipy.linalg import blas
     from threadpoolctl import threadpool_limits
@@ -313,10 +318,11 @@ def _gp_update_bound(steps: int = 150, seed: int = 0) -> dict:
         looks.append(measurement)
         return original(self, measurement)
 
-    env = gym.make("ipp_gym/SearchSafe-v0")
+    env = gym.make(env_id)
     env.action_space.seed(seed)
     env.reset(seed=seed)
     prior = env.unwrapped.instance.new_belief()
+    dtype = prior._cov.dtype
     GaussianProcessMap.update = recording  # a look's fusion (not the prior's obstacle pseudo-reading)
     try:
         episode = 0
@@ -344,9 +350,10 @@ def _gp_update_bound(steps: int = 150, seed: int = 0) -> dict:
         update_ms = 1e3 * best / max(len(looks), 1)
         n_cells = prior.grid.n
         m_mean = int(round(float(np.mean(sizes)))) if sizes else 1
-        x = np.asfortranarray(np.random.default_rng(seed).standard_normal((n_cells, m_mean)))
-        c = np.asfortranarray(np.eye(n_cells))
-        syrk_ms = _best_ms(lambda: blas.dsyrk(-1.0, x, beta=1.0, c=c, trans=0, lower=0, overwrite_c=1), repeats=7)
+        x = np.asfortranarray(np.random.default_rng(seed).standard_normal((n_cells, m_mean)), dtype=dtype)
+        c = np.asfortranarray(np.eye(n_cells), dtype=dtype)
+        (syrk,) = blas.get_blas_funcs(("syrk",), (c,))
+        syrk_ms = _best_ms(lambda: syrk(-1.0, x, beta=1.0, c=c, trans=0, lower=0, overwrite_c=1), repeats=7)
     return {
         "env_gp_updates_per_step": per_step,
         "env_gp_update_cells_mean": float(np.mean(sizes)) if sizes else 0.0,
@@ -369,21 +376,26 @@ def bench_env_rl() -> dict:
 
     out = {
         "cartpole_steps_per_s_rl": _steps_per_s(lambda: gym.make("CartPole-v1"), seconds=2.0),
-        "env_steps_per_s_gp_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v0"), seconds=6.0),
+        "env_steps_per_s_gp_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v1"), seconds=6.0),
         "env_steps_per_s_og_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeOG-v0"), seconds=4.0),
+        "env_steps_per_s_gp_random_v0": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v0"), seconds=6.0),
     }
     out.update(_gp_update_bound())
+    v0 = _gp_update_bound(env_id="ipp_gym/SearchSafe-v0")
+    out["env_gp_update_ms_v0"] = v0["env_gp_update_ms"]
+    out["env_gp_update_bound_steps_per_s_v0"] = v0["env_gp_update_bound_steps_per_s"]
     out["env_og_random_vs_cartpole"] = out["env_steps_per_s_og_random"] / out["cartpole_steps_per_s_rl"]
     out["env_gp_random_vs_cartpole"] = out["env_steps_per_s_gp_random"] / out["cartpole_steps_per_s_rl"]
-    env = gym.make("ipp_gym/SearchSafe-v0")
-    env.reset(seed=0)
-    env.action_space.seed(0)
-    for _ in range(5):
-        env.step(env.action_space.sample())
-    out["env_pickle_mb"] = len(pickle.dumps(env)) / 1e6
-    fresh = gym.make("ipp_gym/SearchSafe-v0")
+    for suffix, env_id in (("", "ipp_gym/SearchSafe-v1"), ("_v0", "ipp_gym/SearchSafe-v0")):
+        env = gym.make(env_id)
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        for _ in range(5):
+            env.step(env.action_space.sample())
+        out[f"env_pickle_mb{suffix}"] = len(pickle.dumps(env)) / 1e6
+    fresh = gym.make("ipp_gym/SearchSafe-v1")
     out["env_pickle_mb_before_reset"] = len(pickle.dumps(fresh)) / 1e6
-    env = gym.make("ipp_gym/SearchSafe-v0", render_mode="rgb_array")
+    env = gym.make("ipp_gym/SearchSafe-v1", render_mode="rgb_array")
     env.reset(seed=0)
     env.action_space.seed(0)
     for _ in range(8):

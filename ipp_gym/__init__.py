@@ -14,6 +14,8 @@ id                                 scenario                                     
 ``ipp_gym/SearchSafe-v0``          ``people_one_side``, learnable (below)            1
 ``ipp_gym/SearchSafeOG-v0``        ``people_one_side_og``, learnable                 1
 ``ipp_gym/SearchSafeRandomPeople-v0`` ``people_random_side`` (people redrawn per seed) 1
+``ipp_gym/SearchSafe-v1``          SearchSafe-v0 with a float32 GP covariance        1
+``ipp_gym/SearchSafeRandomPeople-v1`` SearchSafeRandomPeople-v0, float32 covariance  1
 =================================  ================================================  =========
 
 The first four are the thesis's env: a contact ends the episode, the reward is 5.1. The
@@ -24,6 +26,11 @@ fraction of the prior's uncertainty removed minus 0.05 per contact
 one thread (``blas_threads=1``: vector envs and a learner share the cores). Every id has fixed-shape infos
 (Gymnasium's ``make_vec``, sync and async), ``info["is_success"]`` and
 ``max_episode_steps`` (:data:`MAX_EPISODE_STEPS`).
+
+The ``-v1`` GP ids are the ``-v0`` ones with the GP map's covariance stored and updated in
+float32 (``gp_dtype="float32"``): the same env to about six significant digits, with about
+twice the throughput (the covariance downdate is a GP step's cost). Learn on them; the
+``-v0`` ids stay, bit for bit, for the training records of ``models/README.md``.
 
 Any of them takes ``scenario=``, ``n_waypoints=``, ``overrides=`` and the env options
 (``contact``, ``reward``, ``observation``, ``trace_info``, ...) in ``gymnasium.make``.
@@ -41,6 +48,9 @@ ENV_IDS = {
     "ipp_gym/SearchSafe-v0": {"scenario": "people_one_side", "n_waypoints": 1, **_SAFE},
     "ipp_gym/SearchSafeOG-v0": {"scenario": "people_one_side_og", "n_waypoints": 1, **_SAFE},
     "ipp_gym/SearchSafeRandomPeople-v0": {"scenario": "people_random_side", "n_waypoints": 1, **_SAFE},
+    "ipp_gym/SearchSafe-v1": {"scenario": "people_one_side", "n_waypoints": 1, **_SAFE, "gp_dtype": "float32"},
+    "ipp_gym/SearchSafeRandomPeople-v1": {"scenario": "people_random_side", "n_waypoints": 1, **_SAFE,
+                                          "gp_dtype": "float32"},
 }
 
 #: Gymnasium's step limit per id (a TimeLimit truncation): well above what the budget

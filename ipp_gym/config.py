@@ -530,6 +530,9 @@ class GPParams(StrictModel):
     obstacle_noise_var: PositiveFloat = Field(
         1.0e-4, description="noise of the pseudo-measurements that pin the belief in buildings"
     )
+    dtype: Literal["float64", "float32"] = Field(
+        "float64", description="the covariance's storage and update precision (float32: about twice as fast "
+                               "an update; the learnable -v1 GP ids)")
 
 
 class OGParams(StrictModel):

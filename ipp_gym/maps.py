@@ -28,6 +28,14 @@ Gaussian process (:class:`GaussianProcessMap`)
     cell merged into one with noise 1/Σ(1/r_i) (exact for the covariance: their
     information adds). P² is computed once per map state and cached.
 
+    Precision (``dtype``): the covariance is stored and updated in float64 by default (the
+    thesis's ids, the harness). ``dtype="float32"`` stores P and runs the update's BLAS
+    (trsm, syrk, gemv) in single precision, about twice as fast (the O(n²m) downdate is the
+    GP env's step cost); the prior and its obstacle pinning are computed in float64 and
+    rounded once, the innovation covariance S and its Cholesky factor stay float64, and the
+    mean, the variances and the trace are reported in float64. The learnable ``-v1`` GP ids
+    use it. A method that needs double-precision work (the planner's gain, P²) upcasts.
+
 Occupancy grid (:class:`OccupancyGridMap`)
     Independent Bernoulli cells in log-odds (3.4, 3.5), updated by l ← l + logit(P(t | z, h))
     (4.4) with the classifier's inverse model. As in the thesis's released code the prior
@@ -172,6 +180,9 @@ def _cholesky_lower(s: np.ndarray, what: str, overwrite: bool = False) -> np.nda
 
 _PRIOR_CACHE: dict = {}
 
+#: the covariance precisions of :class:`GaussianProcessMap` (``map.gp.dtype``)
+_GP_DTYPES = {"float64": np.float64, "float32": np.float32}
+
 
 def _matern_prior(grid: Grid, length: float, signal_var: float) -> np.ndarray:
     key = (grid, length, signal_var)
@@ -199,6 +210,8 @@ class GaussianProcessMap:
         obstacle_mask: optional bool (n,): cells under buildings.
         obstacle_prior: the belief there.
         obstacle_noise_var: variance of the pseudo-reading that pins it.
+        dtype: ``"float64"`` (default) or ``"float32"``: the covariance's storage and the
+            update's precision (see the module docstring).
     """
 
     uncertainty_kind = "variance"
@@ -213,7 +226,10 @@ class GaussianProcessMap:
         obstacle_mask: np.ndarray | None = None,
         obstacle_prior: float = 0.02,
         obstacle_noise_var: float = 1e-4,
+        dtype: str = "float64",
     ) -> None:
+        if dtype not in _GP_DTYPES:
+            raise ValueError(f"GaussianProcessMap.dtype must be one of {list(_GP_DTYPES)}, got {dtype!r}")
         self.grid = grid
         self.noise = noise
         self.length_cells = float(np.exp(log_length_cells))
@@ -227,6 +243,13 @@ class GaussianProcessMap:
         if obstacle_mask is not None and np.any(obstacle_mask):
             idx = np.flatnonzero(obstacle_mask)
             self._kalman(idx, np.full(idx.size, float(obstacle_prior)), np.full(idx.size, float(obstacle_noise_var)))
+        if dtype != "float64":  # the prior and its pinning in float64, rounded once
+            self._cov = np.asfortranarray(self._cov, dtype=_GP_DTYPES[dtype])
+
+    @property
+    def dtype(self) -> str:
+        """The covariance's precision, ``"float64"`` or ``"float32"``."""
+        return self._cov.dtype.name
 
     # ------------------------------------------------------------------ state
     @property
@@ -235,7 +258,7 @@ class GaussianProcessMap:
 
     @property
     def variance(self) -> np.ndarray:
-        return np.diag(self._cov).copy()
+        return np.diag(self._cov).astype(np.float64)
 
     @property
     def uncertainty(self) -> np.ndarray:
@@ -243,11 +266,14 @@ class GaussianProcessMap:
 
     @property
     def covariance(self) -> np.ndarray:
-        """The full symmetric covariance (a new array)."""
-        up = np.triu(self._cov)
-        return up + np.triu(self._cov, 1).T
+        """The full symmetric covariance (a new float64 array)."""
+        cov = self._cov.astype(np.float64, copy=False)
+        up = np.triu(cov)
+        return up + np.triu(cov, 1).T
 
     def trace(self) -> float:
+        if self._cov.dtype != np.float64:  # summed in float64
+            return float(np.trace(self._cov, dtype=np.float64))
         return float(np.trace(self._cov))
 
     def total_uncertainty(self) -> float:
@@ -264,7 +290,7 @@ class GaussianProcessMap:
         the readings' noise comes with each measurement."""
         return cls(grid, prior_mean=cfg.prior_mean, log_length_cells=cfg.gp.log_length_cells,
                    log_sigma=cfg.gp.log_sigma, obstacle_mask=obstacle_mask, obstacle_prior=cfg.obstacle_prior,
-                   obstacle_noise_var=cfg.gp.obstacle_noise_var)
+                   obstacle_noise_var=cfg.gp.obstacle_noise_var, dtype=cfg.gp.dtype)
 
     def mean_image(self) -> np.ndarray:
         return self.grid.to_image(self._mean)
@@ -293,7 +319,7 @@ class GaussianProcessMap:
 
     def __setstate__(self, state: dict) -> None:
         n, packed = state["_cov"]
-        cov = np.zeros((n, n), order="F")
+        cov = np.zeros((n, n), dtype=packed.dtype, order="F")
         cov[np.triu_indices(n)] = packed
         cov += np.triu(cov, 1).T
         state = {**state, "_cov": np.asfortranarray(cov), "_p2": {}}
@@ -314,7 +340,7 @@ class GaussianProcessMap:
         """P[rows][:, cols] of the full symmetric covariance, read from the upper triangle."""
         a = self._cov[np.ix_(rows, cols)]
         b = self._cov[np.ix_(cols, rows)].T
-        return np.where(rows[:, None] <= cols[None, :], a, b)
+        return np.where(rows[:, None] <= cols[None, :], a, b).astype(np.float64, copy=False)
 
     def sequential_variances(self, shots: Sequence[Shot]) -> list[np.ndarray]:
         """For each shot, the variance of its cells after the *earlier* shots' predicted
@@ -324,7 +350,7 @@ class GaussianProcessMap:
         diag = np.diag(self._cov)
         for k, s in enumerate(shots):
             cells = np.asarray(s.cells, dtype=np.intp)
-            var = diag[cells].copy()
+            var = diag[cells].astype(np.float64)
             if k and cells.size:
                 idx, r = merge_shots(shots[:k], self.noise)
                 if idx.size:
@@ -341,14 +367,16 @@ class GaussianProcessMap:
         if idx.size == 0:
             return
         pu = self._cols(idx)
-        s = pu[idx, :] + np.diag(r)
+        s = pu[idx, :].astype(np.float64, copy=False) + np.diag(r)  # S and its factor in float64
         chol = _cholesky_lower(s, "innovation covariance S")
-        x = blas.dtrsm(1.0, chol, pu, side=1, lower=1, trans_a=1, overwrite_b=1)  # X = P_U L^-T
+        trsm, syrk, gemv = blas.get_blas_funcs(("trsm", "syrk", "gemv"), (self._cov,))  # d... or s...
+        x = trsm(1.0, chol.astype(self._cov.dtype, copy=False), pu, side=1, lower=1, trans_a=1,
+                 overwrite_b=1)  # X = P_U L^-T
         if z is not None:
             v = np.asarray(z, dtype=float) - self._mean[idx]
             y, info = lapack.dtrtrs(chol, v, lower=1)
-            self._mean = self._mean + blas.dgemv(1.0, x, y)
-        self._cov = blas.dsyrk(-1.0, x, beta=1.0, c=self._cov, trans=0, lower=0, overwrite_c=1)
+            self._mean = self._mean + gemv(1.0, x, y.astype(self._cov.dtype, copy=False))
+        self._cov = syrk(-1.0, x, beta=1.0, c=self._cov, trans=0, lower=0, overwrite_c=1)
         self._p2 = {}
 
     def update(self, measurement: Measurement) -> None:
@@ -395,7 +423,7 @@ class GaussianProcessMap:
         if idx.size == 0:
             return 0.0
         p2 = self.p_squared()
-        sub = self._cov[np.ix_(idx, idx)]  # idx sorted: its upper triangle is valid
+        sub = self._cov[np.ix_(idx, idx)].astype(np.float64, copy=False)  # idx sorted: its upper triangle is valid
         s = np.triu(sub)
         s += np.triu(sub, 1).T
         s[np.diag_indices_from(s)] += r

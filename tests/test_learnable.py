@@ -12,7 +12,7 @@ import pytest
 import ipp_gym
 from ipp_gym.envs import SearchEnv
 
-SAFE_IDS = ["ipp_gym/SearchSafe-v0", "ipp_gym/SearchSafeOG-v0"]
+SAFE_IDS = ["ipp_gym/SearchSafe-v0", "ipp_gym/SearchSafe-v1", "ipp_gym/SearchSafeOG-v0"]
 
 
 def _random_episode(env, seed: int, max_steps: int = 1000):
@@ -174,7 +174,7 @@ def test_env_options_are_checked_and_named():
     for kw, name in (({"contact": "bounce"}, "contact"), ({"reward": "x"}, "reward"),
                      ({"contact_hover_s": 0}, "contact_hover_s"), ({"contact_penalty": -1}, "contact_penalty"),
                      ({"observation": "image"}, "observation"), ({"blas_threads": 0}, "blas_threads"),
-                     ({"trace_info": "yes"}, "trace_info")):
+                     ({"trace_info": "yes"}, "trace_info"), ({"gp_dtype": "float16"}, "gp_dtype")):
         with pytest.raises(ValueError, match=name):
             SearchEnv("people_one_side_og", **kw)
 
@@ -284,3 +284,34 @@ def test_ipp_gym_train_runs_on_a_learnable_id_and_evaluates_whole_flights(tmp_pa
     for ev in summary["eval_history"]:  # every held-out flight flew its whole budget: no crash
         for ep in ev["episodes"]:
             assert ep["steps"] > 100
+
+
+def test_v1_gp_ids_are_the_v0_env_in_float32():
+    """The -v1 GP ids fly the -v0 env with a float32 covariance: the same seed and actions
+    give the same episode to single-precision rounding (rewards, metrics; the uint8 image
+    at most one level apart in a few cells), and the precision holds over the user's
+    overrides and reset options."""
+    for v0, v1 in (("ipp_gym/SearchSafe-v0", "ipp_gym/SearchSafe-v1"),
+                   ("ipp_gym/SearchSafeRandomPeople-v0", "ipp_gym/SearchSafeRandomPeople-v1")):
+        assert ipp_gym.ENV_IDS[v1] == {**ipp_gym.ENV_IDS[v0], "gp_dtype": "float32"}
+    e0, e1 = gym.make("ipp_gym/SearchSafe-v0"), gym.make("ipp_gym/SearchSafe-v1")
+    o0, _ = e0.reset(seed=2)
+    o1, _ = e1.reset(seed=2)
+    assert e0.unwrapped._belief.dtype == "float64" and e1.unwrapped._belief.dtype == "float32"
+    rng = np.random.default_rng(2)
+    differ = 0
+    for _ in range(25):
+        a = rng.uniform(-1, 1, 3).astype(np.float32)
+        o0, r0, t0, tr0, i0 = e0.step(a)
+        o1, r1, t1, tr1, i1 = e1.step(a)
+        assert (t0, tr0, i0["contact"], i0["targets_found"]) == (t1, tr1, i1["contact"], i1["targets_found"])
+        assert r1 == pytest.approx(r0, abs=1e-5)
+        assert i1["trace"] == pytest.approx(i0["trace"], rel=1e-5) and i1["rse"] == pytest.approx(i0["rse"], abs=1e-4)
+        gap = np.abs(o0["belief"].astype(int) - o1["belief"].astype(int))
+        assert gap.max() <= 1
+        differ += int(np.count_nonzero(gap))
+        assert np.array_equal(o0["pose"], o1["pose"])
+    assert differ < 0.01 * 25 * o0["belief"].size
+    env = gym.make("ipp_gym/SearchSafe-v1", overrides={"flight": {"budget_s": 60}})
+    env.reset(seed=0, options={"map": {"gp": {"dtype": "float64"}}})
+    assert env.unwrapped._belief.dtype == "float32" and env.unwrapped.instance.budget_s == 60

@@ -187,3 +187,53 @@ def test_occupancy_mean_and_entropy_follow_every_change_of_the_log_odds():
     c = m.copy()
     c.logodds[0] = 4.0
     assert m.mean[0] < 0.2 < c.mean[0]
+
+
+def test_float32_covariance_tracks_the_float64_map_and_keeps_its_precision():
+    """``dtype="float32"`` (the learnable -v1 ids): the same Kalman filter in single
+    precision. Over a run of looks of an episode's size its mean, variances, trace and gain
+    stay within single-precision rounding of the float64 map's; the storage stays float32
+    through updates, copies, predictions and pickling, and what it reports is float64."""
+    import pickle
+
+    rng = np.random.default_rng(7)
+    grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)  # 40 x 40, the thesis field
+    mask = np.zeros(grid.n, bool)
+    mask[np.ravel_multi_index((np.arange(18, 22)[:, None], np.arange(18, 22)), grid.shape).ravel()] = True
+    m64 = GaussianProcessMap(grid, NOISE, obstacle_mask=mask)
+    m32 = GaussianProcessMap(grid, NOISE, obstacle_mask=mask, dtype="float32")
+    assert (m64.dtype, m32.dtype) == ("float64", "float32")
+    # the prior and its obstacle pinning are the float64 ones, rounded once
+    np.testing.assert_array_equal(m32.variance, np.diag(m64.covariance).astype(np.float32).astype(float))
+    for _ in range(40):
+        x, y = rng.integers(0, grid.nx - 16, size=2)
+        idx = np.sort(np.ravel_multi_index((np.arange(y, y + 16)[:, None], np.arange(x, x + 16)), grid.shape).ravel())
+        z = (rng.random(idx.size) < 0.2).astype(float)
+        h = float(rng.uniform(3, 25))
+        m64.update(Measurement(idx, z, h))
+        m32.update(Measurement(idx, z, h))
+    assert m32._cov.dtype == np.float32 and m32.variance.dtype == np.float64 and m32.mean.dtype == np.float64
+    np.testing.assert_allclose(m32.mean, m64.mean, rtol=0, atol=5e-5)
+    np.testing.assert_allclose(m32.variance, m64.variance, rtol=0, atol=2e-5)
+    assert m32.trace() == pytest.approx(m64.trace(), rel=1e-6)
+    assert np.all(m32.variance > 0)
+    shots = [Shot(np.arange(300, 420), 12.0), Shot(np.arange(380, 500), 20.0)]
+    assert m32.gain(shots) == pytest.approx(m64.gain(shots), rel=1e-4)
+    for a, b in zip(m32.sequential_variances(shots), m64.sequential_variances(shots)):
+        assert a.dtype == np.float64
+        np.testing.assert_allclose(a, b, rtol=0, atol=2e-5)
+    assert m32.predicted(shots)._cov.dtype == np.float32 and m32.copy()._cov.dtype == np.float32
+    twin = pickle.loads(pickle.dumps(m32))
+    assert twin._cov.dtype == np.float32 and np.array_equal(twin.covariance, m32.covariance)
+    assert twin.covariance.dtype == np.float64
+    assert len(pickle.dumps(m32)) < 0.6 * len(pickle.dumps(m64))  # half the bytes
+
+
+def test_gp_dtype_is_checked_by_the_map_and_the_scenario():
+    with pytest.raises(ValueError, match="dtype"):
+        GaussianProcessMap(SMALL, NOISE, dtype="float16")
+    from ipp_gym.config import load_scenario, with_overrides
+    from ipp_gym.configio import ConfigError
+
+    with pytest.raises(ConfigError, match=r"map\.gp\.dtype"):
+        with_overrides(load_scenario("people_one_side"), {"map": {"gp": {"dtype": "half"}}})

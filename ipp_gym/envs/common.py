@@ -29,6 +29,8 @@ REWARD_KINDS = ("thesis", "normalised")
 #: the observation: ``dict`` (belief image, pose, budget, ...) or ``box`` (one flat float32
 #: vector in [-1, 1]: the image / 255 then the rest, for MLP policies and MARL wrappers).
 OBSERVATION_KINDS = ("dict", "box")
+#: the GP map's covariance precisions (``gp_dtype``, ``map.gp.dtype``)
+GP_DTYPES = ("float64", "float32")
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,11 @@ class EnvOptions:
             2 threads against 20 ms with 1; on an idle machine two threads run the GP env
             about 1.4 times faster than one. Set once, not per step: switching OpenBLAS's
             threads around every step cost a fifth of the GP env's throughput.
+        gp_dtype: the GP map's covariance precision for every episode, ``"float64"`` or
+            ``"float32"`` (None, the default, keeps the scenario's ``map.gp.dtype``,
+            float64 unless a scenario says otherwise). Set over the scenario, its
+            ``overrides`` and any reset option; no effect on an occupancy grid. The
+            learnable ``-v1`` GP ids set float32 (an update about twice as fast).
     """
 
     contact: str = "terminate"
@@ -66,6 +73,7 @@ class EnvOptions:
     observation: str = "dict"
     trace_info: bool = False
     blas_threads: int | None = None
+    gp_dtype: str | None = None
 
     def __post_init__(self) -> None:
         for name, allowed in (("contact", CONTACT_MODES), ("reward", REWARD_KINDS),
@@ -83,6 +91,13 @@ class EnvOptions:
         b = self.blas_threads
         if b is not None and (isinstance(b, bool) or not isinstance(b, int) or b < 1):
             raise ValueError(f"blas_threads must be a positive integer or None, got {b!r}")
+        if self.gp_dtype is not None and self.gp_dtype not in GP_DTYPES:
+            raise ValueError(f"gp_dtype must be one of {list(GP_DTYPES)} or None, got {self.gp_dtype!r}")
+
+    @property
+    def fixed_overrides(self) -> dict:
+        """The scenario overrides these options impose on every episode (``gp_dtype``)."""
+        return {"map": {"gp": {"dtype": self.gp_dtype}}} if self.gp_dtype is not None else {}
 
     def apply_blas_threads(self) -> None:
         """Cap the process's BLAS threads at :attr:`blas_threads` (see there)."""
@@ -104,13 +119,26 @@ class ScenarioSource:
     instances it builds: a fixed world is built once per config and reused (the last one
     is cached), a random one (random obstacles or targets) is drawn from the episode's RNG.
 
+    ``fixed`` overrides (an env option's, e.g. ``gp_dtype``) are applied over the scenario,
+    its ``overrides`` and every episode's reset options.
+
     Attributes:
         base: the env's scenario config, before any reset options.
     """
 
-    def __init__(self, scenario: str | ScenarioConfig, overrides: dict | None = None) -> None:
-        self.base = self.resolve(scenario, overrides)
+    def __init__(self, scenario: str | ScenarioConfig, overrides: dict | None = None,
+                 fixed: dict | None = None) -> None:
+        self._fixed = dict(fixed or {})
+        self.base = self._with_fixed(self.resolve(scenario, overrides))
         self._cache: dict = {}
+
+    def _with_fixed(self, cfg: ScenarioConfig) -> ScenarioConfig:
+        return with_overrides(cfg, self._fixed) if self._fixed else cfg
+
+    def episode_config(self, options: dict | None) -> ScenarioConfig:
+        """The episode's scenario: :func:`config_with_options` of the base, then the fixed
+        overrides."""
+        return self._with_fixed(config_with_options(self.base, options)) if options else self.base
 
     @staticmethod
     def resolve(scenario: str | ScenarioConfig, overrides: dict | None = None) -> ScenarioConfig:

@@ -41,7 +41,6 @@ from ipp_gym.envs.common import (
     ScenarioSource,
     flat_observation,
     belief_image,
-    config_with_options,
     fuse_team_shots,
     normalise_pose,
     validate_action,
@@ -153,7 +152,8 @@ class MultiSearchEnv(Rendering, ParallelEnv):
                  overrides: dict | None = None, start_spacing_m: float = 3.0, max_cycles: int | None = None,
                  render_mode: str | None = None, *, contact: str = "terminate", contact_hover_s: float = 1.0,
                  contact_penalty: float = 0.05, reward: str = "thesis", observation: str = "dict",
-                 trace_info: bool = False, team_end: str = "each", blas_threads: int | None = None) -> None:
+                 trace_info: bool = False, team_end: str = "each", blas_threads: int | None = None,
+                 gp_dtype: str | None = None) -> None:
         if int(n_uavs) != n_uavs or n_uavs < 1:
             raise ValueError(f"n_uavs must be a positive integer, got {n_uavs!r}")
         if int(n_waypoints) != n_waypoints or n_waypoints < 1:
@@ -164,7 +164,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
             raise ValueError(f"max_cycles must be a positive integer or None, got {max_cycles!r}")
         self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
                                   reward=reward, observation=observation, trace_info=trace_info,
-                                  blas_threads=blas_threads)
+                                  blas_threads=blas_threads, gp_dtype=gp_dtype)
         self.options.apply_blas_threads()
         if team_end not in ("each", "together"):
             raise ValueError(f"team_end must be 'each' or 'together', got {team_end!r}")
@@ -177,7 +177,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         self.render_mode = render_mode
         self.possible_agents = [f"uav_{i}" for i in range(self.n_uavs)]
         self.agents: list[str] = []
-        self._scenarios = ScenarioSource(scenario, overrides)
+        self._scenarios = ScenarioSource(scenario, overrides, self.options.fixed_overrides)
         self._instance = self._scenarios.instance(self._scenarios.base, None)
         starts_for(self._instance, self.n_uavs, self.start_spacing_m)  # fail early if they don't fit
         self._mapping = WaypointMapping.for_world(self._instance.world)
@@ -215,7 +215,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         if seed is not None or self._belief is None:
             self._np_random, _ = seeding.np_random(seed)
         # the same draws as SearchEnv.reset: the instance (random worlds) comes first
-        cfg = config_with_options(self._scenarios.base, options)
+        cfg = self._scenarios.episode_config(options)
         inst = self._scenarios.instance(cfg, self._np_random)
         if inst.grid.shape != self._instance.grid.shape:
             raise ValueError("reset options may not change the grid's shape (the observation space is fixed)")

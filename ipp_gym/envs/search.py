@@ -25,7 +25,6 @@ from ipp_gym.envs.common import (  # noqa: F401  (the helpers' old home: re-expo
     flat_observation,
     fuse_plain,
     belief_image,
-    config_with_options,
     fuse_shots,
     normalise_pose,
     validate_action,
@@ -213,6 +212,10 @@ class SearchEnv(Rendering, gym.Env):
         reward: ``"thesis"`` (5.1; default) or ``"normalised"`` (see *Reward*).
         observation: ``"dict"`` (default) or ``"box"`` (one flat float32 vector).
         trace_info: add the step's ``path`` and ``shot_poses`` (variable length) to the info.
+        blas_threads: cap the process's BLAS threads (see :class:`EnvOptions`).
+        gp_dtype: the GP map's covariance precision, ``"float64"`` or ``"float32"``, for
+            every episode (None: the scenario's ``map.gp.dtype``, float64); the learnable
+            ``-v1`` GP ids set float32, about twice the throughput (see :class:`EnvOptions`).
 
     Action space:
         ``Box(-1, 1, (3·n_waypoints,), float32)``: the waypoints (x, y, z) of the next plan,
@@ -284,19 +287,20 @@ class SearchEnv(Rendering, gym.Env):
     def __init__(self, scenario: str | ScenarioConfig = "people_one_side", n_waypoints: int = 2,
                  overrides: dict | None = None, render_mode: str | None = None, *, contact: str = "terminate",
                  contact_hover_s: float = 1.0, contact_penalty: float = 0.05, reward: str = "thesis",
-                 observation: str = "dict", trace_info: bool = False, blas_threads: int | None = None) -> None:
+                 observation: str = "dict", trace_info: bool = False, blas_threads: int | None = None,
+                 gp_dtype: str | None = None) -> None:
         if isinstance(n_waypoints, bool) or int(n_waypoints) != n_waypoints or n_waypoints < 1:
             raise ValueError(f"n_waypoints must be a positive integer, got {n_waypoints!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
                                   reward=reward, observation=observation, trace_info=trace_info,
-                                  blas_threads=blas_threads)
+                                  blas_threads=blas_threads, gp_dtype=gp_dtype)
         self.options.apply_blas_threads()
         self.n_waypoints = int(n_waypoints)
         self.render_mode = render_mode
         self._viewer = None
-        self._scenarios = ScenarioSource(scenario, overrides)
+        self._scenarios = ScenarioSource(scenario, overrides, self.options.fixed_overrides)
         self._config = self._scenarios.base
         self._instance = self._scenarios.instance(self._config, None)
         self._define_spaces()
@@ -338,13 +342,13 @@ class SearchEnv(Rendering, gym.Env):
         """Start an episode. ``options`` may hold ``scenario`` (name, path or config),
         ``overrides`` (a nested dict) and scenario sections to override (deep-merged,
         validated), e.g. ``{"flight": {"budget_s": 60}}``; they last for this episode only
-        (see :func:`config_with_options`). The grid shape must stay that of the env's spaces."""
+        (see :func:`~ipp_gym.envs.common.config_with_options`). The grid shape must stay that of the env's spaces."""
         self.options.apply_blas_threads()
         return self._reset(seed=seed, options=options)
 
     def _reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
-        cfg = config_with_options(self._scenarios.base, options)
+        cfg = self._scenarios.episode_config(options)
         self._config = cfg
         inst = self._scenarios.instance(cfg, self.np_random)
         if inst.grid.shape != self._instance.grid.shape:
