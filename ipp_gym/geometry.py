@@ -13,6 +13,7 @@ flight but transparent for sight, so cylinders default to ``opaque=False``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -35,7 +36,7 @@ def _vec(values, n: int, name: str) -> np.ndarray:
     arr = np.asarray(values, dtype=float).reshape(-1)
     if arr.shape != (n,):
         raise ValueError(f"{name} must have {n} components, got {np.shape(values)}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     return arr
 
@@ -81,10 +82,17 @@ class Bounds:
     def wall_distance(self, points: np.ndarray) -> np.ndarray:
         """Signed distance to the four boundary walls: positive inside the field."""
         p = as_points(points)
-        q = np.abs(p[:, :2] - self.center_xy) - self.half_xy
-        outside = np.linalg.norm(np.maximum(q, 0.0), axis=1)
+        center, half = self._wall_frame
+        q = np.abs(p[:, :2] - center) - half
+        out = np.maximum(q, 0.0)
+        outside = np.sqrt(np.add.reduce(out * out, axis=1))  # numpy.linalg.norm's own arithmetic, inlined
         inside = np.minimum(q.max(axis=1), 0.0)
         return -(outside + inside)
+
+    @cached_property
+    def _wall_frame(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(center_xy, half_xy)``, once (the collision field reads them every check)."""
+        return self.center_xy, self.half_xy
 
     def contains_xy(self, xy: np.ndarray, tol: float = 0.0) -> np.ndarray:
         xy = np.atleast_2d(np.asarray(xy, dtype=float))

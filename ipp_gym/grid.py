@@ -98,8 +98,8 @@ class Grid:
         iy1 = min(int(np.floor((hi_xy[1] - self.y_min) / r - 0.5 + 1e-9)), self.ny - 1)
         if ix1 < ix0 or iy1 < iy0:
             return np.empty(0, dtype=np.intp)
-        iy, ix = np.mgrid[iy0 : iy1 + 1, ix0 : ix1 + 1]
-        idx = (iy * self.nx + ix).ravel()
+        # row-major indices of the block (np.mgrid's, by broadcasting: a tenth of its cost)
+        idx = (np.arange(iy0 * self.nx, (iy1 + 1) * self.nx, self.nx)[:, None] + np.arange(ix0, ix1 + 1)).ravel()
         c = self.centers[idx]
         keep = (
             (c[:, 0] >= lo_xy[0] - eps)

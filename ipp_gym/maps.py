@@ -53,6 +53,7 @@ from typing import Iterable, Protocol, Sequence, runtime_checkable
 import numpy as np
 from scipy.linalg import blas, lapack
 
+from ipp_gym._numpy import clip
 from ipp_gym.configio import PositiveFloat, check
 from ipp_gym.grid import Grid
 from ipp_gym.registry import Registry
@@ -125,8 +126,8 @@ def matern32(d: np.ndarray, length: float, signal_var: float) -> np.ndarray:
 
 def entropy(p: np.ndarray) -> np.ndarray:
     """Bernoulli entropy in nats, 0 at p ∈ {0, 1}."""
-    p = np.clip(np.asarray(p, dtype=float), 1e-300, 1.0)
-    q = np.clip(1.0 - p, 1e-300, 1.0)
+    p = clip(np.asarray(p, dtype=float), 1e-300, 1.0)
+    q = clip(1.0 - p, 1e-300, 1.0)
     return -(p * np.log(p) + q * np.log(q))
 
 
@@ -486,7 +487,10 @@ class OccupancyGridMap:
             self._cache = cache
         value = cache.get(name)
         if value is None:
-            value = _sigmoid(self._logodds) if name == "mean" else entropy(self._derived("mean"))
+            mean = cache.get("mean")
+            if mean is None:
+                mean = cache["mean"] = _sigmoid(self._logodds)
+            value = mean if name == "mean" else entropy(mean)
             cache[name] = value
         return value
 
@@ -508,8 +512,8 @@ class OccupancyGridMap:
 
     def trace(self) -> float:
         """Σ p(1 − p): the covariance trace of independent Bernoulli cells."""
-        pm = np.clip(self._derived("mean"), 0.0, 1.0)
-        return float(np.sum(pm * (1.0 - pm)))
+        pm = clip(self._derived("mean"), 0.0, 1.0)
+        return float((pm * (1.0 - pm)).sum())
 
     @property
     def uncertainty_scale(self) -> float:
@@ -550,7 +554,11 @@ class OccupancyGridMap:
 
     def _apply(self, logodds: np.ndarray, look, detections: np.ndarray) -> None:
         cells = np.asarray(look.cells, dtype=np.intp)
-        np.add.at(logodds, cells, self._delta(_classifier_of(look, self.model), detections, look.height))
+        delta = self._delta(_classifier_of(look, self.model), detections, look.height)
+        if cells.size < 2 or (cells[1:] > cells[:-1]).all():  # sorted, distinct (a footprint): one gather
+            logodds[cells] = np.minimum(np.maximum(logodds[cells] + delta, -self.clamp), self.clamp)
+            return
+        np.add.at(logodds, cells, delta)  # a cell listed twice is added twice
         logodds[cells] = np.clip(logodds[cells], -self.clamp, self.clamp)
 
     def update(self, measurement: Measurement) -> None:

@@ -17,7 +17,8 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from ipp_gym.maps import entropy
+from ipp_gym._numpy import clip
+from ipp_gym.maps import OccupancyGridMap, entropy
 from ipp_gym.registry import Registry
 
 __all__ = ["rse", "targets_found", "precision_recall", "map_metrics", "Metric", "MapView", "METRICS",
@@ -38,7 +39,9 @@ def targets_found(mean: np.ndarray, target_cells: Sequence[np.ndarray], threshol
     """How many targets the map has found: a target is found when the mean estimate over its
     cells reaches ``threshold``."""
     m = np.asarray(mean, dtype=float)
-    return int(sum(1 for cells in target_cells if len(cells) and m[np.asarray(cells)].mean() >= threshold))
+    # sum / count is ndarray.mean's own arithmetic (the same reduction, one division)
+    return int(sum(1 for cells in target_cells
+                   if len(cells) and m[np.asarray(cells)].sum() / len(cells) >= threshold))
 
 
 def precision_recall(mean: np.ndarray, truth: np.ndarray, threshold: float = 0.5) -> tuple[float, float]:
@@ -47,9 +50,9 @@ def precision_recall(mean: np.ndarray, truth: np.ndarray, threshold: float = 0.5
     1.0 when there is nothing to find."""
     pred = np.asarray(mean) >= threshold
     real = np.asarray(truth) >= 0.5
-    tp = int(np.sum(pred & real))
-    fp = int(np.sum(pred & ~real))
-    fn = int(np.sum(~pred & real))
+    tp = int(np.count_nonzero(pred & real))
+    fp = int(np.count_nonzero(pred & ~real))
+    fn = int(np.count_nonzero(~pred & real))
     precision = tp / (tp + fp) if tp + fp else 1.0
     recall = tp / (tp + fn) if tp + fn else 1.0
     return precision, recall
@@ -103,7 +106,16 @@ def register_metric(name: str, fn: Callable[[MapView], float] | None, label: str
 
 register_metric("rse", lambda v: rse(v.mean, v.truth), "RSE", True)
 register_metric("trace", lambda v: v.belief.trace(), "Trace of covariance", True)
-register_metric("entropy", lambda v: float(entropy(np.clip(v.mean, 0.0, 1.0)).sum()), "Entropy (nats)", True)
+def _entropy_metric(view: MapView) -> float:
+    """Σ cell entropy of the mean read as occupancy probabilities. An occupancy grid's own
+    uncertainty is exactly that (its mean is a sigmoid, already in [0, 1]), computed once
+    per map state: it is read from the map."""
+    if isinstance(view.belief, OccupancyGridMap):
+        return view.belief.total_uncertainty()
+    return float(entropy(clip(view.mean, 0.0, 1.0)).sum())
+
+
+register_metric("entropy", _entropy_metric, "Entropy (nats)", True)
 register_metric("targets_found", lambda v: targets_found(v.mean, v.target_cells, v.threshold), "Targets found", False)
 register_metric("targets_total", lambda v: len(v.target_cells), "Targets", None)
 register_metric("precision", lambda v: v.precision_recall[0], "Precision", False)

@@ -35,6 +35,7 @@ Thesis 3.4 and 4.1.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Annotated, Any, Callable, Literal
 
 import numpy as np
@@ -121,9 +122,15 @@ class Camera:
     def __post_init__(self) -> None:
         check(tuple(self.fov_deg), tuple[FovAngle, FovAngle], "Camera.fov_deg")
 
+    @cached_property
+    def _tan_half(self) -> tuple:
+        """tan(θ/2) of each field-of-view angle, once per camera."""
+        tx, ty = np.tan(np.deg2rad(np.asarray(self.fov_deg, dtype=float)) / 2)
+        return tx, ty
+
     def half_extent(self, height: float) -> tuple[float, float]:
         """Half widths (along x, along y) of the footprint at ``height`` [m]."""
-        tx, ty = np.tan(np.deg2rad(np.asarray(self.fov_deg, dtype=float)) / 2)
+        tx, ty = self._tan_half
         h = max(float(height), 0.0)
         return h * tx, h * ty
 
@@ -205,9 +212,12 @@ class InverseSensorModel(StrictModel):
         """p1, p0, blind and bad at heights ``h``: the one place the rule is written. A forward
         model exists where the classifier is blind (h ≥ h_sat_m, or p1 = p0: a = b = 0) or
         p1 ≥ ½ ≥ p0 with p1 > p0 (see the module docstring)."""
-        p1 = self.p_target_given_detection(h)
-        p0 = self.p_target_given_miss(h)
-        blind = (h >= self.h_sat_m) | np.isclose(p1, p0)
+        h = np.asarray(h, dtype=float)
+        g = self._g(h)  # once for both: the same operations as the two public methods
+        below = h < self.h_sat_m
+        p1 = np.where(below, self.p_max * g, 0.5)
+        p0 = np.where(below, 1.0 - (1.0 - self.p_min) * g, 0.5)
+        blind = (h >= self.h_sat_m) | _isclose(p1, p0)
         bad = ~blind & ((p1 < 0.5) | (p0 > 0.5) | (p1 <= p0))
         return p1, p0, blind, bad
 
@@ -234,19 +244,26 @@ class InverseSensorModel(StrictModel):
         """
         h = np.asarray(h, dtype=float)
         p1, p0, blind, bad = self._forward_rule(h)
-        if np.any(bad):
+        if bad.any():
             raise ValueError(f"classifier model {self.forward_model_problem(h)}")
         with np.errstate(divide="ignore", invalid="ignore"):
             scale = (1.0 - 2.0 * p0) / (p1 - p0)
             a = np.where(blind, 0.0, p1 * scale)
             b = np.where(blind, 0.0, (1.0 - p1) * scale)
-        return np.clip(a, 0.0, 1.0), np.clip(b, 0.0, 1.0)
+        # clipped to [0, 1] (np.clip's own ufunc, without its Python wrapper: a sensor step)
+        return np.minimum(np.maximum(a, 0.0), 1.0), np.minimum(np.maximum(b, 0.0), 1.0)
 
     def admits_forward_model(self, heights) -> tuple[bool, float | None]:
         """Whether a forward model exists at every height; the first bad height if not."""
         h = np.atleast_1d(np.asarray(heights, dtype=float))
         bad = self._forward_rule(h)[3]
         return (not bool(bad.any()), float(h[bad][0]) if bad.any() else None)
+
+
+def _isclose(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``numpy.isclose(x, y)`` with its default tolerances (rtol 1e-5, atol 1e-8), the same
+    expression numpy evaluates, without its argument handling (it runs at every shot)."""
+    return (np.abs(x - y) <= 1e-08 + 1e-05 * np.abs(y)) & np.isfinite(y) | (x == y)
 
 
 #: The chapter-3 fit of the real detector (YOLO in Gazebo): Fig. 3.13's F1 curve fitted

@@ -193,7 +193,7 @@ def _vec3(value: object, name: str) -> np.ndarray:
         raise ValueError(f"{name} must be a 3-vector of numbers, got {value!r}") from exc
     if arr.shape != (3,):
         raise ValueError(f"{name} must have shape (3,), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
     arr.setflags(write=False)
     return arr
@@ -304,7 +304,7 @@ def _allocation_args(distance: object, speed_mps: object, accel_mps2: object) ->
     v = _positive_finite(speed_mps, "speed_mps")
     a = _positive_finite(accel_mps2, "accel_mps2")
     d = np.asarray(distance, dtype=float)
-    if np.any(~np.isfinite(d)) or np.any(d < 0):
+    if not np.isfinite(d).all() or (d < 0).any():
         raise ValueError("distance must be finite and non-negative")
     return v, a, d
 
@@ -543,9 +543,9 @@ class Trajectory:
             raise ValueError(
                 f"segment_times must have shape ({coef.shape[0]},), got {np.shape(segment_times)}"
             )
-        if not np.all(np.isfinite(coef)):
+        if not np.isfinite(coef).all():
             raise ValueError("coefficients must be finite")
-        if not np.all(np.isfinite(times)) or np.any(times < 0):
+        if not np.isfinite(times).all() or (times < 0).any():
             raise ValueError("segment_times must be finite and non-negative")
         self._set(coef, times)
 
@@ -616,8 +616,8 @@ class Trajectory:
         if wps.ndim != 2 or wps.shape[1] != 3 or wps.shape[0] < 1:
             hint = " (use waypoints.reshape(1, 3) for a single waypoint)" if wps.shape == (3,) else ""
             raise ValueError(f"waypoints must have shape (K, 3) with K >= 1, got {wps.shape}{hint}")
-        bad = ~np.all(np.isfinite(wps), axis=1)
-        if np.any(bad):
+        bad = ~np.isfinite(wps).all(axis=1)
+        if bad.any():
             raise ValueError(
                 f"waypoints must be finite; non-finite (NaN/inf) values in rows {np.flatnonzero(bad).tolist()}"
             )
@@ -659,7 +659,7 @@ class Trajectory:
         tt = np.asarray(t, dtype=float)
         if tt.ndim > 1:
             raise ValueError(f"t must be a scalar or 1-D array, got shape {tt.shape}")
-        if np.any(np.isnan(tt)):
+        if np.isnan(tt).any():
             raise ValueError("t must not contain NaN")
         flat = np.atleast_1d(tt)
         out = np.zeros((flat.shape[0], 3))
@@ -685,8 +685,9 @@ class Trajectory:
                 else:
                     idx = np.searchsorted(self.knot_times[1:-1], t, side="right")
                     s, coef = (t - self.knot_times[idx])[:, None], dcoef[idx]  # (T, 3, P)
-                for j in range(coef.shape[-1] - 1, -1, -1):  # Horner over powers, vectorised
-                    out = out * s + coef[..., j]
+                for j in range(coef.shape[-1] - 1, -1, -1):  # Horner over powers, vectorised, in place
+                    np.multiply(out, s, out=out)
+                    np.add(out, coef[..., j], out=out)
         return out[0] if tt.ndim == 0 else out
 
     def position(self, t: float | np.ndarray) -> np.ndarray:

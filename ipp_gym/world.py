@@ -431,7 +431,8 @@ def _slab_interval(a, d, lo, hi, *, closed: bool = True, clip: bool = True):
     inside = ((a >= lo) & (a <= hi)) if closed else ((a > lo) & (a < hi))
     tmin = np.where(par, np.where(inside, -np.inf, np.inf), tmin)
     tmax = np.where(par, np.where(inside, np.inf, -np.inf), tmax)
-    t0, t1 = np.nanmax(tmin, axis=1), np.nanmin(tmax, axis=1)
+    # the NaN-ignoring max and min (numpy.nanmax/nanmin's own reduction, without the wrapper)
+    t0, t1 = np.fmax.reduce(tmin, axis=1), np.fmin.reduce(tmax, axis=1)
     if clip:
         t0, t1 = np.maximum(t0, 0.0), np.minimum(t1, 1.0)
     return t0, t1

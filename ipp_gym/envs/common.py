@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ipp_gym._numpy import clip
 from ipp_gym.config import ScenarioConfig, load_scenario, with_overrides
 from ipp_gym.maps import BeliefMap
 from ipp_gym.objectives import Objective
@@ -203,9 +204,9 @@ def validate_action(action, shape: tuple, who: str = "action") -> tuple[np.ndarr
         raise ValueError(f"{who} must be a numeric array of shape {shape}, got {action!r}") from exc
     if a.shape != tuple(shape):
         raise ValueError(f"{who} must have shape {tuple(shape)}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"{who} must be finite, got {a.tolist()}")
-    return np.clip(a, -1.0, 1.0), bool(np.any(a < -1.0) or np.any(a > 1.0))
+    return clip(a, -1.0, 1.0), bool((a < -1.0).any() or (a > 1.0).any())
 
 
 def fuse_team_shots(objective: Objective, belief: BeliefMap, shots: dict, timeline: list, inst: Instance,
@@ -270,8 +271,8 @@ def flat_observation(obs: dict) -> np.ndarray:
 
 def belief_image(belief: BeliefMap, inst: Instance, unc_scale: float) -> np.ndarray:
     """The observation's uint8 (ny, nx, 3) image: mean, normalised uncertainty, obstacle mask."""
-    mean = np.clip(belief.mean_image(), 0.0, 1.0)
-    unc = np.clip(belief.uncertainty_image() / unc_scale, 0.0, 1.0)
+    mean = clip(belief.mean_image(), 0.0, 1.0)
+    unc = clip(belief.uncertainty_image() / unc_scale, 0.0, 1.0)
     out = np.empty(mean.shape + (3,), dtype=np.uint8)
     out[..., 0] = np.round(mean * 255.0)
     out[..., 1] = np.round(unc * 255.0)
@@ -290,7 +291,7 @@ def _mask_channel(inst: Instance) -> np.ndarray:
 
 def normalise_pose(position, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     pos = np.asarray(position, dtype=float)
-    return np.clip(2.0 * (pos - lo) / (hi - lo) - 1.0, -1.0, 1.0).astype(np.float32)
+    return clip(2.0 * (pos - lo) / (hi - lo) - 1.0, -1.0, 1.0).astype(np.float32)
 
 
 class Rendering:

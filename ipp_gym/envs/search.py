@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ipp_gym._numpy import clip
 from ipp_gym.config import ScenarioConfig
 from ipp_gym.envs.common import (  # noqa: F401  (the helpers' old home: re-exported)
     EnvOptions,
@@ -483,7 +484,7 @@ class SearchEnv(Rendering, gym.Env):
     # ------------------------------------------------------------------ views
     def _observe(self) -> dict:
         inst = self._instance
-        budget = np.clip((inst.budget_s - self._elapsed) / inst.budget_s, 0.0, 1.0)
+        budget = clip((inst.budget_s - self._elapsed) / inst.budget_s, 0.0, 1.0)
         obs = {
             "belief": belief_image(self._belief, inst, self._unc_scale),
             "pose": normalise_pose(self._state.position, self._pose_lo, self._pose_hi),
