@@ -225,7 +225,7 @@ class Flight:
         """Positions along the flight every ``dt`` seconds and at its end, (N, 3)."""
         times = np.arange(0.0, self.t_flown, dt)
         if times.size == 0 or times[-1] < self.t_flown:  # sorted, distinct: append the end
-            times = np.append(times, self.t_flown)
+            times = np.concatenate((times, [self.t_flown]))
         else:  # pragma: no cover - arange's last value rounded up to the end
             times = np.unique(np.concatenate([times, [self.t_flown]]))
         return np.atleast_2d(self.flown.position(times))

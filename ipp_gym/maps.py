@@ -544,6 +544,9 @@ class OccupancyGridMap:
         out = object.__new__(type(self))
         out.__dict__.update(self.__dict__)
         out._logodds = self._logodds.copy()
+        cache = self.__dict__.get("_cache")
+        if cache is not None:  # its own cache (an update changes the arrays in place)
+            out._cache = {k: v.copy() for k, v in cache.items()}
         return out
 
     @staticmethod
@@ -563,8 +566,26 @@ class OccupancyGridMap:
 
     def update(self, measurement: Measurement) -> None:
         """Fuse one look: l ← clamp(l + logit P(t | z, h)) (4.4, prior term as the code),
-        with the inverse model the measurement carries."""
+        with the inverse model the measurement carries. The cached mean and entropy (see
+        :meth:`_derived`) follow on the look's cells alone: both are elementwise, so the
+        cells' new values are those a full recomputation gives (tested, bit for bit)."""
+        cache = self.__dict__.get("_cache")
+        if cache is not None and not np.array_equal(cache["logodds"], self._logodds):
+            cache = None  # stale (a change through ``logodds``): recomputed on demand
         self._apply(self._logodds, measurement, np.asarray(measurement.values) > 0.5)
+        if cache is None:
+            return
+        cells = np.asarray(measurement.cells, dtype=np.intp)
+        changed = self._logodds[cells]
+        cache["logodds"][cells] = changed
+        mean = cache.get("mean")
+        if mean is None:
+            cache.pop("uncertainty", None)
+            return
+        mean[cells] = part = _sigmoid(changed)
+        unc = cache.get("uncertainty")
+        if unc is not None:
+            unc[cells] = entropy(part)
 
     def _predict_into(self, logodds: np.ndarray, shots: Sequence[Shot]) -> None:
         for s in shots:

@@ -130,6 +130,7 @@ Collision checking (Alg. 4)
 
 from __future__ import annotations
 
+from bisect import bisect_right
 from dataclasses import dataclass, field
 from math import factorial
 from typing import Callable
@@ -199,8 +200,14 @@ def _vec3(value: object, name: str) -> np.ndarray:
     return arr
 
 
+#: the default velocity, acceleration and jerk of a State: one read-only zero vector, shared
+#: (a State's arrays are read-only copies, so every default may be this one)
+_ZERO3 = np.zeros(3)
+_ZERO3.setflags(write=False)
+
+
 def _zeros3() -> np.ndarray:
-    return np.zeros(3)
+    return _ZERO3
 
 
 @dataclass(frozen=True, eq=False)
@@ -228,7 +235,9 @@ class State:
 
     def __post_init__(self) -> None:
         for name in ("position", "velocity", "acceleration", "jerk"):
-            object.__setattr__(self, name, _vec3(getattr(self, name), f"State.{name}"))
+            value = getattr(self, name)
+            if value is not _ZERO3:  # the shared default is already a valid read-only vector
+                object.__setattr__(self, name, _vec3(value, f"State.{name}"))
         if self.snap is not None:
             object.__setattr__(self, "snap", _vec3(self.snap, "State.snap"))
 
@@ -344,7 +353,8 @@ def allocate_segment_times(
         raise ValueError(f"control_points must have shape (K+1, 3) with K >= 1, got {pts.shape}")
     scale = _positive_finite(time_scale, "time_scale")
     floor = _positive_finite(min_time_s, "min_time_s")
-    d = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    step = np.diff(pts, axis=0)
+    d = np.sqrt(np.add.reduce(step * step, axis=1))  # numpy.linalg.norm's own arithmetic, inlined
     return np.maximum(scale * _ALLOCATORS[method](d, speed_mps, accel_mps2), floor)
 
 
@@ -408,17 +418,16 @@ def _constraint_rhs(kinds: list[tuple[str, int, float]], rel_points: np.ndarray,
                     start: State) -> np.ndarray:
     """The right-hand sides b (m, 3) of :func:`_constraint_rows`' rows."""
     derivs = start.derivatives()
-    zero3 = np.zeros(3)
-    rhs = []
-    for kind, index, scale in kinds:
+    values = []
+    for kind, index, _ in kinds:
         if kind == "point":
-            value = rel_points[index]
+            values.append(rel_points[index])
         elif kind == "start":
-            value = derivs[index] * times[0] ** index
+            values.append(derivs[index] * times[0] ** index)
         else:
-            value = zero3
-        rhs.append(np.asarray(value, dtype=float) / scale)
-    return np.array(rhs)
+            values.append(_ZERO3)
+    # each row over its scale: the same division, one call
+    return np.array(values, dtype=float) / np.array([scale for _, _, scale in kinds], dtype=float)[:, None]
 
 
 def _cost_matrix(times: np.ndarray) -> np.ndarray:
@@ -623,7 +632,7 @@ class Trajectory:
             )
         speed = _positive_finite(speed_mps, "speed_mps")
         accel = _positive_finite(accel_mps2, "accel_mps2")
-        points = np.vstack([start.position, wps])
+        points = np.concatenate((start.position[None, :], wps))
         if segment_times is None:
             times = allocate_segment_times(
                 points, speed, accel, method=time_allocation, time_scale=time_scale
@@ -640,7 +649,9 @@ class Trajectory:
         norm_coef = _solve_min_snap(rel, times, start, bool(end_at_rest))
         coef = norm_coef / times[:, None, None] ** np.arange(_N_COEF)
         coef[:, :, 0] += start.position
-        return cls(coef, times)
+        if not np.isfinite(coef).all():
+            raise ValueError("coefficients must be finite")
+        return cls._checked(coef, times)  # the shapes and the times are valid by construction
 
     # ------------------------------------------------------------------ evaluation
     def derivative(self, t: float | np.ndarray, order: int) -> np.ndarray:
@@ -656,6 +667,8 @@ class Trajectory:
         if isinstance(order, bool) or int(order) != order or order < 0:
             raise ValueError(f"order must be a non-negative integer, got {order!r}")
         order = int(order)
+        if type(t) is float or type(t) is np.float64:  # one time, the common case: plain floats
+            return self._derivative_at(float(t), order)
         tt = np.asarray(t, dtype=float)
         if tt.ndim > 1:
             raise ValueError(f"t must be a scalar or 1-D array, got shape {tt.shape}")
@@ -689,6 +702,37 @@ class Trajectory:
                     np.multiply(out, s, out=out)
                     np.add(out, coef[..., j], out=out)
         return out[0] if tt.ndim == 0 else out
+
+    def _derivative_at(self, t: float, order: int) -> np.ndarray:
+        """:meth:`derivative` at one time ``t`` (a float), in Python floats: the clamp to
+        ``[0, duration]`` as ``np.minimum(np.maximum(t, 0), duration)`` (signed zeros
+        included), the segment as ``np.searchsorted(..., side="right")``, then Horner's
+        rule; the same IEEE operations, so the same bits as the array path (tested)."""
+        if t != t:
+            raise ValueError("t must not contain NaN")
+        if order > self.degree:
+            return np.zeros(3)
+        dcoef = self._dcoef.get(order)
+        if dcoef is None:
+            dcoef = self._dcoef[order] = self.coefficients[:, :, order:] * _falling_row(self.degree, order)
+        lists = self.__dict__.get("_lists")
+        if lists is None:
+            lists = self._lists = {}
+        hit = lists.get(order)
+        if hit is None:  # the interior knots and each segment's rows as Python lists, once
+            hit = lists[order] = (self.knot_times[1:-1].tolist(), self.knot_times.tolist(), dcoef.tolist())
+        inner, knots, rows_by_segment = hit
+        t = t if t > 0.0 else 0.0  # np.maximum(-0.0, 0.0) is +0.0 (Python's max keeps -0.0)
+        t = t if t < self.duration else self.duration
+        k = bisect_right(inner, t)
+        s1 = t - knots[k]
+        vals = []
+        for row in rows_by_segment[k]:
+            v = 0.0
+            for c in reversed(row):
+                v = v * s1 + c
+            vals.append(v)
+        return np.array(vals)
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
         """Position at time(s) ``t`` (clipped to ``[0, duration]``): (3,) or (T, 3)."""

@@ -237,3 +237,26 @@ def test_gp_dtype_is_checked_by_the_map_and_the_scenario():
 
     with pytest.raises(ConfigError, match=r"map\.gp\.dtype"):
         with_overrides(load_scenario("people_one_side"), {"map": {"gp": {"dtype": "half"}}})
+
+
+def test_occupancy_cache_follows_updates_cell_by_cell_bit_for_bit():
+    """An update refreshes the cached mean and entropy on its cells only; they must equal,
+    bit for bit, what the grid computes from its log-odds afresh (and a copy keeps its own)."""
+    rng = np.random.default_rng(3)
+    grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)
+    model = InverseSensorModel()
+    m = OccupancyGridMap(grid, model, prior_mean=0.1)
+    m.total_uncertainty()  # fill the cache
+    twin = m.copy()
+    for k in range(60):
+        cells = np.sort(rng.choice(grid.n, int(rng.integers(1, 300)), replace=False))
+        if k % 7 == 3:
+            cells = np.concatenate([cells, cells[:5]])  # a cell listed twice: added twice
+        m.update(Measurement(cells, (rng.random(cells.size) < 0.3).astype(float), float(rng.uniform(2, 30)),
+                             classifier=model))
+        fresh = OccupancyGridMap(grid, model, prior_mean=0.1)
+        fresh._logodds[:] = m.logodds
+        assert m.mean.tobytes() == fresh.mean.tobytes()
+        assert m.uncertainty.tobytes() == fresh.uncertainty.tobytes()
+        assert m.total_uncertainty() == fresh.total_uncertainty()
+    np.testing.assert_array_equal(twin.mean, OccupancyGridMap(grid, model, prior_mean=0.1).mean)

@@ -530,14 +530,20 @@ def test_cached_min_snap_solve_is_the_uncached_solve_bit_for_bit(seed, k):
 
 def test_one_time_evaluation_is_the_vectorised_one_bit_for_bit():
     """derivative() at one time (Horner in Python floats) gives the bits of the vectorised
-    evaluation, every order, on one and on several segments."""
+    evaluation, every order (past the degree too), on one and on several segments, at the
+    ends, the knots and -0.0, for a float, a numpy float and a 0-d array alike."""
     for wps in (WAYPOINTS[:1], WAYPOINTS):
         tr = Trajectory.through(MOVING, wps)
-        ts = np.linspace(-0.5, tr.duration + 0.5, 41)
-        for order in range(7):
+        ts = np.concatenate([np.linspace(-0.5, tr.duration + 0.5, 41), tr.knot_times, [-0.0, 0.0]])
+        for order in range(tr.degree + 3):
             vec = tr.derivative(ts, order)
-            one = np.array([tr.derivative(float(t), order) for t in ts])
-            np.testing.assert_array_equal(_bits(vec), _bits(one))
+            for one in (np.array([tr.derivative(float(t), order) for t in ts]),
+                        np.array([tr.derivative(np.float64(t), order) for t in ts]),
+                        np.array([tr.derivative(np.array(t), order) for t in ts])):
+                assert one.shape == vec.shape
+                np.testing.assert_array_equal(_bits(vec), _bits(one))
+    with pytest.raises(ValueError, match="NaN"):
+        tr.derivative(float("nan"), 0)
 
 
 def test_samples_are_remembered_but_handed_out_as_copies():
