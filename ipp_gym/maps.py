@@ -474,17 +474,29 @@ class OccupancyGridMap:
 
     @property
     def logodds(self) -> np.ndarray:
-        return self._logodds
+        """The cells' log-odds (n,), a read-only view: change them with :meth:`update`, or
+        assign a whole new array (``map.logodds = values``, clamped to ±clamp)."""
+        view = self._logodds.view()
+        view.flags.writeable = False
+        return view
+
+    @logodds.setter
+    def logodds(self, values) -> None:
+        arr = np.array(values, dtype=float).reshape(-1)
+        if arr.shape != self._logodds.shape or not np.isfinite(arr).all():
+            raise ValueError(f"OccupancyGridMap.logodds must be {self._logodds.shape[0]} finite numbers, "
+                             f"got shape {np.shape(values)}")
+        self._logodds = clip(arr, -self.clamp, self.clamp)
+        self.__dict__.pop("_cache", None)
 
     def _derived(self, name: str) -> np.ndarray:
         """``mean`` or ``uncertainty`` of the current log-odds, computed once per map state
-        (an env step reads them several times: metrics, reward, observation). The state is
-        the log-odds' values, compared with a snapshot (a few microseconds), so a change
-        made through :attr:`logodds` is seen too."""
+        (an env step reads them several times: metrics, reward, observation). Every write
+        to the log-odds keeps the cache true (:meth:`update` refreshes the look's cells) or
+        drops it."""
         cache = self.__dict__.get("_cache")
-        if cache is None or not np.array_equal(cache["logodds"], self._logodds):
-            cache = {"logodds": self._logodds.copy()}
-            self._cache = cache
+        if cache is None:
+            cache = self._cache = {}
         value = cache.get(name)
         if value is None:
             mean = cache.get("mean")
@@ -569,15 +581,12 @@ class OccupancyGridMap:
         with the inverse model the measurement carries. The cached mean and entropy (see
         :meth:`_derived`) follow on the look's cells alone: both are elementwise, so the
         cells' new values are those a full recomputation gives (tested, bit for bit)."""
-        cache = self.__dict__.get("_cache")
-        if cache is not None and not np.array_equal(cache["logodds"], self._logodds):
-            cache = None  # stale (a change through ``logodds``): recomputed on demand
         self._apply(self._logodds, measurement, np.asarray(measurement.values) > 0.5)
+        cache = self.__dict__.get("_cache")
         if cache is None:
             return
         cells = np.asarray(measurement.cells, dtype=np.intp)
         changed = self._logodds[cells]
-        cache["logodds"][cells] = changed
         mean = cache.get("mean")
         if mean is None:
             cache.pop("uncertainty", None)
@@ -597,6 +606,7 @@ class OccupancyGridMap:
         """A copy after each shot's most probable readings, in order (5.4)."""
         out = self.copy()
         self._predict_into(out._logodds, shots)
+        out.__dict__.pop("_cache", None)  # its log-odds changed
         return out
 
     def gain(self, shots: Sequence[Shot]) -> float:

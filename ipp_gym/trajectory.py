@@ -200,6 +200,10 @@ def _vec3(value: object, name: str) -> np.ndarray:
     return arr
 
 
+#: up to this many times, :meth:`Trajectory.derivative` evaluates each in Python floats
+#: (cheaper than the vectorised Horner's numpy calls; the same bits, tested)
+_FEW_TIMES = 6
+
 #: the default velocity, acceleration and jerk of a State: one read-only zero vector, shared
 #: (a State's arrays are read-only copies, so every default may be this one)
 _ZERO3 = np.zeros(3)
@@ -677,22 +681,14 @@ class Trajectory:
         flat = np.atleast_1d(tt)
         out = np.zeros((flat.shape[0], 3))
         if order <= self.degree:
-            dcoef = self._dcoef.get(order)
-            if dcoef is None:  # the order-th derivative's coefficients, (K, 3, P), once
-                dcoef = self._dcoef[order] = self.coefficients[:, :, order:] * _falling_row(self.degree, order)
-            t = np.minimum(np.maximum(flat, 0.0), self.duration)
-            if t.shape[0] == 1:  # one time: Horner in Python floats (the same IEEE operations)
-                k = int(np.searchsorted(self.knot_times[1:-1], t[0], side="right"))
-                s1 = float(t[0] - self.knot_times[k])
-                rows = dcoef[k].tolist()
-                vals = []
-                for row in rows:
-                    v = 0.0
-                    for c in reversed(row):
-                        v = v * s1 + c
-                    vals.append(v)
-                out[0] = vals
+            if flat.shape[0] <= _FEW_TIMES:  # a few times: each in Python floats (the same bits)
+                for i, x in enumerate(flat.tolist()):
+                    out[i] = self._derivative_at(x, order)
             else:
+                dcoef = self._dcoef.get(order)
+                if dcoef is None:  # the order-th derivative's coefficients, (K, 3, P), once
+                    dcoef = self._dcoef[order] = self.coefficients[:, :, order:] * _falling_row(self.degree, order)
+                t = np.minimum(np.maximum(flat, 0.0), self.duration)
                 if len(self.segment_times) == 1:  # one segment: local time is t, one row of coefficients
                     s, coef = t[:, None], dcoef[0]  # (3, P), the same for every time
                 else:

@@ -428,9 +428,10 @@ def _slab_interval(a, d, lo, hi, *, closed: bool = True, clip: bool = True):
     tmax = np.maximum(ta, tb)
     # Axis with zero direction: inside the slab -> (-inf, inf), outside -> empty.
     par = d == 0
-    inside = ((a >= lo) & (a <= hi)) if closed else ((a > lo) & (a < hi))
-    tmin = np.where(par, np.where(inside, -np.inf, np.inf), tmin)
-    tmax = np.where(par, np.where(inside, np.inf, -np.inf), tmax)
+    if par.any():  # (rare: a ray parallel to a face; elsewhere the values stand as computed)
+        inside = ((a >= lo) & (a <= hi)) if closed else ((a > lo) & (a < hi))
+        tmin = np.where(par, np.where(inside, -np.inf, np.inf), tmin)
+        tmax = np.where(par, np.where(inside, np.inf, -np.inf), tmax)
     # the NaN-ignoring max and min (numpy.nanmax/nanmin's own reduction, without the wrapper)
     t0, t1 = np.fmax.reduce(tmin, axis=1), np.fmin.reduce(tmax, axis=1)
     if clip:

@@ -170,14 +170,18 @@ def test_the_speed_benchmarks_dense_yardsticks_are_the_same_kalman_update():
 
 
 def test_occupancy_mean_and_entropy_follow_every_change_of_the_log_odds():
-    """The grid computes mean and entropy once per state; a change through ``update`` or
-    through the ``logodds`` array is seen, and the arrays handed out are the caller's."""
+    """The grid computes mean and entropy once per state; a change through ``update``, a
+    prediction or an assigned ``logodds`` is seen, and the arrays handed out are the caller's."""
     grid = Grid.from_extent((-5, 5), (-5, 5), 1.0)
     m = OccupancyGridMap(grid, prior_mean=0.1)
     before = m.mean
     before[:] = 0.9  # the caller's copy
     np.testing.assert_allclose(m.mean, 0.1)
-    m.logodds[3] = 2.0
+    with pytest.raises(ValueError, match="read-only"):
+        m.logodds[3] = 2.0  # a read-only view: the cache cannot miss a change
+    values = m.logodds.copy()
+    values[3] = 2.0
+    m.logodds = values
     assert np.isclose(m.mean[3], 1 / (1 + np.exp(-2.0)))
     assert np.isclose(m.total_uncertainty(), entropy(m.mean).sum())
     model = InverseSensorModel()
@@ -185,8 +189,12 @@ def test_occupancy_mean_and_entropy_follow_every_change_of_the_log_odds():
     assert m.mean[4] > 0.1 and m.mean[3] > 1 / (1 + np.exp(-2.0))
     np.testing.assert_allclose(m.uncertainty, entropy(m.mean))
     c = m.copy()
-    c.logodds[0] = 4.0
+    c.logodds = np.where(np.arange(grid.n) == 0, 4.0, c.logodds)
     assert m.mean[0] < 0.2 < c.mean[0]
+    p = m.predicted([Shot(np.array([5, 6]), model.h_opt_m, classifier=model)])
+    assert p.mean[5] != m.mean[5] and np.array_equal(p.uncertainty, entropy(p.mean))
+    with pytest.raises(ValueError, match="logodds"):
+        m.logodds = np.zeros(3)
 
 
 def test_float32_covariance_tracks_the_float64_map_and_keeps_its_precision():
@@ -255,7 +263,7 @@ def test_occupancy_cache_follows_updates_cell_by_cell_bit_for_bit():
         m.update(Measurement(cells, (rng.random(cells.size) < 0.3).astype(float), float(rng.uniform(2, 30)),
                              classifier=model))
         fresh = OccupancyGridMap(grid, model, prior_mean=0.1)
-        fresh._logodds[:] = m.logodds
+        fresh.logodds = m.logodds
         assert m.mean.tobytes() == fresh.mean.tobytes()
         assert m.uncertainty.tobytes() == fresh.uncertainty.tobytes()
         assert m.total_uncertainty() == fresh.total_uncertainty()

@@ -542,6 +542,8 @@ def test_one_time_evaluation_is_the_vectorised_one_bit_for_bit():
                         np.array([tr.derivative(np.array(t), order) for t in ts])):
                 assert one.shape == vec.shape
                 np.testing.assert_array_equal(_bits(vec), _bits(one))
+            for few in range(1, 8):  # a few times at once: evaluated one by one
+                np.testing.assert_array_equal(_bits(tr.derivative(ts[:few], order)), _bits(vec[:few]))
     with pytest.raises(ValueError, match="NaN"):
         tr.derivative(float("nan"), 0)
 
