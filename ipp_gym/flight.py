@@ -39,7 +39,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "BAND_MARGIN_M", "WALL_MARGIN_M", "CONTACT_DT_S", "CONTACT_BACKOFF_S", "MIN_CHARGED_TIME_S",
     "Flight", "TeamFlight", "Teammates", "fly", "fly_team", "plan_through", "contact_time",
-    "sample_clearance", "shot_poses",
+    "sample_clearance", "shot_poses", "flight_path",
 ]
 
 #: [m] waypoints keep this far inside the flight band, so a plan's overshoot between
@@ -223,12 +223,18 @@ class Flight:
 
     def path(self, dt: float = PATH_DT_S) -> np.ndarray:
         """Positions along the flight every ``dt`` seconds and at its end, (N, 3)."""
-        times = np.arange(0.0, self.t_flown, dt)
-        if times.size == 0 or times[-1] < self.t_flown:  # sorted, distinct: append the end
-            times = np.concatenate((times, [self.t_flown]))
-        else:  # pragma: no cover - arange's last value rounded up to the end
-            times = np.unique(np.concatenate([times, [self.t_flown]]))
-        return np.atleast_2d(self.flown.position(times))
+        return flight_path(self.flown, self.t_flown, dt)
+
+
+def flight_path(flown: Trajectory, t_flown: float, dt: float = PATH_DT_S) -> np.ndarray:
+    """Positions along ``flown`` every ``dt`` seconds over ``[0, t_flown]`` and at
+    ``t_flown``, (N, 3) (:meth:`Flight.path`)."""
+    times = np.arange(0.0, t_flown, dt)
+    if times.size == 0 or times[-1] < t_flown:  # sorted, distinct: append the end
+        times = np.concatenate((times, [t_flown]))
+    else:  # pragma: no cover - arange's last value rounded up to the end
+        times = np.unique(np.concatenate([times, [t_flown]]))
+    return np.atleast_2d(flown.position(times))
 
 
 def _budget_cut(state, waypoints, remaining_s, world, speed_mps, accel_mps2, others=None, distance=None):

@@ -287,3 +287,25 @@ def gym_space_draws(seed: int, n: int) -> np.ndarray:
     sp = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
     sp.seed(seed)
     return np.concatenate([sp.sample() for _ in range(n)])
+
+
+def test_env_path_is_every_steps_flown_path_in_order_drawn_or_not():
+    """env.path (drawn when read, without trace_info) is the start then every step's
+    flown positions: the same array as the steps' ``info["path"]`` with ``trace_info``,
+    whenever it is read, and across a pickle."""
+    lazy = SearchEnv("people_one_side_og", n_waypoints=1, contact="stop", reward="normalised")
+    eager = SearchEnv("people_one_side_og", n_waypoints=1, contact="stop", reward="normalised", trace_info=True)
+    _, i0 = eager.reset(seed=5)
+    lazy.reset(seed=5)
+    rng = np.random.default_rng(5)
+    steps = [i0["path"]]
+    for k in range(12):
+        a = rng.uniform(-1, 1, 3).astype(np.float32)
+        lazy.step(a)
+        steps.append(eager.step(a)[4]["path"][1:])
+        if k == 4:
+            np.testing.assert_array_equal(lazy.path, np.concatenate(steps))
+        if k == 7:
+            lazy = pickle.loads(pickle.dumps(lazy))
+    np.testing.assert_array_equal(lazy.path, np.concatenate(steps))
+    np.testing.assert_array_equal(lazy.path, eager.path)

@@ -38,6 +38,7 @@ from ipp_gym.flight import (  # noqa: F401  (the constants' old home: re-exporte
     Flight,
     Teammates,
     contact_time,
+    flight_path,
     fly,
     plan_through,
     sample_clearance,
@@ -366,6 +367,7 @@ class SearchEnv(Rendering, gym.Env):
         self._collisions = 0
         self._done = False
         self._path = [inst.start_m.copy()]
+        self._path_pending: list = []  # (flown trajectory, t_flown) of steps whose path is not drawn yet
         self._shot_poses: list[np.ndarray] = []
         self._unc_scale = self._belief.uncertainty_scale
         self._prior_uncertainty = max(float(self._belief.total_uncertainty()), 1e-300)
@@ -404,8 +406,13 @@ class SearchEnv(Rendering, gym.Env):
         self._phase = flight.next_phase_s
         self._state = flight.end_state  # at rest: after a cut plan (contact, budget) or at the plan's end
         self._collisions += int(contact)
-        step_path = flight.path()
-        self._path.extend(step_path[1:])
+        if self.options.trace_info:
+            self._flush_path()
+            step_path = flight.path()
+            self._path.extend(step_path[1:])
+        else:  # drawn when someone reads env.path (the same positions: the same trajectory, later)
+            self._path_pending.append((flight.flown, flight.t_flown))
+            step_path = None
         self._shot_poses.extend(flight.shot_poses)
         shot_poses = flight.shot_poses
         terminated = contact and opts.contact == "terminate"
@@ -515,7 +522,14 @@ class SearchEnv(Rendering, gym.Env):
 
     @property
     def path(self) -> np.ndarray:
+        self._flush_path()
         return np.array(self._path)
+
+    def _flush_path(self) -> None:
+        """Append the positions of the steps flown since the path was last read."""
+        for flown, t_flown in self._path_pending:
+            self._path.extend(flight_path(flown, t_flown)[1:])
+        self._path_pending.clear()
 
     @property
     def shot_poses(self) -> np.ndarray:
