@@ -130,8 +130,10 @@ Collision checking (Alg. 4)
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_right
 from dataclasses import dataclass, field
+from itertools import accumulate
 from math import factorial
 from typing import Callable
 
@@ -267,7 +269,7 @@ def _positive_finite(value: object, name: str) -> float:
         x = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError) as exc:
         raise ValueError(f"{name} must be a positive finite number, got {value!r}") from exc
-    if not np.isfinite(x) or x <= 0.0:
+    if not math.isfinite(x) or x <= 0.0:
         raise ValueError(f"{name} must be a positive finite number, got {value!r}")
     return x
 
@@ -357,7 +359,7 @@ def allocate_segment_times(
         raise ValueError(f"control_points must have shape (K+1, 3) with K >= 1, got {pts.shape}")
     scale = _positive_finite(time_scale, "time_scale")
     floor = _positive_finite(min_time_s, "min_time_s")
-    step = np.diff(pts, axis=0)
+    step = pts[1:] - pts[:-1]  # np.diff
     d = np.sqrt(np.add.reduce(step * step, axis=1))  # numpy.linalg.norm's own arithmetic, inlined
     return np.maximum(scale * _ALLOCATORS[method](d, speed_mps, accel_mps2), floor)
 
@@ -565,7 +567,7 @@ class Trajectory:
     def _set(self, coef: np.ndarray, times: np.ndarray) -> None:
         self.coefficients = coef
         self.segment_times = times
-        self.knot_times = np.concatenate([[0.0], np.cumsum(times)])
+        self.knot_times = np.array([0.0, *accumulate(times.tolist())])  # np.cumsum's sums, in order
         self.duration = float(self.knot_times[-1])
         self.degree = coef.shape[2] - 1
         self._dcoef: dict = {}
@@ -685,9 +687,7 @@ class Trajectory:
                 for i, x in enumerate(flat.tolist()):
                     out[i] = self._derivative_at(x, order)
             else:
-                dcoef = self._dcoef.get(order)
-                if dcoef is None:  # the order-th derivative's coefficients, (K, 3, P), once
-                    dcoef = self._dcoef[order] = self.coefficients[:, :, order:] * _falling_row(self.degree, order)
+                dcoef = self._dcoef_of(order)
                 t = np.minimum(np.maximum(flat, 0.0), self.duration)
                 if len(self.segment_times) == 1:  # one segment: local time is t, one row of coefficients
                     s, coef = t[:, None], dcoef[0]  # (3, P), the same for every time
@@ -699,6 +699,17 @@ class Trajectory:
                     np.add(out, coef[..., j], out=out)
         return out[0] if tt.ndim == 0 else out
 
+    def _dcoef_of(self, order: int) -> np.ndarray:
+        """The order-th derivative's coefficients (K, 3, P), once per trajectory (order 0:
+        the coefficients themselves, which the falling factorials of order 0, all 1, leave
+        as they are)."""
+        dcoef = self._dcoef.get(order)
+        if dcoef is None:
+            dcoef = self.coefficients if order == 0 else \
+                self.coefficients[:, :, order:] * _falling_row(self.degree, order)
+            self._dcoef[order] = dcoef
+        return dcoef
+
     def _derivative_at(self, t: float, order: int) -> np.ndarray:
         """:meth:`derivative` at one time ``t`` (a float), in Python floats: the clamp to
         ``[0, duration]`` as ``np.minimum(np.maximum(t, 0), duration)`` (signed zeros
@@ -708,9 +719,7 @@ class Trajectory:
             raise ValueError("t must not contain NaN")
         if order > self.degree:
             return np.zeros(3)
-        dcoef = self._dcoef.get(order)
-        if dcoef is None:
-            dcoef = self._dcoef[order] = self.coefficients[:, :, order:] * _falling_row(self.degree, order)
+        dcoef = self._dcoef_of(order)
         lists = self.__dict__.get("_lists")
         if lists is None:
             lists = self._lists = {}
@@ -837,7 +846,10 @@ class Trajectory:
         k = int(np.searchsorted(self.knot_times[1:], t, side="left"))  # segment ending at/after t
         times = self.segment_times[: k + 1].copy()
         times[k] = t - self.knot_times[k]
-        return Trajectory._checked(self.coefficients[: k + 1], times)
+        out = Trajectory._checked(self.coefficients[: k + 1], times)
+        # the first k + 1 segments' polynomials are this one's: their derivative coefficients too
+        out._dcoef = {order: d[: k + 1] for order, d in self._dcoef.items()}
+        return out
 
     def __repr__(self) -> str:
         p0 = np.round(self.position(0.0), 3).tolist()
@@ -855,18 +867,18 @@ def measurement_times(duration: float, frequency_hz: float, phase_s: float = 0.0
     duration = float(duration)
     period = 1.0 / _positive_finite(frequency_hz, "frequency_hz")
     phase = float(phase_s)
-    if not np.isfinite(phase) or phase < 0.0 or phase >= period:
+    if not math.isfinite(phase) or phase < 0.0 or phase >= period:
         raise ValueError(f"phase_s must be in [0, period={period}), got {phase_s!r}")
     first = period - phase
     if first > duration:
         return np.empty(0), phase + duration
-    n = int(np.floor((duration - first) / period))
+    n = math.floor((duration - first) / period)
     while first + (n + 1) * period <= duration:
         n += 1
     while n > 0 and first + n * period > duration:
         n -= 1
     times = first + np.arange(n + 1) * period
-    next_phase = min(max(duration - times[-1], 0.0), np.nextafter(period, 0.0))
+    next_phase = min(max(duration - times[-1], 0.0), math.nextafter(period, 0.0))
     return times, float(next_phase)
 
 
