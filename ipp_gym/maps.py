@@ -563,8 +563,7 @@ class OccupancyGridMap:
 
     @staticmethod
     def _delta(model: InverseSensorModel, detections: np.ndarray, height: float) -> np.ndarray:
-        p1 = float(model.p_target_given_detection(height))
-        p0 = float(model.p_target_given_miss(height))
+        p1, p0 = (float(p) for p in model._p1p0_at(height))
         return np.where(detections, _logit(p1), _logit(p0))
 
     def _apply(self, logodds: np.ndarray, look, detections: np.ndarray) -> None:

@@ -34,6 +34,7 @@ Thesis 3.4 and 4.1.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Annotated, Any, Callable, Literal
@@ -198,7 +199,19 @@ class InverseSensorModel(StrictModel):
 
     def _g(self, h):
         h = np.asarray(h, dtype=float)
-        return np.exp(-0.5 * ((h - self.h_opt_m) / self.sigma_m) ** 2)
+        z = (h - self.h_opt_m) / self.sigma_m
+        return np.exp(-0.5 * (z * z))  # z * z: what ``z ** 2`` computes for an array
+
+    def _p1p0_at(self, h: float) -> tuple:
+        """``(p1, p0)`` at one height: :meth:`p_target_given_detection` and
+        :meth:`p_target_given_miss` in numpy float64 scalars (C doubles, the same exp
+        ufunc): the same bits as the array methods (tested), at a tenth of their cost."""
+        h = np.float64(h)
+        if not h < self.h_sat_m:
+            return 0.5, 0.5
+        z = (h - self.h_opt_m) / self.sigma_m
+        g = np.exp(-0.5 * (z * z))
+        return self.p_max * g, 1.0 - (1.0 - self.p_min) * g
 
     def p_target_given_detection(self, h):
         h = np.asarray(h, dtype=float)
@@ -243,6 +256,8 @@ class InverseSensorModel(StrictModel):
             ValueError: where the inverse model admits no forward model (p1 < ½ or p0 > ½).
         """
         h = np.asarray(h, dtype=float)
+        if h.ndim == 0:
+            return self._forward_rates_at(h)
         p1, p0, blind, bad = self._forward_rule(h)
         if bad.any():
             raise ValueError(f"classifier model {self.forward_model_problem(h)}")
@@ -252,6 +267,21 @@ class InverseSensorModel(StrictModel):
             b = np.where(blind, 0.0, (1.0 - p1) * scale)
         # clipped to [0, 1] (np.clip's own ufunc, without its Python wrapper: a sensor step)
         return np.minimum(np.maximum(a, 0.0), 1.0), np.minimum(np.maximum(b, 0.0), 1.0)
+
+    def _forward_rates_at(self, h: np.ndarray) -> tuple:
+        """:meth:`forward_rates` at one height (``h`` 0-d), in float64 scalars: the rule of
+        :meth:`_forward_rule` and the rates, operation for operation (tested bit for bit)."""
+        p1, p0 = self._p1p0_at(h)
+        close = (abs(p1 - p0) <= 1e-08 + 1e-05 * abs(p0) and math.isfinite(p0)) or p1 == p0  # _isclose
+        blind = not h < self.h_sat_m or close
+        if not blind and (p1 < 0.5 or p0 > 0.5 or p1 <= p0):
+            raise ValueError(f"classifier model {self.forward_model_problem(h)}")
+        if blind:
+            return np.float64(0.0), np.float64(0.0)
+        scale = (1.0 - 2.0 * p0) / (p1 - p0)
+        a, b = p1 * scale, (1.0 - p1) * scale
+        # np.minimum(np.maximum(x, 0), 1) as the array path: here x is never NaN (p1 > p0)
+        return (np.float64(min(a, 1.0) if a > 0.0 else 0.0), np.float64(min(b, 1.0) if b > 0.0 else 0.0))
 
     def admits_forward_model(self, heights) -> tuple[bool, float | None]:
         """Whether a forward model exists at every height; the first bad height if not."""

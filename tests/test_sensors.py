@@ -112,3 +112,25 @@ def test_gaussian_measurement_noise_level():
     vals = s.measure(Shot(np.arange(GRID.n), 10.0), truth, np.random.default_rng(1)).values
     assert vals.mean() == pytest.approx(0.3, abs=0.02)
     assert vals.var() == pytest.approx(0.05 * (1 - np.exp(-2.0)), rel=0.1)
+
+
+def test_one_height_rates_are_the_array_rates_bit_for_bit():
+    """forward_rates and the inverse model at one height (the env's every look) run in
+    float64 scalars: the same bits as the array evaluation, at every height, for the
+    default model, the YOLO fit and a blind one; a bad model raises the same error."""
+    from ipp_gym.sensors import YOLO_FIT
+
+    heights = np.concatenate([np.linspace(0, 40, 401), [-0.0, 10.0, 15.0, 20.0, 25.5, np.nextafter(25.5, 0)]])
+    for model in (InverseSensorModel(), InverseSensorModel(**YOLO_FIT), InverseSensorModel(h_sat_m=12.0)):
+        a_arr, b_arr = model.forward_rates(heights)
+        p1_arr, p0_arr = model.p_target_given_detection(heights), model.p_target_given_miss(heights)
+        for k, h in enumerate(heights):
+            a, b = model.forward_rates(h)
+            assert (np.float64(a).tobytes(), np.float64(b).tobytes()) == (a_arr[k].tobytes(), b_arr[k].tobytes())
+            p1, p0 = model._p1p0_at(h)
+            assert (np.float64(p1).tobytes(), np.float64(p0).tobytes()) == (p1_arr[k].tobytes(), p0_arr[k].tobytes())
+    bad = InverseSensorModel(p_max=0.4)
+    with pytest.raises(ValueError, match="no forward model"):
+        bad.forward_rates(10.0)
+    with pytest.raises(ValueError, match="no forward model"):
+        bad.forward_rates(np.array([10.0]))
