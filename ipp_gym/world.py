@@ -298,11 +298,11 @@ def _segments_clear(o: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray
     """True for each segment o → g[i] that misses every box [lo[k], hi[k]] (the slab test,
     closed boxes: touching counts as meeting)."""
     m = len(g)
-    clear = np.ones(m, dtype=bool)
     if not len(lo):
-        return clear
+        return np.ones(m, dtype=bool)
     d = g - o  # (m, 3)
-    for k in range(len(lo)):
+    clear = ~_slab_hits(o, d, lo[0], hi[0])
+    for k in range(1, len(lo)):
         clear &= ~_slab_hits(o, d, lo[k], hi[k])
     return clear
     d = g - o  # (m, 3)
@@ -354,7 +354,7 @@ def _segments_surely_blocked(o: np.ndarray, g: np.ndarray, c: np.ndarray, h: np.
     hi_all = c + h - _SURE_DEPTH
     for k in range(len(c)):
         lo, hi = lo_all[k], hi_all[k]
-        if np.any(lo >= hi):
+        if (lo >= hi).any():
             continue  # thinner than twice the depth: leave it to the trace
         enter, leave = _slab_interval(o, d, lo, hi, closed=False, clip=False)  # the shrunk box, open
         at = enter * length
@@ -420,20 +420,29 @@ def _slab_interval(a, d, lo, hi, *, closed: bool = True, clip: bool = True):
     """Where segments a + s·d (s in [0, 1]) enter and leave the box [lo, hi]: ``(t0, t1)``,
     each (m,), a miss when t0 > t1. ``closed``: a segment on a face is inside; ``clip``:
     the interval cut to [0, 1] (False: the whole line's, for where a ray enters)."""
-    with np.errstate(divide="ignore", invalid="ignore"):
+    par = d == 0
+    if par.any():  # (rare: a ray parallel to a face)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / d
+            ta = (lo - a) * inv
+            tb = (hi - a) * inv
+    else:  # no zero direction: nothing to divide by zero, no 0 * inf
         inv = 1.0 / d
         ta = (lo - a) * inv
         tb = (hi - a) * inv
     tmin = np.minimum(ta, tb)
     tmax = np.maximum(ta, tb)
     # Axis with zero direction: inside the slab -> (-inf, inf), outside -> empty.
-    par = d == 0
-    if par.any():  # (rare: a ray parallel to a face; elsewhere the values stand as computed)
+    if par.any():
         inside = ((a >= lo) & (a <= hi)) if closed else ((a > lo) & (a < hi))
         tmin = np.where(par, np.where(inside, -np.inf, np.inf), tmin)
         tmax = np.where(par, np.where(inside, np.inf, -np.inf), tmax)
-    # the NaN-ignoring max and min (numpy.nanmax/nanmin's own reduction, without the wrapper)
-    t0, t1 = np.fmax.reduce(tmin, axis=1), np.fmin.reduce(tmax, axis=1)
+    # the NaN-ignoring max and min over the three axes (numpy.nanmax/nanmin's fmax/fmin,
+    # axis by axis: the same operands in the same order; only a tie of -0.0 and +0.0 could
+    # come out with the other sign, which no caller can see: the times are compared, or
+    # scaled and added to a nonzero)
+    t0 = np.fmax(np.fmax(tmin[:, 0], tmin[:, 1]), tmin[:, 2])
+    t1 = np.fmin(np.fmin(tmax[:, 0], tmax[:, 1]), tmax[:, 2])
     if clip:
         t0, t1 = np.maximum(t0, 0.0), np.minimum(t1, 1.0)
     return t0, t1
