@@ -15,6 +15,8 @@ Both are exact for the primitives (no voxelisation), negative inside.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -179,9 +181,30 @@ class World:
         d0 = self.sight_distance(o[None, :])[0] if boxes is None else _box_distance(o[None, :], *boxes)[0]
         return bool(d0 < _TRACE_EPS)
 
-    def _trace_sight(self, o: np.ndarray, g: np.ndarray, boxes: tuple | None = None) -> np.ndarray:
+    def _trace_sight(self, o: np.ndarray, g: np.ndarray, boxes: tuple | None = None,
+                     vectorised: bool | None = None, return_t: bool = False):
         """The sphere trace of :meth:`line_of_sight` (each ray on its own), on the distance to
-        the opaque obstacles, or only to ``boxes`` (centres, half-sizes) where given."""
+        the opaque obstacles, or only to ``boxes`` (centres, half-sizes) where given.
+
+        A few rays among boxes (what is left after the slab tests: one or two grazing rays
+        that march all :data:`_MAX_TRACE_STEPS` steps) are traced one by one in Python floats
+        (:func:`_trace_ray_boxes`: the same operations, the same bits, tested against this
+        vectorised trace); ``vectorised`` forces one or the other. ``return_t`` also returns
+        each ray's distance where the trace stopped (for the tests)."""
+        box_set = boxes if boxes is not None else (self._boxes[1] if self._boxes_only else None)
+        if vectorised is None:
+            vectorised = box_set is None or len(g) > _FEW_RAYS
+        if not vectorised and box_set is not None:
+            start = self.uav_radius_m if self._sight_start_inside(o, boxes) else 0.0
+            centres, halves = box_set[0].tolist(), box_set[1].tolist()
+            visible = np.zeros(len(g), dtype=bool)
+            stops = np.zeros(len(g))
+            for i, target in enumerate(g.tolist()):
+                ok, stops[i], settled = _trace_ray_boxes(o.tolist(), target, centres, halves, start)
+                if not settled:  # the exact segment test from where the trace stopped
+                    ok = self._exact_rest(o, g[i:i + 1], stops[i:i + 1])[0]
+                visible[i] = ok
+            return (visible, stops) if return_t else visible
         if boxes is None:
             sight_distance = self.sight_distance
         else:
@@ -218,10 +241,18 @@ class World:
             t[idx[go]] = np.minimum(t[idx[go]] + d[go], length[idx[go]])
         rest = np.flatnonzero(active)
         if rest.size:
-            start = o + t[rest, None] * direction[rest]
-            end = g[rest] - direction[rest] * _GROUND_TOL
-            visible[rest] = ~self.segments_blocked(start, end)
-        return visible
+            visible[rest] = self._exact_rest(o, g[rest], t[rest])
+        return (visible, t) if return_t else visible
+
+    def _exact_rest(self, o: np.ndarray, g: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Visibility of the rays o → g the trace left unresolved at distances ``t``: the
+        exact segment test from there to just short of the target."""
+        seg = g - o
+        length_safe = np.maximum(np.linalg.norm(seg, axis=1), 1e-12)
+        direction = seg / length_safe[:, None]
+        start = o + t[:, None] * direction
+        end = g - direction * _GROUND_TOL
+        return ~self.segments_blocked(start, end)
 
     def segments_blocked(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
         """Exact test: does each segment start→end cross an opaque obstacle?"""
@@ -292,6 +323,53 @@ def _opaque_bounds(obstacles, margin: float) -> tuple[np.ndarray, np.ndarray]:
         lo.append([x0 - margin, y0 - margin, z0 - margin])
         hi.append([x1 + margin, y1 + margin, z1 + margin])
     return np.array(lo, dtype=float).reshape(-1, 3), np.array(hi, dtype=float).reshape(-1, 3)
+
+
+#: at most this many rays left for the sphere trace are traced one by one in Python floats
+_FEW_RAYS = 4
+
+
+def _box_distance_at(p0: float, p1: float, p2: float, centres: list, halves: list) -> float:
+    """:func:`_box_distance` of one point, in Python floats: per box |p − c| − h, the
+    norm of its positive part as numpy sums three squares (left to right) plus the
+    non-positive part of its largest component; the nearest box. Signed zeros may differ
+    where they cannot change a sum or a comparison."""
+    best = math.inf
+    for (c0, c1, c2), (h0, h1, h2) in zip(centres, halves):
+        q0, q1, q2 = abs(p0 - c0) - h0, abs(p1 - c1) - h1, abs(p2 - c2) - h2
+        o0 = q0 if q0 > 0.0 else 0.0
+        o1 = q1 if q1 > 0.0 else 0.0
+        o2 = q2 if q2 > 0.0 else 0.0
+        top = max(q0, q1, q2)
+        d = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2) + (top if top < 0.0 else 0.0)
+        if d < best:
+            best = d
+    return best
+
+
+def _trace_ray_boxes(o: list, g: list, centres: list, halves: list, start: float) -> tuple[bool, float, bool]:
+    """One ray of :meth:`World._trace_sight` among boxes, in Python floats, operation for
+    operation: ``(visible, t, settled)``; an unsettled ray (the step budget ran out at
+    distance ``t``) goes to the exact segment test."""
+    s0, s1, s2 = g[0] - o[0], g[1] - o[1], g[2] - o[2]
+    length = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+    if length < _GROUND_TOL:
+        return True, 0.0, True
+    ls = length if length > 1e-12 else 1e-12
+    d0, d1, d2 = s0 / ls, s1 / ls, s2 / ls
+    t = start
+    for _ in range(_MAX_TRACE_STEPS):
+        p2 = o[2] + t * d2
+        d = _box_distance_at(o[0] + t * d0, o[1] + t * d1, p2, centres, halves)
+        hit = d < _TRACE_EPS
+        if t >= length - _GROUND_TOL or (hit and p2 <= _GROUND_TOL):
+            return True, t, True
+        if hit:
+            return False, t, True
+        t = t + d
+        if not t < length:
+            t = length
+    return False, t, False
 
 
 def _segments_clear(o: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

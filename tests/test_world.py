@@ -193,3 +193,45 @@ def test_line_of_sight_settles_deep_crossings_without_the_trace_and_agrees_with_
         if o[2] < box.upper[2]:
             assert (~got).sum() > 50  # the building hides a good part of the field
     assert settled > 0.3 * 3 * len(grid.centers3d)
+
+
+def _compare_traces(seed: int, n_boxes: int) -> int:
+    """Both traces of the same hard rays, compared; how many rays ran out of steps."""
+    rng = np.random.default_rng(seed)
+    boxes = tuple(random_boxes(B, n_boxes, (4, 6), 26, rng))
+    w = World(B, boxes)
+    grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)
+    unsettled = 0
+    from ipp_gym.world import _trace_ray_boxes
+
+    for box in boxes[:3]:
+        lo, hi = box.lower, box.upper
+        cams = [np.array([lo[0] - w.uav_radius_m - rng.uniform(0, 1e-4), rng.uniform(lo[1], hi[1]), rng.uniform(2, 25)]),
+                np.array([rng.uniform(lo[0], hi[0]), hi[1] + w.uav_radius_m, rng.uniform(2, 25)]),
+                np.array([*box.center_m[:2], hi[2] + rng.choice([1e-5, 1e-4, 0.3])])]
+        for o in cams:
+            near = grid.centers3d[np.max(np.abs(grid.centers3d[:, :2] - o[:2]), axis=1) < 9.0]
+            for boxes_arg in (None, w._boxes[1]):
+                vis, t = w._trace_sight(o, near, boxes_arg, vectorised=True, return_t=True)
+                one, t1 = w._trace_sight(o, near, boxes_arg, vectorised=False, return_t=True)
+                np.testing.assert_array_equal(one, vis)
+                np.testing.assert_array_equal(t1.view(np.int64), t.view(np.int64))
+            start = w.uav_radius_m if w._sight_start_inside(o, None) else 0.0
+            c, h = (v.tolist() for v in w._boxes[1])
+            unsettled += sum(not _trace_ray_boxes(o.tolist(), g, c, h, start)[2] for g in near.tolist())
+    return unsettled
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 10_000), n_boxes=st.integers(1, 6))
+def test_one_ray_trace_in_python_floats_is_the_vectorised_trace_bit_for_bit(seed, n_boxes):
+    """The few rays the slab tests leave are traced one by one in Python floats: every
+    verdict and the distance where each trace stopped equal the vectorised trace's to the
+    bit, for grazing rays (cameras a UAV radius off a wall, just above a roof, targets
+    beyond a corner) that march the whole step budget and go on to the exact test."""
+    _compare_traces(seed, n_boxes)
+
+
+def test_the_one_ray_trace_comparison_meets_rays_that_run_out_of_steps():
+    """The comparison's rays include the hard ones, that march the whole step budget."""
+    assert sum(_compare_traces(s, 3) for s in range(3)) > 0
