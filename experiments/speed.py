@@ -28,7 +28,9 @@ Keys written with ``--json`` (a flat object) are part of the interface:
 * ``env_steps_per_s_gp``, ``env_steps_per_s_og`` — random-action steps per second of
   ``ipp_gym/Search-v0`` (GP) and ``ipp_gym/SearchOG-v0`` (OG) through ``gymnasium.make``,
   resets included; ``cartpole_steps_per_s`` — CartPole-v1 in the same run, the machine's
-  yardstick, and the ratios ``env_{gp,og}_vs_cartpole``.
+  yardstick, and the ratios ``env_{gp,og}_vs_cartpole``. Every steps-per-second figure
+  (these and the next) is the best of three consecutive windows (``_steps_per_s``): a
+  shared machine slows a window by up to 2x, and CartPole is measured the same way.
 * ``env_steps_per_s_gp_random``, ``env_steps_per_s_og_random`` — random-policy steps per
   second, resets included, one process, of the learnable ids ``ipp_gym/SearchSafe-v1``
   (GP, float32 covariance) and ``ipp_gym/SearchSafeOG-v0`` (OG), whose random episodes
@@ -110,6 +112,7 @@ import os
 import platform
 import sys
 import time
+import warnings
 from typing import Callable
 
 import numpy as np
@@ -263,21 +266,28 @@ def _path_shots(grid, rng, n_shots: int = 9, m: int = 150, step_cells: int = 4):
     return shots
 
 
-def _steps_per_s(make, seconds: float = 4.0, seed: int = 0) -> float:
-    """Random-action env steps per second (resets included, as an agent sees them)."""
+def _steps_per_s(make, seconds: float = 4.0, seed: int = 0, windows: int = 3) -> float:
+    """Random-action env steps per second (resets included, as an agent sees them): the
+    best of ``windows`` consecutive windows of ``seconds / windows`` each, one env going
+    on through them. The machines are shared and a neighbour's load slows a window by
+    up to 2x; the fastest window is the code's rate (as timeit's best of repeats), and
+    CartPole, the yardstick, is measured the same way."""
     env = make()
     env.action_space.seed(seed)
     env.reset(seed=seed)
-    n = 0
     episode = 0
-    t0 = time.perf_counter()
-    while time.perf_counter() - t0 < seconds:
-        _, _, term, trunc, _ = env.step(env.action_space.sample())
-        n += 1
-        if term or trunc:
-            episode += 1
-            env.reset(seed=seed + episode)
-    return n / (time.perf_counter() - t0)
+    best = 0.0
+    for _ in range(windows):
+        n = 0
+        t0 = time.perf_counter()
+        while time.perf_counter() - t0 < seconds / windows:
+            _, _, term, trunc, _ = env.step(env.action_space.sample())
+            n += 1
+            if term or trunc:
+                episode += 1
+                env.reset(seed=seed + episode)
+        best = max(best, n / (time.perf_counter() - t0))
+    return best
 
 
 @benchmark("env")
@@ -363,6 +373,16 @@ def _gp_update_bound(steps: int = 150, seed: int = 0, env_id: str = "ipp_gym/Sea
     }
 
 
+def _make_quietly(env_id: str):
+    """``gymnasium.make`` without Gymnasium's "out of date" warning: the speed script
+    measures SearchSafe-v0 beside v1 on purpose (the training records' id)."""
+    import gymnasium as gym
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return gym.make(env_id)
+
+
 @benchmark("env_rl")
 def bench_env_rl() -> dict:
     """What an RL user sees: random-policy throughput of the learnable ids (resets
@@ -378,16 +398,18 @@ def bench_env_rl() -> dict:
         "cartpole_steps_per_s_rl": _steps_per_s(lambda: gym.make("CartPole-v1"), seconds=2.0),
         "env_steps_per_s_gp_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v1"), seconds=6.0),
         "env_steps_per_s_og_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeOG-v0"), seconds=4.0),
-        "env_steps_per_s_gp_random_v0": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v0"), seconds=6.0),
+        "env_steps_per_s_gp_random_v0": _steps_per_s(lambda: _make_quietly("ipp_gym/SearchSafe-v0"), seconds=6.0),
     }
     out.update(_gp_update_bound())
-    v0 = _gp_update_bound(env_id="ipp_gym/SearchSafe-v0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # Gymnasium: "v0 is out of date" (on purpose)
+        v0 = _gp_update_bound(env_id="ipp_gym/SearchSafe-v0")
     out["env_gp_update_ms_v0"] = v0["env_gp_update_ms"]
     out["env_gp_update_bound_steps_per_s_v0"] = v0["env_gp_update_bound_steps_per_s"]
     out["env_og_random_vs_cartpole"] = out["env_steps_per_s_og_random"] / out["cartpole_steps_per_s_rl"]
     out["env_gp_random_vs_cartpole"] = out["env_steps_per_s_gp_random"] / out["cartpole_steps_per_s_rl"]
     for suffix, env_id in (("", "ipp_gym/SearchSafe-v1"), ("_v0", "ipp_gym/SearchSafe-v0")):
-        env = gym.make(env_id)
+        env = _make_quietly(env_id)
         env.reset(seed=0)
         env.action_space.seed(0)
         for _ in range(5):
