@@ -12,6 +12,7 @@ flight but transparent for sight, so cylinders default to ``opaque=False``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -88,6 +89,20 @@ class Bounds:
         outside = np.sqrt(np.add.reduce(out * out, axis=1))  # numpy.linalg.norm's own arithmetic, inlined
         inside = np.minimum(q.max(axis=1), 0.0)
         return -(outside + inside)
+
+    def wall_distance_at(self, x: float, y: float) -> float:
+        """:meth:`wall_distance` of one point, in Python floats (the same operations)."""
+        (cx, cy), (hx, hy) = self._wall_frame_floats
+        q0, q1 = abs(x - cx) - hx, abs(y - cy) - hy
+        o0 = q0 if q0 > 0.0 else 0.0
+        o1 = q1 if q1 > 0.0 else 0.0
+        top = q0 if q0 > q1 else q1
+        return -(math.sqrt(o0 * o0 + o1 * o1) + (top if top < 0.0 else 0.0))
+
+    @cached_property
+    def _wall_frame_floats(self) -> tuple[list, list]:
+        center, half = self._wall_frame
+        return center.tolist(), half.tolist()
 
     @cached_property
     def _wall_frame(self) -> tuple[np.ndarray, np.ndarray]:

@@ -39,9 +39,10 @@ def targets_found(mean: np.ndarray, target_cells: Sequence[np.ndarray], threshol
     """How many targets the map has found: a target is found when the mean estimate over its
     cells reaches ``threshold``."""
     m = np.asarray(mean, dtype=float)
-    # sum / count is ndarray.mean's own arithmetic (the same reduction, one division)
+    # sum / count is ndarray.mean's own arithmetic (the same reduction, add.reduce, then one division)
+    add = np.add.reduce
     return int(sum(1 for cells in target_cells
-                   if len(cells) and m[np.asarray(cells)].sum() / len(cells) >= threshold))
+                   if len(cells) and add(m[np.asarray(cells)]) / len(cells) >= threshold))
 
 
 def precision_recall(mean: np.ndarray, truth: np.ndarray, threshold: float = 0.5) -> tuple[float, float]:

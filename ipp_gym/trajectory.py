@@ -929,6 +929,7 @@ def first_contact(
     z_min: float | None = None,
     z_max: float | None = None,
     tol: float = 1e-3,
+    clearance_at: Callable[[float, float, float], float] | None = None,
 ) -> float | None:
     """Earliest time the UAV touches an obstacle or leaves the flight band (Alg. 4).
 
@@ -943,6 +944,9 @@ def first_contact(
         z_min: Optional lowest allowed height of the UAV centre [m].
         z_max: Optional highest allowed height of the UAV centre [m].
         tol: Bisection stops when the bracket is at most this wide [s].
+        clearance_at: Optional ``clearance_fn`` of one point in Python floats,
+            ``(x, y, z) -> float``, giving the same value: the bisection then checks its
+            midpoints one by one in floats (cheaper than the batched array check).
 
     Returns:
         None if every sample is safe; 0.0 if the start is unsafe; otherwise a time at
@@ -958,7 +962,25 @@ def first_contact(
     i = int(np.argmax(bad))
     if i == 0:
         return 0.0
+    if clearance_at is not None:
+        return _bisect_contact_floats(traj, clearance_at, r, z_min, z_max, float(times[i - 1]), float(times[i]), tol)
     return _bisect_contact(traj, clearance_fn, r, z_min, z_max, float(times[i - 1]), float(times[i]), tol)
+
+
+def _bisect_contact_floats(traj, clearance_at, r, z_min, z_max, lo: float, hi: float, tol: float) -> float:
+    """:func:`_bisect_contact` one midpoint at a time in Python floats: the position by
+    :meth:`Trajectory.derivative`'s float path, the clearance by ``clearance_at``, the
+    verdict as :func:`_unsafe`'s; the same midpoints, verdicts and answer."""
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        x, y, z = traj._derivative_at(mid, 0).tolist()
+        unsafe = not clearance_at(x, y, z) >= r or (z_min is not None and z < z_min) or (
+            z_max is not None and z > z_max)
+        if unsafe:
+            hi = mid
+        else:
+            lo = mid
+    return hi
 
 
 #: bisection levels evaluated in one vectorised call (2^levels - 1 midpoints)

@@ -235,3 +235,33 @@ def test_one_ray_trace_in_python_floats_is_the_vectorised_trace_bit_for_bit(seed
 def test_the_one_ray_trace_comparison_meets_rays_that_run_out_of_steps():
     """The comparison's rays include the hard ones, that march the whole step budget."""
     assert sum(_compare_traces(s, 3) for s in range(3)) > 0
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 10_000), n_boxes=st.integers(0, 6))
+def test_one_point_signed_distance_and_float_bisection_match_the_array_forms(seed, n_boxes):
+    """signed_distance_at (Python floats, worlds of boxes) equals signed_distance to the
+    bit, inside boxes, outside the field and below the ground; and first_contact's
+    one-by-one float bisection finds exactly (==) the batched array bisection's contact."""
+    from ipp_gym.trajectory import State, Trajectory, first_contact
+
+    rng = np.random.default_rng(seed)
+    w = World(B, tuple(random_boxes(B, n_boxes, (4, 6), 26, rng)))
+    pts = np.concatenate([rng.uniform([-17, -17, -1], [17, 17, 28], (300, 3)),
+                          np.array([ob.center_m for ob in w.obstacles]).reshape(-1, 3)])
+    ref = w.signed_distance(pts)
+    contacts = 0
+    one = np.array([w.signed_distance_at(*p) for p in pts.tolist()])
+    np.testing.assert_array_equal(one, ref)
+    for _ in range(10):
+        tr = Trajectory.through(State(position=rng.uniform([-14, -14, 2], [14, 14, 25])),
+                                rng.uniform([-16, -16, 0], [16, 16, 28], (2, 3)))  # walls, band: contacts
+        for tol in (1e-3, 1e-5):
+            batched = first_contact(tr, w.signed_distance, w.uav_radius_m, 0.05, z_min=w.min_height_m,
+                                    z_max=w.max_height_m, tol=tol)
+            floats = first_contact(tr, w.signed_distance, w.uav_radius_m, 0.05, z_min=w.min_height_m,
+                                   z_max=w.max_height_m, tol=tol, clearance_at=w.signed_distance_at)
+            assert floats == batched
+            contacts += batched is not None
+    assert contacts > 0  # the bisection ran (contacts with boxes, walls or the flight band)
+    assert World(B, (Sphere(np.array([0.0, 0.0, 5.0]), 1.0),)).signed_distance_at(0.0, 0.0, 1.0) is None
