@@ -83,11 +83,15 @@ class Bounds:
     def wall_distance(self, points: np.ndarray) -> np.ndarray:
         """Signed distance to the four boundary walls: positive inside the field."""
         p = as_points(points)
-        center, half = self._wall_frame
-        q = np.abs(p[:, :2] - center) - half
-        out = np.maximum(q, 0.0)
-        outside = np.sqrt(np.add.reduce(out * out, axis=1))  # numpy.linalg.norm's own arithmetic, inlined
-        inside = np.minimum(q.max(axis=1), 0.0)
+        (cx, cy), (hx, hy) = self._wall_frame_floats
+        # per coordinate column (long inner loops): |p − c| − h, numpy.linalg.norm of its
+        # positive part (two squares summed), plus the non-positive part of the larger
+        q0 = np.abs(p[:, 0] - cx) - hx
+        q1 = np.abs(p[:, 1] - cy) - hy
+        o0 = np.maximum(q0, 0.0)
+        o1 = np.maximum(q1, 0.0)
+        outside = np.sqrt(o0 * o0 + o1 * o1)
+        inside = np.minimum(np.maximum(q0, q1), 0.0)
         return -(outside + inside)
 
     def wall_distance_at(self, x: float, y: float) -> float:

@@ -690,13 +690,17 @@ class Trajectory:
                 dcoef = self._dcoef_of(order)
                 t = np.minimum(np.maximum(flat, 0.0), self.duration)
                 if len(self.segment_times) == 1:  # one segment: local time is t, one row of coefficients
-                    s, coef = t[:, None], dcoef[0]  # (3, P), the same for every time
+                    s, coef = t, dcoef[0][:, :, None]  # (3, P, 1), the same for every time
                 else:
                     idx = np.searchsorted(self.knot_times[1:-1], t, side="right")
-                    s, coef = (t - self.knot_times[idx])[:, None], dcoef[idx]  # (T, 3, P)
-                for j in range(coef.shape[-1] - 1, -1, -1):  # Horner over powers, vectorised, in place
-                    np.multiply(out, s, out=out)
-                    np.add(out, coef[..., j], out=out)
+                    s, coef = t - self.knot_times[idx], dcoef[idx].transpose(1, 2, 0).copy()  # (3, P, T)
+                # Horner over powers, vectorised and in place, on (3, T): the times along the
+                # inner axis (an inner axis of 3 costs numpy twice the time; the same operations)
+                acc = np.zeros((3, flat.shape[0]))
+                for j in range(coef.shape[1] - 1, -1, -1):
+                    np.multiply(acc, s, out=acc)
+                    np.add(acc, coef[:, j], out=acc)
+                out = np.ascontiguousarray(acc.T)
         return out[0] if tt.ndim == 0 else out
 
     def _dcoef_of(self, order: int) -> np.ndarray:

@@ -467,12 +467,19 @@ def _segments_surely_blocked(o: np.ndarray, g: np.ndarray, c: np.ndarray, h: np.
 def _box_distance(p: np.ndarray, c: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Signed distance of points p (N, 3) to the nearest of the boxes with centres c (K, 3)
     and half-sizes h (K, 3)."""
-    q = np.abs(p[:, None, :] - c[None, :, :]) - h[None, :, :]
-    out = np.maximum(q, 0.0)
-    # the Euclidean norm as numpy.linalg.norm computes it (the same bits), inlined:
-    # this runs in every step of the sphere traces
-    d = np.sqrt(np.add.reduce(out * out, axis=2)) + np.minimum(q.max(axis=2), 0.0)
-    return d.min(axis=1)
+    # box by box on the three coordinate rows of the points (long inner loops: an (N, K, 3)
+    # array's inner axis of 3 costs numpy twice the time); the same operations as
+    # |p − c| − h, numpy.linalg.norm of its positive part (three squares summed left to
+    # right), plus the non-positive part of its largest component, then the nearest box
+    pt = np.ascontiguousarray(p.T)
+    best = None
+    for ck, hk in zip(c, h):
+        q = np.abs(pt - ck[:, None]) - hk[:, None]
+        o = np.maximum(q, 0.0)
+        o *= o
+        d = np.sqrt(o[0] + o[1] + o[2]) + np.minimum(np.maximum(np.maximum(q[0], q[1]), q[2]), 0.0)
+        best = d if best is None else np.minimum(best, d)
+    return best
 
 
 def _pack_boxes(obstacles, opaque_only: bool):

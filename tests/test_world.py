@@ -265,3 +265,21 @@ def test_one_point_signed_distance_and_float_bisection_match_the_array_forms(see
             contacts += batched is not None
     assert contacts > 0  # the bisection ran (contacts with boxes, walls or the flight band)
     assert World(B, (Sphere(np.array([0.0, 0.0, 5.0]), 1.0),)).signed_distance_at(0.0, 0.0, 1.0) is None
+
+
+def test_box_distance_row_by_row_is_the_broadcast_formula_bit_for_bit():
+    """_box_distance works on the points' coordinate rows box by box; it equals the plain
+    (N, K, 3) broadcast formula (numpy.linalg.norm of the positive part plus the
+    non-positive part of the largest component, nearest box) to the bit; so does the wall
+    distance."""
+    from ipp_gym.world import _box_distance
+
+    rng = np.random.default_rng(11)
+    p = rng.uniform(-20, 20, (500, 3))
+    c, h = rng.uniform(-10, 10, (5, 3)), rng.uniform(0.5, 6, (5, 3))
+    q = np.abs(p[:, None, :] - c[None]) - h[None]
+    plain = (np.linalg.norm(np.maximum(q, 0.0), axis=2) + np.minimum(q.max(axis=2), 0.0)).min(axis=1)
+    np.testing.assert_array_equal(_box_distance(p, c, h), plain)
+    qw = np.abs(p[:, :2] - B.center_xy) - B.half_xy
+    wall = -(np.linalg.norm(np.maximum(qw, 0.0), axis=1) + np.minimum(qw.max(axis=1), 0.0))
+    np.testing.assert_array_equal(B.wall_distance(p), wall)
