@@ -490,7 +490,8 @@ class OccupancyGridMap:
         self.__dict__.pop("_cache", None)
 
     def _derived(self, name: str) -> np.ndarray:
-        """``mean`` or ``uncertainty`` of the current log-odds, computed once per map state
+        """``mean``, ``uncertainty`` (entropy) or ``pq`` (p(1 − p), the trace's terms) of the
+        current log-odds, computed once per map state
         (an env step reads them several times: metrics, reward, observation). Every write
         to the log-odds keeps the cache true (:meth:`update` refreshes the look's cells) or
         drops it."""
@@ -502,7 +503,7 @@ class OccupancyGridMap:
             mean = cache.get("mean")
             if mean is None:
                 mean = cache["mean"] = _sigmoid(self._logodds)
-            value = mean if name == "mean" else entropy(mean)
+            value = mean if name == "mean" else entropy(mean) if name == "uncertainty" else _bernoulli_var(mean)
             cache[name] = value
         return value
 
@@ -524,8 +525,7 @@ class OccupancyGridMap:
 
     def trace(self) -> float:
         """Σ p(1 − p): the covariance trace of independent Bernoulli cells."""
-        pm = clip(self._derived("mean"), 0.0, 1.0)
-        return float((pm * (1.0 - pm)).sum())
+        return float(self._derived("pq").sum())
 
     @property
     def uncertainty_scale(self) -> float:
@@ -594,6 +594,9 @@ class OccupancyGridMap:
         unc = cache.get("uncertainty")
         if unc is not None:
             unc[cells] = entropy(part)
+        pq = cache.get("pq")
+        if pq is not None:
+            pq[cells] = _bernoulli_var(part)
 
     def _predict_into(self, logodds: np.ndarray, shots: Sequence[Shot]) -> None:
         for s in shots:
@@ -633,6 +636,12 @@ def _finite_logodds(p: float) -> bool:
 def _logit(p):
     p = np.asarray(p, dtype=float)
     return np.log(p) - np.log1p(-p)
+
+
+def _bernoulli_var(p: np.ndarray) -> np.ndarray:
+    """p(1 − p) of probabilities clipped to [0, 1], cell by cell (the OG's trace terms)."""
+    pm = clip(p, 0.0, 1.0)
+    return pm * (1.0 - pm)
 
 
 def _sigmoid(x):

@@ -52,8 +52,8 @@ def precision_recall(mean: np.ndarray, truth: np.ndarray, threshold: float = 0.5
     pred = np.asarray(mean) >= threshold
     real = np.asarray(truth) >= 0.5
     tp = int(np.count_nonzero(pred & real))
-    fp = int(np.count_nonzero(pred & ~real))
-    fn = int(np.count_nonzero(~pred & real))
+    fp = int(np.count_nonzero(pred)) - tp
+    fn = int(np.count_nonzero(real)) - tp
     precision = tp / (tp + fp) if tp + fp else 1.0
     recall = tp / (tp + fn) if tp + fn else 1.0
     return precision, recall

@@ -254,7 +254,7 @@ def test_occupancy_cache_follows_updates_cell_by_cell_bit_for_bit():
     grid = Grid.from_extent((-15, 15), (-15, 15), 0.75)
     model = InverseSensorModel()
     m = OccupancyGridMap(grid, model, prior_mean=0.1)
-    m.total_uncertainty()  # fill the cache
+    m.total_uncertainty(), m.trace()  # fill the cache
     twin = m.copy()
     for k in range(60):
         cells = np.sort(rng.choice(grid.n, int(rng.integers(1, 300)), replace=False))
@@ -267,4 +267,5 @@ def test_occupancy_cache_follows_updates_cell_by_cell_bit_for_bit():
         assert m.mean.tobytes() == fresh.mean.tobytes()
         assert m.uncertainty.tobytes() == fresh.uncertainty.tobytes()
         assert m.total_uncertainty() == fresh.total_uncertainty()
+        assert m.trace() == fresh.trace()
     np.testing.assert_array_equal(twin.mean, OccupancyGridMap(grid, model, prior_mean=0.1).mean)

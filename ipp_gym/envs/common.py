@@ -274,8 +274,8 @@ def belief_image(belief: BeliefMap, inst: Instance, unc_scale: float) -> np.ndar
     mean = clip(belief.mean_image(), 0.0, 1.0)
     unc = clip(belief.uncertainty_image() / unc_scale, 0.0, 1.0)
     out = np.empty(mean.shape + (3,), dtype=np.uint8)
-    out[..., 0] = np.round(mean * 255.0)
-    out[..., 1] = np.round(unc * 255.0)
+    out[..., 0] = np.rint(mean * 255.0)  # np.round(x) with no decimals is rint
+    out[..., 1] = np.rint(unc * 255.0)
     out[..., 2] = _mask_channel(inst)
     return out
 
