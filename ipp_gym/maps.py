@@ -246,6 +246,7 @@ class GaussianProcessMap:
             self._kalman(idx, np.full(idx.size, float(obstacle_prior)), np.full(idx.size, float(obstacle_noise_var)))
         if dtype != "float64":  # the prior and its pinning in float64, rounded once
             self._cov = np.asfortranarray(self._cov, dtype=_GP_DTYPES[dtype])
+            self._p2 = {}
 
     @property
     def dtype(self) -> str:
@@ -273,9 +274,15 @@ class GaussianProcessMap:
         return up + np.triu(cov, 1).T
 
     def trace(self) -> float:
-        if self._cov.dtype != np.float64:  # summed in float64
-            return float(np.trace(self._cov, dtype=np.float64))
-        return float(np.trace(self._cov))
+        """tr(P), once per map state (kept in the state's shared holder, with P²)."""
+        hit = self._p2.get("trace")
+        if hit is None:
+            if self._cov.dtype != np.float64:  # summed in float64
+                hit = float(np.trace(self._cov, dtype=np.float64))
+            else:
+                hit = float(np.trace(self._cov))
+            self._p2["trace"] = hit
+        return hit
 
     def total_uncertainty(self) -> float:
         return self.trace()
