@@ -118,8 +118,8 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         start_spacing_m: distance between the UAVs' starts along y [m].
         max_cycles: optional step limit (every live UAV truncated after that many steps).
         render_mode: ``"human"`` (a matplotlib window), ``"rgb_array"`` or None.
-        contact, contact_hover_s, contact_penalty, reward, observation, trace_info: as
-            :class:`~ipp_gym.envs.search.SearchEnv` (``observation="box"``: the belief
+        contact, contact_hover_s, contact_penalty, reward, observation, trace_info,
+            blas_threads, gp_dtype: as :class:`~ipp_gym.envs.search.SearchEnv` (``observation="box"``: the belief
             image / 255 flattened, then pose, teammates and budget, one float32 vector).
         team_end: ``"each"`` (a UAV's contact ends its own episode; default) or
             ``"together"`` (any contact ends everyone's, the others terminated without a
