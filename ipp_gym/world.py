@@ -400,27 +400,12 @@ def _segments_clear(o: np.ndarray, g: np.ndarray, lo: np.ndarray, hi: np.ndarray
     m = len(g)
     if not len(lo):
         return np.ones(m, dtype=bool)
-    d = g - o  # (m, 3)
-    clear = ~_slab_hits(o, d, lo[0], hi[0])
+    d = g.T - o[:, None]  # (3, m): the segments' directions on coordinate rows
+    t0, t1 = _slab_rows(o, d, lo[0], hi[0])
+    clear = ~(t0 <= t1)
     for k in range(1, len(lo)):
-        clear &= ~_slab_hits(o, d, lo[k], hi[k])
-    return clear
-    d = g - o  # (m, 3)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / d
-    for k in range(len(lo)):
-        t0 = (lo[k] - o) * inv  # (m, 3)
-        t1 = (hi[k] - o) * inv
-        t_near = np.minimum(t0, t1)
-        t_far = np.maximum(t0, t1)
-        # an axis the segment does not move along: inside the slab for all t, or never
-        flat = d == 0.0
-        inside = (o >= lo[k]) & (o <= hi[k])
-        t_near = np.where(flat, np.where(inside, -np.inf, np.inf), t_near)
-        t_far = np.where(flat, np.where(inside, np.inf, -np.inf), t_far)
-        enter = np.maximum(t_near.max(axis=1), 0.0)
-        leave = np.minimum(t_far.min(axis=1), 1.0)
-        clear &= ~(enter <= leave)
+        t0, t1 = _slab_rows(o, d, lo[k], hi[k])
+        clear &= ~(t0 <= t1)
     return clear
 
 
@@ -445,9 +430,9 @@ def _segments_surely_blocked(o: np.ndarray, g: np.ndarray, c: np.ndarray, h: np.
     blocked. Rays this does not settle are traced as before."""
     m = len(g)
     sure = np.zeros(m, dtype=bool)
-    d = g - o
-    length = np.sqrt(np.add.reduce(d * d, axis=1))
-    ok = (d[:, 2] < 0.0) & (length > 2 * _GROUND_TOL)
+    d = g.T - o[:, None]  # (3, m), coordinate rows
+    length = np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])  # numpy.linalg.norm's sum, left to right
+    ok = (d[2] < 0.0) & (length > 2 * _GROUND_TOL)
     if not ok.any():
         return sure
     lo_all = c - h + _SURE_DEPTH
@@ -456,9 +441,9 @@ def _segments_surely_blocked(o: np.ndarray, g: np.ndarray, c: np.ndarray, h: np.
         lo, hi = lo_all[k], hi_all[k]
         if (lo >= hi).any():
             continue  # thinner than twice the depth: leave it to the trace
-        enter, leave = _slab_interval(o, d, lo, hi, closed=False, clip=False)  # the shrunk box, open
+        enter, leave = _slab_rows(o, d, lo, hi, closed=False, clip=False)  # the shrunk box, open
         at = enter * length
-        z = o[2] + enter * d[:, 2]
+        z = o[2] + enter * d[2]
         sure |= (ok & (enter < leave) & (at > t_start + _SURE_DEPTH) & (at < length - _GROUND_TOL - _SURE_DEPTH)
                  & (z > _GROUND_TOL + _SURE_DEPTH))
     return sure
@@ -526,30 +511,44 @@ def _segment_hits(ob: Obstacle, a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _slab_interval(a, d, lo, hi, *, closed: bool = True, clip: bool = True):
     """Where segments a + s·d (s in [0, 1]) enter and leave the box [lo, hi]: ``(t0, t1)``,
     each (m,), a miss when t0 > t1. ``closed``: a segment on a face is inside; ``clip``:
-    the interval cut to [0, 1] (False: the whole line's, for where a ray enters)."""
+    the interval cut to [0, 1] (False: the whole line's, for where a ray enters). ``a`` is
+    (3,) or (m, 3), ``d`` (m, 3); computed on coordinate rows (:func:`_slab_rows`)."""
+    a = np.asarray(a, dtype=float)
+    rows = a if a.ndim == 1 else np.ascontiguousarray(a.T)
+    return _slab_rows(rows, np.ascontiguousarray(np.asarray(d, dtype=float).T), np.asarray(lo, dtype=float),
+                      np.asarray(hi, dtype=float), closed=closed, clip=clip)
+
+
+def _slab_rows(a, d, lo, hi, *, closed: bool = True, clip: bool = True):
+    """:func:`_slab_interval` with the starts ``a`` ((3,) or (3, m)) and directions ``d``
+    (3, m) on coordinate rows: numpy's inner axis runs along the m segments (an inner axis
+    of 3 costs it more than the arithmetic); the same operations per element."""
+    lo_c, hi_c = lo[:, None], hi[:, None]
+    a_c = a[:, None] if a.ndim == 1 else a
     par = d == 0
-    if par.any():  # (rare: a ray parallel to a face)
+    has_par = par.any()
+    if has_par:  # (rare: a ray parallel to a face)
         with np.errstate(divide="ignore", invalid="ignore"):
             inv = 1.0 / d
-            ta = (lo - a) * inv
-            tb = (hi - a) * inv
+            ta = (lo_c - a_c) * inv
+            tb = (hi_c - a_c) * inv
     else:  # no zero direction: nothing to divide by zero, no 0 * inf
         inv = 1.0 / d
-        ta = (lo - a) * inv
-        tb = (hi - a) * inv
+        ta = (lo_c - a_c) * inv
+        tb = (hi_c - a_c) * inv
     tmin = np.minimum(ta, tb)
     tmax = np.maximum(ta, tb)
     # Axis with zero direction: inside the slab -> (-inf, inf), outside -> empty.
-    if par.any():
-        inside = ((a >= lo) & (a <= hi)) if closed else ((a > lo) & (a < hi))
+    if has_par:
+        inside = ((a_c >= lo_c) & (a_c <= hi_c)) if closed else ((a_c > lo_c) & (a_c < hi_c))
         tmin = np.where(par, np.where(inside, -np.inf, np.inf), tmin)
         tmax = np.where(par, np.where(inside, np.inf, -np.inf), tmax)
     # the NaN-ignoring max and min over the three axes (numpy.nanmax/nanmin's fmax/fmin,
     # axis by axis: the same operands in the same order; only a tie of -0.0 and +0.0 could
     # come out with the other sign, which no caller can see: the times are compared, or
     # scaled and added to a nonzero)
-    t0 = np.fmax(np.fmax(tmin[:, 0], tmin[:, 1]), tmin[:, 2])
-    t1 = np.fmin(np.fmin(tmax[:, 0], tmax[:, 1]), tmax[:, 2])
+    t0 = np.fmax(np.fmax(tmin[0], tmin[1]), tmin[2])
+    t1 = np.fmin(np.fmin(tmax[0], tmax[1]), tmax[2])
     if clip:
         t0, t1 = np.maximum(t0, 0.0), np.minimum(t1, 1.0)
     return t0, t1

@@ -1,3 +1,4 @@
+import warnings
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -283,3 +284,33 @@ def test_box_distance_row_by_row_is_the_broadcast_formula_bit_for_bit():
     qw = np.abs(p[:, :2] - B.center_xy) - B.half_xy
     wall = -(np.linalg.norm(np.maximum(qw, 0.0), axis=1) + np.minimum(qw.max(axis=1), 0.0))
     np.testing.assert_array_equal(B.wall_distance(p), wall)
+
+
+def test_slab_interval_on_rows_is_the_plain_slab_formula():
+    """The slab test on coordinate rows gives the plain (m, 3) formula's entry and exit
+    times (numpy.nanmax/nanmin over the axes), rays parallel to faces and starts on faces
+    included, for one start or one per segment, closed or open, clipped or not."""
+    from ipp_gym.world import _slab_interval
+
+    rng = np.random.default_rng(5)
+    lo, hi = np.array([-2.0, -1.0, 0.0]), np.array([3.0, 2.0, 4.0])
+    d = rng.uniform(-5, 5, (400, 3))
+    d[rng.random((400, 3)) < 0.15] = 0.0  # parallel to a face
+    for a in (np.array([-2.0, 0.5, 5.0]), rng.choice([-2.0, 0.0, 3.0, 4.0], (400, 3))):
+        for closed in (True, False):
+            for clip in (True, False):
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    inv = 1.0 / d
+                    ta, tb = (lo - a) * inv, (hi - a) * inv
+                par = d == 0
+                inside = ((a >= lo) & (a <= hi)) if closed else ((a > lo) & (a < hi))
+                tmin = np.where(par, np.where(inside, -np.inf, np.inf), np.minimum(ta, tb))
+                tmax = np.where(par, np.where(inside, np.inf, -np.inf), np.maximum(ta, tb))
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    want0, want1 = np.nanmax(tmin, axis=1), np.nanmin(tmax, axis=1)
+                if clip:
+                    want0, want1 = np.maximum(want0, 0.0), np.minimum(want1, 1.0)
+                got0, got1 = _slab_interval(a, d, lo, hi, closed=closed, clip=clip)
+                np.testing.assert_array_equal(got0, want0)
+                np.testing.assert_array_equal(got1, want1)
