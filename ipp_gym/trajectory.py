@@ -787,7 +787,7 @@ class Trajectory:
                 times = np.array([0.0])
             else:
                 n = max(1, int(np.ceil(self.duration / step - 1e-9)))
-                times = np.linspace(0.0, self.duration, n + 1)
+                times = _linspace_from_zero(self.duration, n)
             hit = self._samples[step] = (times, self.position(times))
         return hit[0].copy(), hit[1].copy()
 
@@ -862,6 +862,22 @@ class Trajectory:
             f"Trajectory(segments={len(self.segment_times)}, duration={self.duration:.3f} s, "
             f"from {p0} to {p1})"
         )
+
+
+def _linspace_from_zero(stop: float, n: int) -> np.ndarray:
+    """``np.linspace(0.0, stop, n + 1)`` for ``n >= 1``, computed as numpy computes it
+    (i · (stop / n), the subnormal-step branch included, + 0.0, the last value set to
+    ``stop``) without its argument handling (tested equal, bit for bit)."""
+    y = np.arange(0, n + 1, dtype=float)
+    step = stop / n
+    if step == 0:
+        y /= n
+        y *= stop
+    else:
+        y *= step
+    y += 0.0
+    y[-1] = stop
+    return y
 
 
 def measurement_times(duration: float, frequency_hz: float, phase_s: float = 0.0) -> tuple[np.ndarray, float]:

@@ -595,3 +595,12 @@ def test_batched_bisection_finds_the_one_at_a_time_contact_exactly(seed, tol):
     want = _plain_first_contact(tr, sphere, 0.5, 0.05, tol)
     got = first_contact(tr, sphere, 0.5, 0.05, tol=tol)
     assert got == want
+
+
+def test_sample_times_are_numpys_linspace_bit_for_bit():
+    from ipp_gym.trajectory import _linspace_from_zero
+
+    rng = np.random.default_rng(2)
+    for stop in [0.0, 5e-324, 1e-310, 0.05, 1.0, 7.3, 150.0, *rng.uniform(0, 200, 300)]:
+        for n in (1, 2, 3, 7, 146, int(rng.integers(1, 4000))):
+            np.testing.assert_array_equal(_bits(_linspace_from_zero(float(stop), n)), _bits(np.linspace(0.0, float(stop), n + 1)))
