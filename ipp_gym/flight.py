@@ -128,7 +128,7 @@ def contact_time(traj: Trajectory, world: "World", others: Teammates | None = No
     hovering at its end point after ``traj``. None if nothing is touched."""
     r = world.uav_radius_m
     t = first_contact(traj, distance or world.signed_distance, r, CONTACT_DT_S, z_min=world.min_height_m,
-                      z_max=world.max_height_m, clearance_at=world.signed_distance_at if world._boxes_only else None)
+                      z_max=world.max_height_m, clearance_at=world.signed_distance_at if world.boxes_only else None)
     if not others:
         return t
     horizon = max(traj.duration, others.horizon_s)

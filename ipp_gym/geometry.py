@@ -105,13 +105,9 @@ class Bounds:
 
     @cached_property
     def _wall_frame_floats(self) -> tuple[list, list]:
-        center, half = self._wall_frame
-        return center.tolist(), half.tolist()
-
-    @cached_property
-    def _wall_frame(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(center_xy, half_xy)``, once (the collision field reads them every check)."""
-        return self.center_xy, self.half_xy
+        """``(center_xy, half_xy)`` as Python floats, once (the collision field reads them
+        every check)."""
+        return self.center_xy.tolist(), self.half_xy.tolist()
 
     def contains_xy(self, xy: np.ndarray, tol: float = 0.0) -> np.ndarray:
         xy = np.atleast_2d(np.asarray(xy, dtype=float))

@@ -181,8 +181,9 @@ def _cholesky_lower(s: np.ndarray, what: str, overwrite: bool = False) -> np.nda
 
 _PRIOR_CACHE: dict = {}
 
-#: the covariance precisions of :class:`GaussianProcessMap` (``map.gp.dtype``)
-_GP_DTYPES = {"float64": np.float64, "float32": np.float32}
+#: the covariance precisions of :class:`GaussianProcessMap` by name (``map.gp.dtype``, the
+#: envs' ``gp_dtype``)
+GP_DTYPES = {"float64": np.float64, "float32": np.float32}
 
 
 def _matern_prior(grid: Grid, length: float, signal_var: float) -> np.ndarray:
@@ -229,8 +230,8 @@ class GaussianProcessMap:
         obstacle_noise_var: float = 1e-4,
         dtype: str = "float64",
     ) -> None:
-        if dtype not in _GP_DTYPES:
-            raise ValueError(f"GaussianProcessMap.dtype must be one of {list(_GP_DTYPES)}, got {dtype!r}")
+        if dtype not in GP_DTYPES:
+            raise ValueError(f"GaussianProcessMap.dtype must be one of {list(GP_DTYPES)}, got {dtype!r}")
         self.grid = grid
         self.noise = noise
         self.length_cells = float(np.exp(log_length_cells))
@@ -245,7 +246,7 @@ class GaussianProcessMap:
             idx = np.flatnonzero(obstacle_mask)
             self._kalman(idx, np.full(idx.size, float(obstacle_prior)), np.full(idx.size, float(obstacle_noise_var)))
         if dtype != "float64":  # the prior and its pinning in float64, rounded once
-            self._cov = np.asfortranarray(self._cov, dtype=_GP_DTYPES[dtype])
+            self._cov = np.asfortranarray(self._cov, dtype=GP_DTYPES[dtype])
             self._p2 = {}
 
     @property
@@ -510,7 +511,7 @@ class OccupancyGridMap:
             mean = cache.get("mean")
             if mean is None:
                 mean = cache["mean"] = _sigmoid(self._logodds)
-            value = mean if name == "mean" else entropy(mean) if name == "uncertainty" else _bernoulli_var(mean)
+            value = mean if name == "mean" else _DERIVED[name](mean)
             cache[name] = value
         return value
 
@@ -559,13 +560,15 @@ class OccupancyGridMap:
     def uncertainty_image(self) -> np.ndarray:
         return self.grid.to_image(self.uncertainty)
 
-    def copy(self) -> "OccupancyGridMap":
+    def copy(self, *, cache: bool = True) -> "OccupancyGridMap":
+        """An independent copy; with its own copy of the derived values unless ``cache``
+        is False (a copy about to be changed wholesale)."""
         out = object.__new__(type(self))
         out.__dict__.update(self.__dict__)
         out._logodds = self._logodds.copy()
-        cache = self.__dict__.get("_cache")
-        if cache is not None:  # its own cache (an update changes the arrays in place)
-            out._cache = {k: v.copy() for k, v in cache.items()}
+        derived = out.__dict__.pop("_cache", None)
+        if cache and derived is not None:  # its own arrays (an update changes them in place)
+            out._cache = {k: v.copy() for k, v in derived.items()}
         return out
 
     @staticmethod
@@ -577,10 +580,10 @@ class OccupancyGridMap:
         cells = np.asarray(look.cells, dtype=np.intp)
         delta = self._delta(_classifier_of(look, self.model), detections, look.height)
         if cells.size < 2 or (cells[1:] > cells[:-1]).all():  # sorted, distinct (a footprint): one gather
-            logodds[cells] = np.minimum(np.maximum(logodds[cells] + delta, -self.clamp), self.clamp)
+            logodds[cells] = clip(logodds[cells] + delta, -self.clamp, self.clamp)
             return
         np.add.at(logodds, cells, delta)  # a cell listed twice is added twice
-        logodds[cells] = np.clip(logodds[cells], -self.clamp, self.clamp)
+        logodds[cells] = clip(logodds[cells], -self.clamp, self.clamp)
 
     def update(self, measurement: Measurement) -> None:
         """Fuse one look: l ← clamp(l + logit P(t | z, h)) (4.4, prior term as the code),
@@ -591,19 +594,14 @@ class OccupancyGridMap:
         cache = self.__dict__.get("_cache")
         if cache is None:
             return
-        cells = np.asarray(measurement.cells, dtype=np.intp)
-        changed = self._logodds[cells]
-        mean = cache.get("mean")
-        if mean is None:
-            cache.pop("uncertainty", None)
+        if "mean" not in cache:  # (every other entry is derived from it)
             return
-        mean[cells] = part = _sigmoid(changed)
-        unc = cache.get("uncertainty")
-        if unc is not None:
-            unc[cells] = entropy(part)
-        pq = cache.get("pq")
-        if pq is not None:
-            pq[cells] = _bernoulli_var(part)
+        cells = np.asarray(measurement.cells, dtype=np.intp)
+        part = _sigmoid(self._logodds[cells])
+        cache["mean"][cells] = part
+        for name, of_mean in _DERIVED.items():
+            if name in cache:
+                cache[name][cells] = of_mean(part)
 
     def _predict_into(self, logodds: np.ndarray, shots: Sequence[Shot]) -> None:
         for s in shots:
@@ -613,9 +611,8 @@ class OccupancyGridMap:
 
     def predicted(self, shots: Sequence[Shot]) -> "OccupancyGridMap":
         """A copy after each shot's most probable readings, in order (5.4)."""
-        out = self.copy()
+        out = self.copy(cache=False)  # its log-odds change below
         self._predict_into(out._logodds, shots)
-        out.__dict__.pop("_cache", None)  # its log-odds changed
         return out
 
     def gain(self, shots: Sequence[Shot]) -> float:
@@ -649,6 +646,10 @@ def _bernoulli_var(p: np.ndarray) -> np.ndarray:
     """p(1 − p) of probabilities clipped to [0, 1], cell by cell (the OG's trace terms)."""
     pm = clip(p, 0.0, 1.0)
     return pm * (1.0 - pm)
+
+
+#: the occupancy grid's cached values derived cell by cell from its mean (see ``_derived``)
+_DERIVED = {"uncertainty": entropy, "pq": _bernoulli_var}
 
 
 def _sigmoid(x):

@@ -18,7 +18,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from ipp_gym._numpy import clip
-from ipp_gym.maps import OccupancyGridMap, entropy
+from ipp_gym.maps import entropy
 from ipp_gym.registry import Registry
 
 __all__ = ["rse", "targets_found", "precision_recall", "map_metrics", "Metric", "MapView", "METRICS",
@@ -108,10 +108,10 @@ def register_metric(name: str, fn: Callable[[MapView], float] | None, label: str
 register_metric("rse", lambda v: rse(v.mean, v.truth), "RSE", True)
 register_metric("trace", lambda v: v.belief.trace(), "Trace of covariance", True)
 def _entropy_metric(view: MapView) -> float:
-    """Σ cell entropy of the mean read as occupancy probabilities. An occupancy grid's own
-    uncertainty is exactly that (its mean is a sigmoid, already in [0, 1]), computed once
-    per map state: it is read from the map."""
-    if isinstance(view.belief, OccupancyGridMap):
+    """Σ cell entropy of the mean read as occupancy probabilities. A map whose uncertainty
+    is that entropy (``uncertainty_kind == "entropy"``: the occupancy grid, whose mean is a
+    sigmoid, already in [0, 1]) has computed it once per state: it is read from the map."""
+    if getattr(view.belief, "uncertainty_kind", None) == "entropy":
         return view.belief.total_uncertainty()
     return float(entropy(clip(view.mean, 0.0, 1.0)).sum())
 

@@ -42,6 +42,7 @@ from typing import Annotated, Any, Callable, Literal
 import numpy as np
 from pydantic import Field
 
+from ipp_gym._numpy import clip
 from ipp_gym.configio import FovAngle, PositiveFloat, StrictModel, check
 from ipp_gym.grid import Grid
 from ipp_gym.registry import Registry
@@ -198,7 +199,7 @@ class InverseSensorModel(StrictModel):
     h_sat_m: float = Field(25.5, gt=0, description="saturation height: no information above")
 
     def _g(self, h):
-        h = np.asarray(h, dtype=float)
+        """g(h) for a float array or a float64 scalar (the callers convert ``h``)."""
         z = (h - self.h_opt_m) / self.sigma_m
         return np.exp(-0.5 * (z * z))  # z * z: what ``z ** 2`` computes for an array
 
@@ -209,8 +210,7 @@ class InverseSensorModel(StrictModel):
         h = np.float64(h)
         if not h < self.h_sat_m:
             return 0.5, 0.5
-        z = (h - self.h_opt_m) / self.sigma_m
-        g = np.exp(-0.5 * (z * z))
+        g = self._g(h)
         return self.p_max * g, 1.0 - (1.0 - self.p_min) * g
 
     def p_target_given_detection(self, h):
@@ -265,8 +265,7 @@ class InverseSensorModel(StrictModel):
             scale = (1.0 - 2.0 * p0) / (p1 - p0)
             a = np.where(blind, 0.0, p1 * scale)
             b = np.where(blind, 0.0, (1.0 - p1) * scale)
-        # clipped to [0, 1] (np.clip's own ufunc, without its Python wrapper: a sensor step)
-        return np.minimum(np.maximum(a, 0.0), 1.0), np.minimum(np.maximum(b, 0.0), 1.0)
+        return clip(a, 0.0, 1.0), clip(b, 0.0, 1.0)
 
     def _forward_rates_at(self, h: np.ndarray) -> tuple:
         """:meth:`forward_rates` at one height (``h`` 0-d), in float64 scalars: the rule of
@@ -280,7 +279,7 @@ class InverseSensorModel(StrictModel):
             return np.float64(0.0), np.float64(0.0)
         scale = (1.0 - 2.0 * p0) / (p1 - p0)
         a, b = p1 * scale, (1.0 - p1) * scale
-        # np.minimum(np.maximum(x, 0), 1) as the array path: here x is never NaN (p1 > p0)
+        # clipped to [0, 1] as the array path: here x is never NaN (p1 > p0)
         return (np.float64(min(a, 1.0) if a > 0.0 else 0.0), np.float64(min(b, 1.0) if b > 0.0 else 0.0))
 
     def admits_forward_model(self, heights) -> tuple[bool, float | None]:

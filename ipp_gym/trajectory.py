@@ -715,14 +715,18 @@ class Trajectory:
         return dcoef
 
     def _derivative_at(self, t: float, order: int) -> np.ndarray:
-        """:meth:`derivative` at one time ``t`` (a float), in Python floats: the clamp to
-        ``[0, duration]`` as ``np.minimum(np.maximum(t, 0), duration)`` (signed zeros
-        included), the segment as ``np.searchsorted(..., side="right")``, then Horner's
+        """:meth:`derivative` at one time ``t`` (a float): :meth:`_values_at` as an array."""
+        return np.array(self._values_at(t, order))
+
+    def _values_at(self, t: float, order: int) -> list[float]:
+        """:meth:`derivative` at one time ``t`` (a float), in Python floats, as a list: the
+        clamp to ``[0, duration]`` as ``np.minimum(np.maximum(t, 0), duration)`` (signed
+        zeros included), the segment as ``np.searchsorted(..., side="right")``, then Horner's
         rule; the same IEEE operations, so the same bits as the array path (tested)."""
         if t != t:
             raise ValueError("t must not contain NaN")
         if order > self.degree:
-            return np.zeros(3)
+            return [0.0, 0.0, 0.0]
         dcoef = self._dcoef_of(order)
         lists = self.__dict__.get("_lists")
         if lists is None:
@@ -741,7 +745,7 @@ class Trajectory:
             for c in reversed(row):
                 v = v * s1 + c
             vals.append(v)
-        return np.array(vals)
+        return vals
 
     def position(self, t: float | np.ndarray) -> np.ndarray:
         """Position at time(s) ``t`` (clipped to ``[0, duration]``): (3,) or (T, 3)."""
@@ -993,7 +997,7 @@ def _bisect_contact_floats(traj, clearance_at, r, z_min, z_max, lo: float, hi: f
     verdict as :func:`_unsafe`'s; the same midpoints, verdicts and answer."""
     while hi - lo > tol:
         mid = 0.5 * (lo + hi)
-        x, y, z = traj._derivative_at(mid, 0).tolist()
+        x, y, z = traj._values_at(mid, 0)
         unsafe = not clearance_at(x, y, z) >= r or (z_min is not None and z < z_min) or (
             z_max is not None and z > z_max)
         if unsafe:

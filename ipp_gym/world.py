@@ -16,8 +16,8 @@ Both are exact for the primitives (no voxelisation), negative inside.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Sequence
 
 import numpy as np
@@ -98,27 +98,29 @@ class World:
         d = np.minimum(self.obstacle_distance(p), p[:, 2])
         return np.minimum(d, self.bounds.wall_distance(p))
 
+    @property
+    def boxes_only(self) -> bool:
+        """Every obstacle is a box: :meth:`signed_distance_at` then runs in Python floats."""
+        return self._boxes_only
+
     def signed_distance_at(self, x: float, y: float, z: float) -> float:
-        """:meth:`signed_distance` of one point in Python floats, for a world of boxes (the
-        same operations: the nearest box as :func:`_box_distance`, the ground, the walls);
-        None when the world has other primitives (use :meth:`signed_distance`)."""
+        """:meth:`signed_distance` of one point, the same value. In a world of boxes
+        (:attr:`boxes_only`) it runs in Python floats, operation for operation (the nearest
+        box as :func:`_box_distance`, the ground, the walls); otherwise through
+        :meth:`signed_distance`."""
         if not self._boxes_only:
-            return None
+            return float(self.signed_distance(np.array([[x, y, z]], dtype=float))[0])
         boxes = self._box_floats
         d = _box_distance_at(x, y, z, *boxes) if boxes else math.inf
         d = d if d < z else z  # np.minimum(obstacle, p_z)
         w = self.bounds.wall_distance_at(x, y)
         return d if d < w else w
 
-    @property
-    def _box_floats(self) -> tuple | None:
+    @cached_property
+    def _box_floats(self) -> tuple:
         """Every box's centre and half-size as Python lists, once (``signed_distance_at``)."""
-        hit = self.__dict__.get("_box_floats_cache")
-        if hit is None:
-            boxes = self._boxes[0]
-            hit = (boxes[0].tolist(), boxes[1].tolist()) if boxes is not None else ()
-            object.__setattr__(self, "_box_floats_cache", hit)
-        return hit
+        boxes = self._boxes[0]
+        return (boxes[0].tolist(), boxes[1].tolist()) if boxes is not None else ()
 
     def sight_distance(self, points: np.ndarray) -> np.ndarray:
         """Distance to the nearest opaque obstacle (what blocks the camera)."""

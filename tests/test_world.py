@@ -265,7 +265,9 @@ def test_one_point_signed_distance_and_float_bisection_match_the_array_forms(see
             assert floats == batched
             contacts += batched is not None
     assert contacts > 0  # the bisection ran (contacts with boxes, walls or the flight band)
-    assert World(B, (Sphere(np.array([0.0, 0.0, 5.0]), 1.0),)).signed_distance_at(0.0, 0.0, 1.0) is None
+    other = World(B, (Sphere(np.array([0.0, 0.0, 5.0]), 1.0),))  # not only boxes: the array field, one point
+    assert not other.boxes_only and other.signed_distance_at(0.0, 0.0, 3.5) == other.signed_distance(
+        np.array([[0.0, 0.0, 3.5]]))[0]
 
 
 def test_box_distance_row_by_row_is_the_broadcast_formula_bit_for_bit():

@@ -10,7 +10,7 @@ import numpy as np
 
 from ipp_gym._numpy import clip
 from ipp_gym.config import ScenarioConfig, load_scenario, with_overrides
-from ipp_gym.maps import BeliefMap
+from ipp_gym.maps import GP_DTYPES, BeliefMap
 from ipp_gym.objectives import Objective
 from ipp_gym.scenario import Instance, build
 from ipp_gym.sensors import Shot
@@ -30,8 +30,6 @@ REWARD_KINDS = ("thesis", "normalised")
 #: the observation: ``dict`` (belief image, pose, budget, ...) or ``box`` (one flat float32
 #: vector in [-1, 1]: the image / 255 then the rest, for MLP policies and MARL wrappers).
 OBSERVATION_KINDS = ("dict", "box")
-#: the GP map's covariance precisions (``gp_dtype``, ``map.gp.dtype``)
-GP_DTYPES = ("float64", "float32")
 
 
 @dataclass(frozen=True)
