@@ -34,7 +34,10 @@ Gaussian process (:class:`GaussianProcessMap`)
     GP env's step cost); the prior and its obstacle pinning are computed in float64 and
     rounded once, the innovation covariance S and its Cholesky factor stay float64, and the
     mean, the variances and the trace are reported in float64. The learnable ``-v1`` GP ids
-    use it. A method that needs double-precision work (the planner's gain, P²) upcasts.
+    use it. A method that needs double-precision work (the planner's gain, P²) upcasts. The
+    thesis is silent on precision; the released code keeps P in double
+    (tmplanner_continuous/include/tmplanner_continuous/grid_map.h, ``Eigen::MatrixXd``), as
+    float64 does here: float32 is this project's speed choice for the learnable ids only.
 
 Occupancy grid (:class:`OccupancyGridMap`)
     Independent Bernoulli cells in log-odds (3.4, 3.5), updated by l ← l + logit(P(t | z, h))
