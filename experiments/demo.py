@@ -58,7 +58,7 @@ def fly_straight(instance, waypoints: np.ndarray, rng, speed: float | None = Non
         while t_next <= min(end_t, instance.budget_s):
             pose = a + (b - a) * (t_next - t) / (end_t - t)
             shot = instance.sensor.shot(pose, instance.grid, instance.world, instance.obstacle_mask)
-            belief.update(instance.sensor.measure(shot, instance.truth, rng))
+            belief.update(instance.sensor.measure(shot, instance.truth, rng, targets=instance.target_cells))
             poses.append(pose)
             curve.append((t_next, instance.metrics(belief)))
             t_next += period

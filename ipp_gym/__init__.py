@@ -16,7 +16,18 @@ id                                 scenario                                     
 ``ipp_gym/SearchSafeRandomPeople-v0`` ``people_random_side`` (people redrawn per seed) 1
 ``ipp_gym/SearchSafe-v1``          SearchSafe-v0 with a float32 GP covariance        1
 ``ipp_gym/SearchSafeRandomPeople-v1`` SearchSafeRandomPeople-v0, float32 covariance  1
+``ipp_gym/Search-v1``              Search-v0 with the object-level detector          2
+``ipp_gym/SearchOG-v1``            SearchOG-v0 with the object-level detector        2
+``ipp_gym/SearchWaypoint-v1``      SearchWaypoint-v0 with the object-level detector  1
+``ipp_gym/SearchRandom-v1``        SearchRandom-v0 with the object-level detector    2
 =================================  ================================================  =========
+
+Every id registered before the object-level detector (``sensor.type: objects``, the
+scenarios' default since issue 25) pins the per-cell detector and the released code's height
+weighting N(h; 18 m, 7 m) over its scenario (the env option ``scenario_pin``), so it stays
+what it was, bit for bit. The thesis's ``-v1`` ids fly the scenarios as they are now: the
+object-level detector, eq. 5.8's weighting N(h; 10 m, 7 m). The learnable ids with the new
+detector come with the search reward (issue 26).
 
 The first four are the thesis's env: a contact ends the episode, the reward is 5.1. The
 ``Safe`` ids are the ones to learn on (SB3 with its default hyperparameters): a contact cuts
@@ -39,18 +50,31 @@ Any of them takes ``scenario=``, ``n_waypoints=``, ``overrides=`` and the env op
 __version__ = "0.1.0"
 
 _SAFE = {"contact": "stop", "reward": "normalised", "blas_threads": 1}
+#: What the ids registered before the object-level detector (issue 25) pin over their
+#: scenario (the env option ``scenario_pin``): the per-cell detector drawn from the
+#: chapter-3 fit, and the released code's height weighting N(h; 18 m, 7 m)
+#: (tmplanner_continuous grid_map.cpp ``predictMapUpdate``). Their episodes stay bit for bit
+#: what they were (the training records of models/README.md).
+PRE_DETECTOR_PIN = {"sensor": {"type": "per_cell"}, "objective": {"height_weight": {"center_m": 18.0, "width_m": 7.0}}}
+_PRE = {"scenario_pin": PRE_DETECTOR_PIN}
 
 ENV_IDS = {
-    "ipp_gym/Search-v0": {"scenario": "people_one_side", "n_waypoints": 2},
-    "ipp_gym/SearchOG-v0": {"scenario": "people_one_side_og", "n_waypoints": 2},
-    "ipp_gym/SearchWaypoint-v0": {"scenario": "people_one_side", "n_waypoints": 1},
-    "ipp_gym/SearchRandom-v0": {"scenario": "random_small_15", "n_waypoints": 2},
-    "ipp_gym/SearchSafe-v0": {"scenario": "people_one_side", "n_waypoints": 1, **_SAFE},
-    "ipp_gym/SearchSafeOG-v0": {"scenario": "people_one_side_og", "n_waypoints": 1, **_SAFE},
-    "ipp_gym/SearchSafeRandomPeople-v0": {"scenario": "people_random_side", "n_waypoints": 1, **_SAFE},
-    "ipp_gym/SearchSafe-v1": {"scenario": "people_one_side", "n_waypoints": 1, **_SAFE, "gp_dtype": "float32"},
+    "ipp_gym/Search-v0": {"scenario": "people_one_side", "n_waypoints": 2, **_PRE},
+    "ipp_gym/SearchOG-v0": {"scenario": "people_one_side_og", "n_waypoints": 2, **_PRE},
+    "ipp_gym/SearchWaypoint-v0": {"scenario": "people_one_side", "n_waypoints": 1, **_PRE},
+    "ipp_gym/SearchRandom-v0": {"scenario": "random_small_15", "n_waypoints": 2, **_PRE},
+    "ipp_gym/SearchSafe-v0": {"scenario": "people_one_side", "n_waypoints": 1, **_SAFE, **_PRE},
+    "ipp_gym/SearchSafeOG-v0": {"scenario": "people_one_side_og", "n_waypoints": 1, **_SAFE, **_PRE},
+    "ipp_gym/SearchSafeRandomPeople-v0": {"scenario": "people_random_side", "n_waypoints": 1, **_SAFE, **_PRE},
+    "ipp_gym/SearchSafe-v1": {"scenario": "people_one_side", "n_waypoints": 1, **_SAFE, "gp_dtype": "float32",
+                              **_PRE},
     "ipp_gym/SearchSafeRandomPeople-v1": {"scenario": "people_random_side", "n_waypoints": 1, **_SAFE,
-                                          "gp_dtype": "float32"},
+                                          "gp_dtype": "float32", **_PRE},
+    # the thesis's env with the object-level detector and eq. 5.8's height weighting (issue 25)
+    "ipp_gym/Search-v1": {"scenario": "people_one_side", "n_waypoints": 2},
+    "ipp_gym/SearchOG-v1": {"scenario": "people_one_side_og", "n_waypoints": 2},
+    "ipp_gym/SearchWaypoint-v1": {"scenario": "people_one_side", "n_waypoints": 1},
+    "ipp_gym/SearchRandom-v1": {"scenario": "random_small_15", "n_waypoints": 2},
 }
 
 #: Gymnasium's step limit per id (a TimeLimit truncation): well above what the budget

@@ -470,8 +470,10 @@ class SensorConfig(StrictModel):
     """
 
     type: Annotated[str, AfterValidator(sensors.SENSOR_TYPES.check)] = Field(
-        "simulated", description="a registered sensor type (ipp_gym.sensors.SENSOR_TYPES): simulated: readings "
-                                 "drawn from the models; camera: rendered images")
+        "objects", description="a registered sensor type (ipp_gym.sensors.SENSOR_TYPES): objects: the object-level "
+                               "detector (sensor.objects; the default with measurement detections); per_cell: every "
+                               "cell drawn on its own from the models (the default with measurement gaussian; "
+                               "'simulated' is its former name); camera: rendered images")
     fov_deg: tuple[FovAngle, FovAngle] = Field((45.0, 60.0), description="full FoV angles")
     frequency_hz: PositiveFloat = Field(0.15, description="measurement frequency")
     measurement: sensors.MeasurementKind = Field(
@@ -490,6 +492,9 @@ class SensorConfig(StrictModel):
         description="the model the simulated detections are drawn from (the truth side; type simulated, "
                     "measurement detections): by default the chapter-3 fit of YOLO (Fig. 3.14: p_max 0.95, "
                     "p_min 0.1, h_opt_m 10, sigma_m 10, h_sat_m 20); null = the same as classifier")
+    objects: sensors.ObjectDetector = Field(
+        sensors.ObjectDetector(), description="the object-level detector of type objects (the truth side): recall "
+                                              "from the chapter-3 F1 fit, person-sized false boxes, blind from h_sat")
     miss_reading: sensors.MissReading = Field(
         sensors.RELEASED_MISS_READING,
         description="the reading of a cell without a detection: 12/255 as the released code's GP runs read it "
@@ -497,8 +502,20 @@ class SensorConfig(StrictModel):
     pixel_consensus: sim_camera.PixelConsensus = Field(1, description="ground pixels a cell needs to be updated (camera, 4.1)")
     camera: CameraConfig = CameraConfig()
 
+    @model_validator(mode="before")
+    @classmethod
+    def _default_type(cls, data: Any) -> Any:
+        """No ``type``: the object-level detector for binary detections, the per-cell model
+        for continuous readings (a colour sensor has no objects to box)."""
+        if isinstance(data, dict) and data.get("type") is None:
+            data = {**data, "type": "per_cell" if data.get("measurement") == "gaussian" else "objects"}
+        return data
+
     @model_validator(mode="after")
     def _camera_consistent(self) -> SensorConfig:
+        if self.type == "objects" and self.measurement != "detections":
+            raise_errors([(("type",), "objects draws binary detections: measurement gaussian needs type per_cell "
+                                      "(or camera)", self.type)])
         if self.type != "camera":
             return self
         errors = []

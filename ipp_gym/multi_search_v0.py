@@ -25,12 +25,15 @@ thesis's rule, a contact ends that UAV's episode, is ``contact="terminate"`` (th
 
 from __future__ import annotations
 
+from ipp_gym import PRE_DETECTOR_PIN
 from ipp_gym.envs.multi import MultiSearchEnv
 
 __all__ = ["parallel_env", "env", "raw_env", "MultiSearchEnv", "DEFAULTS"]
 
 #: the defaults this module's factories add (a keyword argument overrides them)
-DEFAULTS = {"contact": "stop", "reward": "normalised", "blas_threads": 1}
+#: (``scenario_pin``: this id predates the object-level detector and keeps the per-cell one
+#: and the released code's height weighting, :data:`ipp_gym.PRE_DETECTOR_PIN`)
+DEFAULTS = {"contact": "stop", "reward": "normalised", "blas_threads": 1, "scenario_pin": PRE_DETECTOR_PIN}
 
 
 def parallel_env(**kwargs) -> MultiSearchEnv:

@@ -74,7 +74,7 @@ from ipp_gym.sensors import Shot
 
 __all__ = ["Objective", "HeightWeight", "InformationTerm", "OBJECTIVES", "register_objective", "collision_penalty",
            "released_sample_penalty", "released_collision_penalty", "penalty_sample_indices", "acquisition_values",
-           "height_weight"]
+           "height_weight", "uniform_field_objective", "uniform_field_argmax"]
 
 _INV_SQRT_2PI = 1.0 / np.sqrt(2.0 * np.pi)
 
@@ -129,6 +129,23 @@ def released_collision_penalty(clearance: np.ndarray, radius: float, kind: str =
     if d.size == 0:
         return 0.0
     return float(released_sample_penalty(d[penalty_sample_indices(d.size, rate_hz, dt_s)], radius, kind).sum())
+
+
+def uniform_field_objective(h, center: float, width: float, fov_deg=(45.0, 60.0)):
+    """Eq. 5.8 with 5.9 substituted: a uniform unit acquisition field's objective at height
+    ``h``, Area(FoV)(h) · N(h; center, width²) = 4h² tan(θ1/2) tan(θ2/2) · N(h; ...)
+    (Fig. 5.9's example: centre 10 m, width 7 m, FoV 45° × 60°)."""
+    h = np.asarray(h, dtype=float)
+    t1, t2 = np.tan(np.deg2rad(np.asarray(fov_deg, dtype=float)) / 2)
+    z = (h - center) / width
+    return 4.0 * h * h * t1 * t2 * np.exp(-0.5 * z * z) / (width * np.sqrt(2 * np.pi))
+
+
+def uniform_field_argmax(center: float, width: float) -> float:
+    """The height maximising :func:`uniform_field_objective`, in closed form: d/dh of
+    h² e^(−(h−c)²/2w²) vanishes where 2/h = (h − c)/w², i.e. h² − c h − 2w² = 0, so
+    h* = (c + √(c² + 8w²)) / 2 (16.09 m for Fig. 5.9's c = 10, w = 7; 20 m for w = 10)."""
+    return float((center + np.sqrt(center * center + 8.0 * width * width)) / 2.0)
 
 
 def height_weight(h: float, center: float, width: float) -> float:
@@ -188,10 +205,19 @@ def register_objective(name: str, predict: Callable, needs: str | None = None,
 
 
 class HeightWeight(StrictModel):
-    """Gaussian weighting of the acquisition view in height (thesis 5.8)."""
+    """Gaussian weighting of the acquisition view in height (thesis 5.8).
 
-    center_m: float = 18.0
-    width_m: float = Field(7.0, gt=0)
+    Eq. 5.8 defines the centre as h_opt, the height of best detector performance (Fig. 3.13;
+    10 m, thesis.txt l. 868), and the width as σ1 of that curve. The width is 7 m, the
+    value both the thesis's worked example (Fig. 5.9: h_opt 10 m, σ1 7) and the released
+    code (N(h; 18, 7), tmplanner_continuous grid_map.cpp ``predictMapUpdate``) use; the
+    fit's σ1 of 10 m would put the argmax of a uniform field's objective
+    h² · N(h; 10, 10²) at exactly 20 m, the detector's saturation height (see
+    :func:`uniform_field_argmax`). The released centre of 18 m is the agent config
+    ``ipp_released_weight``."""
+
+    center_m: float = Field(10.0, description="the weight's centre [m]: h_opt of Fig. 3.13 (eq. 5.8)")
+    width_m: float = Field(7.0, gt=0, description="the weight's width [m]: sigma_1 (Fig. 5.9, the released code)")
 
 
 class Objective(StrictModel):

@@ -37,10 +37,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Annotated, Any, Callable, Literal
+from typing import Annotated, Any, Callable, Literal, Sequence
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from ipp_gym._numpy import clip
 from ipp_gym.configio import FovAngle, PositiveFloat, StrictModel, check
@@ -55,8 +55,13 @@ __all__ = [
     "Shot",
     "Measurement",
     "Sensor",
+    "ObjectDetector",
+    "ObjectSensor",
+    "box_coverage",
     "SENSOR_TYPES",
     "simulated_sensor",
+    "per_cell_sensor",
+    "object_sensor",
     "YOLO_FIT",
     "RELEASED_MISS_READING",
 ]
@@ -379,8 +384,11 @@ class Sensor:
         return Shot(self.camera.footprint(p, grid, world, exclude), float(p[2]), pose=p.copy(),
                     noise=self.noise, classifier=self.classifier, world=world, grid=grid, exclude=exclude)
 
-    def measure(self, shot: Shot, truth: np.ndarray, rng: np.random.Generator) -> Measurement:
-        """Simulate the readings of ``shot`` against the ground truth (n,) in [0, 1]."""
+    def measure(self, shot: Shot, truth: np.ndarray, rng: np.random.Generator,
+                targets: "Sequence[np.ndarray] | None" = None) -> Measurement:
+        """Simulate the readings of ``shot`` against the ground truth (n,) in [0, 1], cell by
+        cell (the per-cell model; ``targets``, each target's flat cells, is for sensors that
+        see objects, :class:`ObjectSensor`: this one reads the truth raster alone)."""
         t = np.asarray(truth, dtype=float)[shot.cells]
         if self.measurement == "detections":
             a, b = self.drawing_model.forward_rates(shot.height)
@@ -392,16 +400,285 @@ class Sensor:
         return Measurement(shot.cells, values, shot.height, noise=self.noise, classifier=self.classifier)
 
 
+# --------------------------------------------------------------------------- object-level detector
+
+#: how the chapter-3 F1 curve becomes a recall (:attr:`ObjectDetector.recall_from_f1`)
+RecallFromF1 = Literal["precision_one", "equal"]
+#: the released code's size filter: a box wider or longer than this on the ground is a
+#: "giant" and is dropped (tmplanner_continuous/src/grid_map.cpp, ``GridMap::removeGiants``:
+#: ``rect_width > 3 || rect_height > 3``)
+GIANT_SIDE_M = 3.0
+#: the released code's person, a 0.75 m × 2 m strip (grid_map.cpp ``addHumanToGroundTruth``):
+#: the size of a false box where a scenario has no targets to take it from
+RELEASED_PERSON_M = (0.75, 2.0)
+
+
+class ObjectDetector(StrictModel):
+    """The object-level model of the thesis's YOLO (the ``sensor.objects`` section of a
+    scenario; :class:`ObjectSensor` draws from it).
+
+    The thesis's detector works per object, not per cell: YOLO draws a box around a person
+    (true detections "near perfect", l. 745), a size filter drops the giant false boxes
+    (Fig. 3.12, "the majority of false positive human detections"), the box's pixels read 1
+    and the others 12/255, and a cell reads the mean of its pixels (the released code's
+    ``updateMapFromImage``). Its performance falls with height as *misses* ("fails to
+    classify the humans correctly in an image taken from beyond a particular height",
+    l. 785). The model:
+
+    * **F1 curve** (Fig. 3.13 as 3.13's fit): F(h) = ``f1_peak`` · g(h) · s(h), with
+      g(h) = exp(−½((h − h_opt)/σ)²) (``h_opt_m`` 10, ``sigma_m`` 10: l. 868) and the
+      saturation factor s(h) = clip((h_sat − h)/``saturation_ramp_m``, 0, 1) (``h_sat_m`` 20:
+      l. 868), so nothing is detected from h_sat up and the cut is continuous (a ramp of 0
+      is the hard cut: s = 1 below h_sat, 0 from it).
+    * **Recall** R(h) from F(h): ``precision_one`` (default) R = F/(2 − F), the F1 of a
+      detector whose every box is a person (precision 1: the size filter removed the false
+      boxes, the decline is misses); ``equal`` R = F (precision = recall).
+    * **A person in view** (its cells in the occlusion-aware footprint of Alg. 1, at least
+      ``min_visible_fraction`` of them: a person half hidden behind a wall or half outside
+      the frame is seen with that share or more) is detected with probability R(h): a box of
+      the person's ground size (the bounding box of its cells) shifted by
+      N(0, ``localisation_std_m``²) in x and in y.
+    * **False boxes**: Poisson(``false_boxes_per_image`` · s(h)) person-sized boxes a picture
+      (``false_box_size_m``; null: the scenario's median target size), centred uniformly on
+      the visible footprint, long side along x or y with equal chance. The rate does not grow
+      with the footprint (the size filter works per box). With ``size_filter: false`` also
+      Poisson(``giant_boxes_per_image`` · s(h)) giant boxes, sides uniform in
+      ``giant_size_m`` (larger than the filter's 3 m): the thesis's poor-sensor run
+      (Fig. 5.12, l. 1534).
+    * **Readings** the released code's way: a cell in the footprint reads
+      ``miss + (1 − miss) · c``, where c is the share of its pixels inside any box
+      (``pixels_per_cell``² sample points per cell) and ``miss`` the sensor's
+      ``miss_reading`` (12/255 for the GP scenarios).
+    """
+
+    f1_peak: float = Field(0.95, gt=0, le=1, description="F1 at h_opt (Fig. 3.13's peak; 3.13's P_max)")
+    h_opt_m: float = Field(10.0, description="height of best F1 (Fig. 3.13; thesis.txt l. 868)")
+    sigma_m: float = Field(10.0, gt=0, description="width of the F1 curve (sigma_1 of 3.13; l. 868)")
+    h_sat_m: float = Field(20.0, gt=0, description="saturation height: nothing is detected from here up (l. 868)")
+    saturation_ramp_m: float = Field(
+        1.0, ge=0, description="the F1 curve falls linearly to 0 over this band below h_sat_m (0: a hard cut)")
+    recall_from_f1: RecallFromF1 = Field(
+        "precision_one", description="precision_one: R = F/(2 - F) (every box a person); equal: R = F")
+    min_visible_fraction: float = Field(
+        0.5, gt=0, le=1, description="share of a person's cells that must be in the visible footprint to be seen")
+    localisation_std_m: float = Field(0.15, ge=0, description="std of a true box's offset in x and in y [m]")
+    false_boxes_per_image: float = Field(0.05, ge=0, description="mean person-sized false boxes per picture")
+    false_box_size_m: tuple[PositiveFloat, PositiveFloat] | None = Field(
+        None, description="a false box's ground size [m]; null: the scenario's median target size "
+                          "(0.75 x 2 m, the released code's person, without targets)")
+    size_filter: bool = Field(True, description="the released code's removeGiants (boxes over 3 m dropped)")
+    giant_boxes_per_image: float = Field(
+        0.5, ge=0, description="mean giant false boxes per picture when size_filter is false")
+    giant_size_m: tuple[PositiveFloat, PositiveFloat] = Field(
+        (4.0, 10.0), description="range of a giant box's sides [m] (above the filter's 3 m)")
+    pixels_per_cell: int = Field(8, ge=1, le=64, description="sample points along a cell's side for its reading")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> "ObjectDetector":
+        lo, hi = self.giant_size_m
+        if lo > hi:
+            raise ValueError(f"giant_size_m: the first side bound {lo} must be <= the second {hi}")
+        return self
+
+    def saturation(self, h):
+        """s(h): 1 well below h_sat, 0 from h_sat up, linear over the ramp between."""
+        h = np.asarray(h, dtype=float)
+        if self.saturation_ramp_m == 0:
+            return np.where(h < self.h_sat_m, 1.0, 0.0)
+        return np.clip((self.h_sat_m - h) / self.saturation_ramp_m, 0.0, 1.0)
+
+    def f1(self, h):
+        """F(h): the modelled F1 curve (Fig. 3.13 as its fit), 0 from h_sat up."""
+        h = np.asarray(h, dtype=float)
+        z = (h - self.h_opt_m) / self.sigma_m
+        return self.f1_peak * np.exp(-0.5 * z * z) * self.saturation(h)
+
+    def recall(self, h):
+        """R(h): the chance a person in view is detected."""
+        f = self.f1(h)
+        return f / (2.0 - f) if self.recall_from_f1 == "precision_one" else f
+
+    def false_rate(self, h) -> float:
+        """Mean person-sized false boxes in a picture taken at ``h``."""
+        return float(self.false_boxes_per_image * self.saturation(h))
+
+    def giant_rate(self, h) -> float:
+        """Mean giant false boxes in a picture at ``h`` (0 with the size filter on)."""
+        return 0.0 if self.size_filter else float(self.giant_boxes_per_image * self.saturation(h))
+
+
+def _target_box(grid: Grid, cells: np.ndarray) -> np.ndarray:
+    """The ground box (x0, y0, x1, y1) of a target: the bounding box of its cells."""
+    c = grid.centers[cells]
+    half = grid.resolution / 2
+    return np.array([c[:, 0].min() - half, c[:, 1].min() - half, c[:, 0].max() + half, c[:, 1].max() + half])
+
+
+def box_coverage(grid: Grid, boxes: np.ndarray, pixels: int) -> tuple[np.ndarray, np.ndarray]:
+    """The share of each cell's pixels inside any of ``boxes`` ((k, 4) rows x0, y0, x1, y1
+    [m]): every cell is sampled at ``pixels`` × ``pixels`` points (the pixel centres of a
+    cell-sized patch), a point inside a box (closed on its low sides, open on its high ones)
+    is a box pixel, and overlapping boxes count once (the released code marks a pixel once,
+    whatever box it lies in). Returns (cells, share) for the cells any box touches, cells
+    sorted."""
+    boxes = np.asarray(boxes, dtype=float).reshape(-1, 4)
+    if not len(boxes):
+        return np.zeros(0, dtype=np.intp), np.zeros(0)
+    r, p = grid.resolution, int(pixels)
+    offs = (np.arange(p) + 0.5) / p * r
+    idx, masks = [], []
+    for x0, y0, x1, y1 in boxes:
+        ix0 = max(int(math.floor((x0 - grid.x_min) / r)), 0)
+        ix1 = min(int(math.ceil((x1 - grid.x_min) / r)) - 1, grid.nx - 1)
+        iy0 = max(int(math.floor((y0 - grid.y_min) / r)), 0)
+        iy1 = min(int(math.ceil((y1 - grid.y_min) / r)) - 1, grid.ny - 1)
+        if ix1 < ix0 or iy1 < iy0:
+            continue
+        ix, iy = np.arange(ix0, ix1 + 1), np.arange(iy0, iy1 + 1)
+        px = grid.x_min + ix[:, None] * r + offs          # (nbx, p) sample x of each column's pixels
+        py = grid.y_min + iy[:, None] * r + offs          # (nby, p)
+        inx = (px >= x0) & (px < x1)
+        iny = (py >= y0) & (py < y1)
+        m = iny[:, None, :, None] & inx[None, :, None, :]   # (nby, nbx, p, p)
+        idx.append((iy[:, None] * grid.nx + ix[None, :]).ravel())
+        masks.append(m.reshape(-1, p, p))
+    if not idx:
+        return np.zeros(0, dtype=np.intp), np.zeros(0)
+    idx_all, masks_all = np.concatenate(idx), np.concatenate(masks)
+    order = np.argsort(idx_all, kind="stable")
+    idx_all, masks_all = idx_all[order], masks_all[order]
+    cells, starts = np.unique(idx_all, return_index=True)
+    union = np.logical_or.reduceat(masks_all, starts, axis=0)
+    share = union.reshape(len(cells), -1).mean(axis=1)
+    keep = share > 0
+    return cells[keep], share[keep]
+
+
+@dataclass(frozen=True)
+class ObjectSensor(Sensor):
+    """A camera whose detector sees objects (:class:`ObjectDetector`): ``sensor.type:
+    objects``, the default truth side of every scenario with binary detections.
+
+    It needs each target's cells (``measure(..., targets=instance.target_cells)``; without
+    them the connected regions of truth ≥ 0.5 are the targets) and a shot from
+    :meth:`Sensor.shot` (which carries the grid). The maps still fuse with their own models
+    (``noise``, ``classifier``): what the detector does and what the map assumes differ on
+    purpose, as they did in the thesis (YOLO against the chapter-6 models).
+    """
+
+    objects: ObjectDetector = ObjectDetector()
+
+    def boxes(self, shot: Shot, rng: np.random.Generator, targets: Sequence[np.ndarray]) -> np.ndarray:
+        """The boxes the detector reports for ``shot`` ((k, 4) rows x0, y0, x1, y1 [m]),
+        after the size filter: true boxes of the persons seen, then false ones. The draws,
+        in order: one uniform per person in view, two normals per detected person, the
+        false-box count and each false box's cell, offset and orientation, then (filter off)
+        the giant boxes'."""
+        det, grid, h = self.objects, shot.grid, shot.height
+        cells = shot.cells
+        out = []
+        rec = float(det.recall(h))
+        for tc in targets:
+            tc = np.asarray(tc)
+            if not tc.size or not cells.size:
+                continue
+            pos = np.searchsorted(cells, tc)
+            seen = np.count_nonzero((pos < cells.size) & (cells[np.minimum(pos, cells.size - 1)] == tc))
+            if seen < det.min_visible_fraction * tc.size:
+                continue
+            if rng.random() < rec:
+                box = _target_box(grid, tc)
+                if det.localisation_std_m > 0:
+                    box = box + np.tile(rng.normal(0.0, det.localisation_std_m, 2), 2)
+                out.append(box)
+        if cells.size:
+            size = np.asarray(det.false_box_size_m if det.false_box_size_m is not None
+                              else _median_size(grid, targets), dtype=float)
+            out += _random_boxes(grid, cells, rng, det.false_rate(h), lambda: size)
+            if not det.size_filter:
+                lo, hi = det.giant_size_m
+                out += _random_boxes(grid, cells, rng, det.giant_rate(h), lambda: rng.uniform(lo, hi, 2))
+        return np.asarray(out, dtype=float).reshape(-1, 4)
+
+    def measure(self, shot: Shot, truth: np.ndarray, rng: np.random.Generator,
+                targets: Sequence[np.ndarray] | None = None) -> Measurement:
+        """The readings of ``shot``: the cells of the detector's boxes (:meth:`boxes`) read
+        the released code's way, every other cell in view ``miss_reading``."""
+        if shot.grid is None:
+            raise ValueError("ObjectSensor.measure needs a shot from Sensor.shot(pose, grid, world, exclude) "
+                             "(it carries the grid the boxes are projected onto)")
+        if self.measurement != "detections":
+            raise ValueError(f"ObjectSensor draws detections; measurement {self.measurement!r} needs sensor.type per_cell")
+        grid = shot.grid
+        if targets is None:
+            targets = _truth_components(grid, np.asarray(truth, dtype=float))
+        boxes = self.boxes(shot, rng, targets)
+        miss = float(self.miss_reading)
+        values = np.full(shot.cells.shape, miss)
+        if len(boxes) and shot.cells.size:
+            bc, share = box_coverage(grid, boxes, self.objects.pixels_per_cell)
+            pos = np.searchsorted(shot.cells, bc)
+            ok = (pos < shot.cells.size) & (shot.cells[np.minimum(pos, shot.cells.size - 1)] == bc)
+            values[pos[ok]] = miss + (1.0 - miss) * share[ok]
+        return Measurement(shot.cells, values, shot.height, noise=self.noise, classifier=self.classifier)
+
+
+def _random_boxes(grid: Grid, cells: np.ndarray, rng: np.random.Generator, rate: float, size) -> list:
+    """Poisson(``rate``) boxes of ``size()`` [m] centred uniformly on the cells ``cells``,
+    the first side along x or y with equal chance."""
+    out = []
+    for _ in range(int(rng.poisson(rate)) if rate > 0 else 0):
+        c = grid.centers[cells[int(rng.integers(cells.size))]] + rng.uniform(-0.5, 0.5, 2) * grid.resolution
+        w, l = (float(v) for v in size())
+        if rng.random() < 0.5:
+            w, l = l, w
+        out.append(np.array([c[0] - w / 2, c[1] - l / 2, c[0] + w / 2, c[1] + l / 2]))
+    return out
+
+
+def _median_size(grid: Grid, targets: Sequence[np.ndarray]) -> tuple[float, float]:
+    """The median ground size (short side, long side) of ``targets``; the released code's
+    person without targets."""
+    sizes = [np.sort(np.diff(_target_box(grid, np.asarray(t)).reshape(2, 2), axis=0).ravel())
+             for t in targets if len(t)]
+    return tuple(np.median(sizes, axis=0)) if sizes else RELEASED_PERSON_M
+
+
+def _truth_components(grid: Grid, truth: np.ndarray) -> list[np.ndarray]:
+    """The connected regions (4-neighbour) of truth ≥ 0.5: the targets of a truth raster."""
+    from scipy import ndimage
+
+    labels, count = ndimage.label(grid.to_image(truth >= 0.5))
+    flat = labels.ravel()
+    return [np.flatnonzero(flat == k) for k in range(1, count + 1)]
+
+
 #: sensor builders by the name a scenario's ``sensor.type`` gives: ``builder(sensor_config)
 #: -> Sensor``, where ``sensor_config`` is the scenario's ``sensor`` section
 SENSOR_TYPES: Registry[Callable[[Any], Sensor]] = Registry("sensor type")
 
 
-def simulated_sensor(cfg) -> Sensor:
-    """``sensor.type: simulated``: readings drawn from the models (thesis ch. 6)."""
+def per_cell_sensor(cfg) -> Sensor:
+    """``sensor.type: per_cell``: every cell in view drawn on its own from the models
+    (detections from ``detection_model``'s forward rates, or the truth plus Gaussian noise):
+    the model of the chapter-6 runs before the object-level detector, kept for sensitivity
+    runs and for continuous sensors. ``simulated`` is its former name."""
     return Sensor(camera=Camera(tuple(float(a) for a in cfg.fov_deg)), noise=cfg.noise, classifier=cfg.classifier,
                   measurement=cfg.measurement, frequency_hz=cfg.frequency_hz,
                   detection_model=cfg.detection_model, miss_reading=cfg.miss_reading)
 
 
-SENSOR_TYPES.register("simulated", simulated_sensor)
+def object_sensor(cfg) -> ObjectSensor:
+    """``sensor.type: objects``: the object-level detector (:class:`ObjectDetector`), the
+    default of every scenario with binary detections."""
+    return ObjectSensor(camera=Camera(tuple(float(a) for a in cfg.fov_deg)), noise=cfg.noise,
+                        classifier=cfg.classifier, measurement=cfg.measurement, frequency_hz=cfg.frequency_hz,
+                        detection_model=cfg.detection_model, miss_reading=cfg.miss_reading, objects=cfg.objects)
+
+
+#: the former name of ``per_cell`` (configs written before the object-level detector)
+simulated_sensor = per_cell_sensor
+
+SENSOR_TYPES.register("objects", object_sensor)
+SENSOR_TYPES.register("per_cell", per_cell_sensor)
+SENSOR_TYPES.register("simulated", per_cell_sensor)

@@ -36,8 +36,12 @@ sensor:
   # eqs. 7.1-7.2: 7.2 prints the factor 0.7 = 1 - p_min, so p_min = 0.3
   classifier: {p_max: 0.95, p_min: 0.3, h_opt_m: 0.6, sigma_m: 0.75, h_sat_m: 1.0}
   # 7.1-7.2 are the fit of the lab's own detector (YOLO2 Tiny flown vertically above a human
-  # image, thesis.txt l. 1991): the simulated detector draws from the same model
-  detection_model: null
+  # image, thesis.txt l. 1991): the object-level detector's F1 curve has the same h_opt,
+  # sigma and h_sat; the ramp and the localisation error are chapter 6's scaled by the lab's
+  # h_sat (1 m against 20 m): reconstructions. False boxes: A4-sized (the median target).
+  type: objects
+  objects: {h_opt_m: 0.6, sigma_m: 0.75, h_sat_m: 1.0, saturation_ramp_m: 0.05, localisation_std_m: 0.0075}
+  detection_model: null   # the per-cell model's draws (type per_cell) from the classifier itself
 map:
   type: og
   prior_mean: 0.1      # guess: the chapter-6 prior

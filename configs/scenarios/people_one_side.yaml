@@ -21,7 +21,8 @@ targets:   # the released code's seven people: a 0.75 m x 2 m strip each, from (
   - {center_m: [0.0, -6.0], size_m: [1.5, 3.0]}        # person at (0, -7)
 sensor:   # the two models, stated apart (ipp_gym.sensors): the truth side and the map's side
   measurement: detections
-  detection_model: {p_max: 0.95, p_min: 0.1, h_opt_m: 10, sigma_m: 10, h_sat_m: 20}   # the detector (YOLO): Fig. 3.14's fit, thesis.txt l. 868
+  type: objects   # the detector (YOLO) per object: recall from Fig. 3.13's fit (h_opt 10, sigma 10, h_sat 20: l. 868), rare person-sized false boxes (ipp_gym.sensors.ObjectDetector)
+  detection_model: {p_max: 0.95, p_min: 0.1, h_opt_m: 10, sigma_m: 10, h_sat_m: 20}   # the per-cell model's draws (type per_cell, sensitivity runs): Fig. 3.14's fit
   noise: {a: 1, b: 0.05}          # what the GP fuses with: 3.9 with A = 1, B = 0.05 (thesis.txt l. 1580)
   miss_reading: 0.0470588235      # 12/255: a cell without a detection, tmplanner_continuous grid_map.cpp updateMapFromImage
 map:
@@ -31,4 +32,4 @@ objective:
   acquisition: ucb
   kappa: 1.0
   sigma2_cutoff: 0.02
-  height_weight: {center_m: 18, width_m: 7}   # the released code's values (Fig. 5.9 uses 10 m, 7 m)
+  height_weight: {center_m: 10, width_m: 7}   # eq. 5.8: h_opt of Fig. 3.13 (10 m, l. 868) and the width of Fig. 5.9 and the released code (7 m); the released N(18, 7) is agent ipp_released_weight

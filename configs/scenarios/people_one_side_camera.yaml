@@ -36,4 +36,4 @@ objective:
   acquisition: ucb
   kappa: 1.0
   sigma2_cutoff: 0.02
-  height_weight: {center_m: 18, width_m: 7}
+  height_weight: {center_m: 10, width_m: 7}   # eq. 5.8: h_opt of Fig. 3.13 (10 m, l. 868) and the width of Fig. 5.9 and the released code (7 m); the released N(18, 7) is agent ipp_released_weight

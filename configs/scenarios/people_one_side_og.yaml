@@ -22,7 +22,8 @@ targets:   # the released code's seven people: a 0.75 m x 2 m strip each, from (
   - {center_m: [0.0, -6.0], size_m: [1.5, 3.0]}        # person at (0, -7)
 sensor:   # the two models, stated apart: the detector is the same YOLO as on the GP map; the OG fuses with ch. 6's model
   measurement: detections
-  detection_model: {p_max: 0.95, p_min: 0.1, h_opt_m: 10, sigma_m: 10, h_sat_m: 20}   # the detector (YOLO): Fig. 3.14's fit, thesis.txt l. 868
+  type: objects   # the detector (YOLO) per object: recall from Fig. 3.13's fit (h_opt 10, sigma 10, h_sat 20: l. 868), rare person-sized false boxes (ipp_gym.sensors.ObjectDetector)
+  detection_model: {p_max: 0.95, p_min: 0.1, h_opt_m: 10, sigma_m: 10, h_sat_m: 20}   # the per-cell model's draws (type per_cell, sensitivity runs): Fig. 3.14's fit
   classifier: {p_max: 0.95, p_min: 0.2, h_opt_m: 15, sigma_m: 20, h_sat_m: 25.5}   # the map's: ch. 6, thesis.txt l. 1580-1581; its printed "P_min = 0.8" is 1 - p_min (tmplanner_discrete grid_map.cpp computeFalseNegativeProbability: 1 - 0.8 g(h))
 map:
   type: og

@@ -21,6 +21,7 @@ targets:   # guess: positions (the figure is lost); all 7 in the x > 0 half, 2 x
   - {center_m: [11.25, -9.0], size_m: [1.5, 1.5]}
   - {center_m: [6.0, -12.0], size_m: [1.5, 1.5]}
 sensor:
+  type: per_cell           # the per-cell detector this world was first flown with (kept: the shipped policies' world)
   detection_model: null    # the detections drawn from the classifier (ch. 6) itself
   miss_reading: 0.0        # binary readings
 map:

@@ -3,6 +3,8 @@ the scenario and its instances, reset options, action checks and the observation
 
 from __future__ import annotations
 
+import copy
+
 import warnings
 from dataclasses import dataclass
 
@@ -63,6 +65,10 @@ class EnvOptions:
             float64 unless a scenario says otherwise). Set over the scenario, its
             ``overrides`` and any reset option; no effect on an occupancy grid. The
             learnable ``-v1`` GP ids set float32 (an update about twice as fast).
+        scenario_pin: scenario sections imposed on every episode, over the scenario, its
+            ``overrides`` and any reset option (None: none). The ids registered before the
+            object-level detector pin :data:`ipp_gym.PRE_DETECTOR_PIN` (the per-cell detector and
+            the released code's height weighting), so they stay what they were, bit for bit.
     """
 
     contact: str = "terminate"
@@ -73,6 +79,7 @@ class EnvOptions:
     trace_info: bool = False
     blas_threads: int | None = None
     gp_dtype: str | None = None
+    scenario_pin: dict | None = None
 
     def __post_init__(self) -> None:
         for name, allowed in (("contact", CONTACT_MODES), ("reward", REWARD_KINDS),
@@ -92,11 +99,17 @@ class EnvOptions:
             raise ValueError(f"blas_threads must be a positive integer or None, got {b!r}")
         if self.gp_dtype is not None and self.gp_dtype not in GP_DTYPES:
             raise ValueError(f"gp_dtype must be one of {list(GP_DTYPES)} or None, got {self.gp_dtype!r}")
+        if self.scenario_pin is not None and not isinstance(self.scenario_pin, dict):
+            raise ValueError(f"scenario_pin must be a mapping of scenario sections or None, got {self.scenario_pin!r}")
 
     @property
     def fixed_overrides(self) -> dict:
-        """The scenario overrides these options impose on every episode (``gp_dtype``)."""
-        return {"map": {"gp": {"dtype": self.gp_dtype}}} if self.gp_dtype is not None else {}
+        """The scenario overrides these options impose on every episode (``scenario_pin``,
+        then ``gp_dtype``)."""
+        out = copy.deepcopy(self.scenario_pin) if self.scenario_pin else {}
+        if self.gp_dtype is not None:
+            out.setdefault("map", {}).setdefault("gp", {})["dtype"] = self.gp_dtype
+        return out
 
     def apply_blas_threads(self) -> None:
         """Cap the process's BLAS threads at :attr:`blas_threads` (see there)."""
@@ -218,7 +231,7 @@ def fuse_team_shots(objective: Objective, belief: BeliefMap, shots: dict, timeli
     info = {k: (0.0 if realised else objective.information(belief, s)) for k, s in shots.items()}
     for owner, shot in timeline:
         before = belief.total_uncertainty() if realised else 0.0
-        belief.update(inst.sensor.measure(shot, inst.truth, rng))
+        belief.update(inst.sensor.measure(shot, inst.truth, rng, targets=inst.target_cells))
         if realised:
             info[owner] += before - belief.total_uncertainty()
     return info
@@ -255,7 +268,7 @@ def fuse_plain(belief: BeliefMap, shots: list[Shot], inst: Instance, rng: np.ran
     uncertainty (GP trace, OG entropy) over them (the ``normalised`` reward's information)."""
     before = belief.total_uncertainty()
     for shot in shots:
-        belief.update(inst.sensor.measure(shot, inst.truth, rng))
+        belief.update(inst.sensor.measure(shot, inst.truth, rng, targets=inst.target_cells))
     return float(before - belief.total_uncertainty())
 
 

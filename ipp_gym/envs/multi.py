@@ -153,7 +153,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
                  render_mode: str | None = None, *, contact: str = "terminate", contact_hover_s: float = 1.0,
                  contact_penalty: float = 0.05, reward: str = "thesis", observation: str = "dict",
                  trace_info: bool = False, team_end: str = "each", blas_threads: int | None = None,
-                 gp_dtype: str | None = None) -> None:
+                 gp_dtype: str | None = None, scenario_pin: dict | None = None) -> None:
         if int(n_uavs) != n_uavs or n_uavs < 1:
             raise ValueError(f"n_uavs must be a positive integer, got {n_uavs!r}")
         if int(n_waypoints) != n_waypoints or n_waypoints < 1:
@@ -164,7 +164,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
             raise ValueError(f"max_cycles must be a positive integer or None, got {max_cycles!r}")
         self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
                                   reward=reward, observation=observation, trace_info=trace_info,
-                                  blas_threads=blas_threads, gp_dtype=gp_dtype)
+                                  blas_threads=blas_threads, gp_dtype=gp_dtype, scenario_pin=scenario_pin)
         self.options.apply_blas_threads()
         if team_end not in ("each", "together"):
             raise ValueError(f"team_end must be 'each' or 'together', got {team_end!r}")
@@ -454,7 +454,7 @@ def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance,
     gain = {a: 0.0 for a in live}
     for owner, shot in timeline:
         before = belief.total_uncertainty()
-        belief.update(inst.sensor.measure(shot, inst.truth, rng))
+        belief.update(inst.sensor.measure(shot, inst.truth, rng, targets=inst.target_cells))
         gain[owner] += before - belief.total_uncertainty()
     return gain
 

@@ -218,6 +218,9 @@ class SearchEnv(Rendering, gym.Env):
         gp_dtype: the GP map's covariance precision, ``"float64"`` or ``"float32"``, for
             every episode (None: the scenario's ``map.gp.dtype``, float64); the learnable
             ``-v1`` GP ids set float32, about twice the throughput (see :class:`EnvOptions`).
+        scenario_pin: scenario sections imposed over everything else on every episode (the
+            ids registered before the object-level detector pin the per-cell detector and
+            the released code's height weighting; see :class:`EnvOptions`).
 
     Action space:
         ``Box(-1, 1, (3·n_waypoints,), float32)``: the waypoints (x, y, z) of the next plan,
@@ -290,14 +293,14 @@ class SearchEnv(Rendering, gym.Env):
                  overrides: dict | None = None, render_mode: str | None = None, *, contact: str = "terminate",
                  contact_hover_s: float = 1.0, contact_penalty: float = 0.05, reward: str = "thesis",
                  observation: str = "dict", trace_info: bool = False, blas_threads: int | None = None,
-                 gp_dtype: str | None = None) -> None:
+                 gp_dtype: str | None = None, scenario_pin: dict | None = None) -> None:
         if isinstance(n_waypoints, bool) or int(n_waypoints) != n_waypoints or n_waypoints < 1:
             raise ValueError(f"n_waypoints must be a positive integer, got {n_waypoints!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
                                   reward=reward, observation=observation, trace_info=trace_info,
-                                  blas_threads=blas_threads, gp_dtype=gp_dtype)
+                                  blas_threads=blas_threads, gp_dtype=gp_dtype, scenario_pin=scenario_pin)
         self.options.apply_blas_threads()
         self.n_waypoints = int(n_waypoints)
         self.render_mode = render_mode

@@ -341,9 +341,9 @@ class CameraSensor(Sensor):
                     world=world, grid=grid, exclude=exclude)
 
     # ------------------------------------------------------------------ real look
-    def measure(self, shot: Shot, truth: np.ndarray, rng: np.random.Generator) -> Measurement:
+    def measure(self, shot: Shot, truth: np.ndarray, rng: np.random.Generator, targets=None) -> Measurement:
         """Render, detect and project at ``shot.pose`` in the world ``shot`` was predicted in
-        (a shot from :meth:`shot` carries it)."""
+        (a shot from :meth:`shot` carries it; ``targets`` is unused: the picture shows them)."""
         if shot.pose is None or shot.grid is None:
             raise ValueError("CameraSensor.measure needs a shot from CameraSensor.shot(pose, grid, world, exclude) "
                              "(it carries the pose and the scene to render), or use frame()")
