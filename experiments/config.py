@@ -583,8 +583,10 @@ def _teams(agents, n_uavs) -> list[tuple[str, AgentConfig, int]]:
 
 
 def list_experiments() -> list[str]:
-    """Names of the shipped experiments."""
-    return configio.list_configs("experiment")
+    """Names of the shipped experiments (``kind: experiment``; the folder also holds other
+    kinds, e.g. the ``calibration`` of Fig. 3.13, which :func:`load_experiment` refuses)."""
+    return [name for name in configio.list_configs("experiment")
+            if configio.declared_kind(configio.find_config("experiment", name)) == "experiment"]
 
 
 def load_experiment(name_or_path: str | os.PathLike[str]) -> ExperimentConfig:

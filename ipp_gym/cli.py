@@ -61,6 +61,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if not args.experiment:
         print(f"ipp-gym run: the main job, {name} --quick (the thesis IPP planner, coverage at 10 m and "
               "random sampling on people_one_side)", flush=True)
+    from ipp_gym.experiments.calibration import is_calibration
+
+    if is_calibration(name):
+        return _run_calibration(args, name, quick)
     try:
         exp = load_experiment(name)
         if quick:
@@ -112,6 +116,40 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 130 if summary.interrupted else 0
 
 
+def _run_calibration(args: argparse.Namespace, name: str, quick: bool) -> int:
+    """``ipp-gym run`` of a ``kind: calibration`` config (Fig. 3.13's protocol, in this process)."""
+    from ipp_gym.config import ConfigError
+    from ipp_gym.experiments.calibration import load_calibration, run_calibration
+
+    try:
+        cfg = load_calibration(name)
+        if quick:
+            cfg = cfg.quick_variant()
+    except ConfigError as exc:
+        print(f"ipp-gym run: {exc}", file=sys.stderr)
+        return 2
+    if args.workers is not None or args.ray or args.address:
+        print("ipp-gym run: a calibration runs in this process (--workers, --ray and --address do not apply)",
+              file=sys.stderr)
+    n_h = len(cfg.heights())
+    print(f"{cfg.name}: {len(cfg.scenarios)} scenario label(s) x {cfg.flights} flights x {n_h} heights = "
+          f"{len(cfg.scenarios) * cfg.flights * n_h} images", flush=True)
+    try:
+        run = run_calibration(cfg, args.results, progress=not args.no_progress, report=not args.no_report)
+    except (ConfigError, ValueError, RuntimeError, ImportError) as exc:
+        print(f"ipp-gym run: {exc}", file=sys.stderr)
+        return 2
+    print(f"{cfg.name}: {run.images} images in {run.wall_s:.1f} s")
+    print(f"results: {run.folder}")
+    if run.report is not None:
+        print(f"plot:    {', '.join(str(p) for p in run.plots if p.suffix == '.png')}")
+        print(f"report:  {run.report}")
+        print()
+        for c in run.claims:
+            print(f"- {c.line()}")
+    return 0
+
+
 def _cmd_report(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -120,6 +158,14 @@ def _cmd_report(args: argparse.Namespace) -> int:
     folder = Path(args.results)
     if not folder.is_dir() and (Path("results") / args.results).is_dir():
         folder = Path("results") / args.results
+    if (folder / "calibration.json").is_file():
+        from ipp_gym.experiments.calibration import write_calibration_report
+
+        rep = write_calibration_report(folder, args.out)
+        print(rep["markdown"])
+        print(f"plots:  {', '.join(str(p) for p in rep['plots'])}")
+        print(f"report: {rep['report']}")
+        return 0
     try:
         rep = write_report(folder, args.out)
     except FileNotFoundError as exc:
@@ -177,7 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "and source hash; ipp-gym's) are unchanged: anything else is re-run, and the "
                                    "command says how many and why. Modules in the working directory import as "
                                    "under python -m. With no experiment: the main job, fig6_11 --quick.")
-    p.add_argument("experiment", nargs="?", help="experiment name (configs/experiments) or YAML path")
+    p.add_argument("experiment", nargs="?", help="experiment name (configs/experiments) or YAML path; a "
+                   "kind: calibration config (fig3_13) runs the detector-calibration protocol instead")
     p.add_argument("--quick", action="store_true", help="the experiment's quick variant (results in <name>_quick)")
     p.add_argument("--workers", type=int, default=None, help="parallel trials (default: the CPU count)")
     p.add_argument("--ray", action="store_true", help="run the trials on Ray (a local Ray unless --address)")

@@ -50,6 +50,7 @@ __all__ = [
     "StrictModel",
     "config_kinds",
     "configs_root",
+    "declared_kind",
     "deep_merge",
     "dump_yaml",
     "expand_dotted",
@@ -364,6 +365,21 @@ def _validate_mapping(data: dict, path: Path,
     except ValidationError as exc:
         return None, format_validation_error(exc, model)
     return cfg, []
+
+
+def declared_kind(path: str | os.PathLike[str]) -> str | None:
+    """The kind a config file declares without validating it: its top-level ``kind`` key,
+    else its folder's kind (:data:`FOLDER_KINDS`); None when the file cannot be read as a
+    mapping or names no kind. What picks the loader when one folder holds several kinds
+    (``configs/experiments/`` holds ``experiment`` and ``calibration`` files)."""
+    p = Path(path)
+    data, errors = _read_yaml(p)
+    if errors:
+        return None
+    kind = data.get("kind")
+    if kind is None:
+        return FOLDER_KINDS.get(p.parent.name)
+    return kind if isinstance(kind, str) else None
 
 
 def resolve_config_name(name_or_path: str | os.PathLike[str]) -> Path:
