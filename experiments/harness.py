@@ -233,13 +233,15 @@ def run_trial(payload: dict) -> dict:
             agent = make_agent(acfg["type"], name=acfg["name"], **acfg.get("params", {}))
             with threadpool_limits(limits=1):
                 res = run_episode(env, agent, seed=int(payload["seed"]), time_axis=payload.get("time_axis", "flight"))
+            out["shot_heights_m"] = [round(float(z), 4) for z in env.shot_poses[:, 2]]
         else:
             env = MultiSearchEnv(cfg, n_uavs=n_uavs, n_waypoints=payload["n_waypoints"],
                                  start_spacing_m=float(payload.get("start_spacing_m", 3.0)), trace_info=True)
             team = TeamAgent(acfg["type"], n_uavs, name=payload["agent"], **acfg.get("params", {}))
             with threadpool_limits(limits=1):
                 res = run_team_episode(env, team, seed=int(payload["seed"]))
-            out.update(n_uavs=n_uavs, min_separation_m=float(res["min_separation_m"]))
+            out.update(n_uavs=n_uavs, min_separation_m=float(res["min_separation_m"]),
+                       shot_heights_m=[round(float(p[2]), 4) for a in env.possible_agents for p in env._shot_poses[a]])
         out.update(status="ok", curve=_rows(res["curve"]), terminated=res["terminated"], truncated=res["truncated"],
                    steps=res["steps"], episode_return=float(res["return"]), plan_s_total=float(res["plan_s_total"]),
                    clipped_actions=int(res.get("clipped_actions", 0)))
@@ -406,6 +408,8 @@ def _write_trial(folder: Path, trial: Trial, result: dict, extra: dict) -> None:
                     steps=result["steps"], terminated=result["terminated"], truncated=result["truncated"],
                     episode_return=result["episode_return"], plan_s_total=result["plan_s_total"],
                     clipped_actions=result.get("clipped_actions", 0))
+        if "shot_heights_m" in result:  # every shot's height, in the order taken (the report's quartiles)
+            meta["shot_heights_m"] = result["shot_heights_m"]
         if "n_uavs" in result:
             sep = result.get("min_separation_m")
             meta.update(n_uavs=result["n_uavs"],

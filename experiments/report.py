@@ -57,7 +57,8 @@ from ipp_gym.metrics import METRICS, lower_is_better
 
 __all__ = ["Results", "TrialData", "load_results", "step_values", "step_integral", "trial_value", "window_bounds",
            "window_mean", "band_grid", "band_matrix", "band_std", "band_std_permutation", "claim_lines", "ClaimResult",
-           "write_report", "summary_table", "tidy_rows", "write_tidy_table", "TIDY_TRIAL_COLUMNS"]
+           "write_report", "summary_table", "search_facts", "plot_shot_heights", "tidy_rows", "write_tidy_table",
+           "TIDY_TRIAL_COLUMNS"]
 
 GRID_POINTS = 601
 
@@ -898,6 +899,108 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
     return out
 
 
+def _saturation_heights(res: Results) -> dict[str, float | None]:
+    """Each scenario's detector saturation height (``SensorConfig.saturation_height``)."""
+    from ipp_gym.config import ScenarioConfig
+
+    meta = json.loads((res.folder / "experiment.json").read_text())
+    out: dict[str, float | None] = {}
+    for key, cfg in meta.get("scenarios", {}).items():
+        try:
+            out[key] = ScenarioConfig.model_validate(cfg, context={"base_dir": res.folder}).sensor.saturation_height
+        except Exception:  # noqa: BLE001 - a scenario this build cannot read has no h_sat to report
+            out[key] = None
+    return out
+
+
+def search_facts(res: Results) -> tuple[str, list[dict]]:
+    """Per (scenario, agent): the prior's RSE, the final RSE, in how many trials the map ends
+    better than the prior, the heights the shots were taken at (quartiles over every shot of
+    every trial, and the share taken at or above the detector's saturation height: blind
+    shots) and the people found at the end. A map that ends worse than its prior, or a
+    planner whose shots are blind, is a result to explain, not to publish."""
+    multi = len(res.experiment.scenarios) > 1
+    h_sat = _saturation_heights(res)
+    head = (["scenario"] if multi else []) + ["agent", "prior RSE", "final RSE", "ends below the prior",
+                                              "shot height q1 / median / q3 [m]", "blind shots (≥ h_sat)",
+                                              "people found"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    rows = []
+    for g in res.groups():
+        trs = res.trials[g]
+        if not trs:
+            continue
+        prior = [float(tr.curve["rse"][0]) for tr in trs]
+        final = [float(tr.curve["rse"][-1]) for tr in trs]
+        below = sum(f < p for f, p in zip(final, prior))
+        heights = np.concatenate([np.asarray(tr.meta.get("shot_heights_m") or [], dtype=float) for tr in trs])
+        hs = h_sat.get(g[0])
+        found = [float(tr.curve["targets_found"][-1]) for tr in trs]
+        total = int(trs[0].curve["targets_total"][-1])
+        q = np.percentile(heights, [25, 50, 75]) if heights.size else None
+        blind = float(np.mean(heights >= hs)) if (heights.size and hs is not None) else None
+        cells = ([g[0]] if multi else []) + [
+            g[1], f"{np.mean(prior):.3f}", _pm(final), f"{below}/{len(trs)}",
+            " / ".join(f"{v:.1f}" for v in q) if q is not None else "–",
+            (f"{100 * blind:.0f} % of {heights.size}" if blind is not None else
+             (f"– ({heights.size} shots)" if heights.size else "–")),
+            f"{_pm(found, 3)} of {total}"]
+        lines.append("| " + " | ".join(cells) + " |")
+        rows.append({"scenario": g[0], "agent": g[1], "prior_rse": float(np.mean(prior)), "final_rse": final,
+                     "ends_below_prior": below, "trials": len(trs),
+                     "shot_height_quartiles_m": [float(v) for v in q] if q is not None else None,
+                     "shots": int(heights.size), "blind_share": blind, "h_sat_m": hs,
+                     "targets_found": found, "targets_total": total})
+    return "\n".join(lines), rows
+
+
+def plot_shot_heights(res: Results, path_stem: Path) -> list[Path]:
+    """A histogram (0.5 m bins) of the heights every agent's shots were taken at, one
+    panel per scenario, the detector's saturation height marked."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    exp = res.experiment
+    h_sat = _saturation_heights(res)
+    scen = [s.key for s in exp.scenarios]
+    data = {g: np.concatenate([np.asarray(tr.meta.get("shot_heights_m") or [], dtype=float)
+                               for tr in res.trials[g]] or [np.zeros(0)]) for g in res.groups()}
+    if not any(v.size for v in data.values()):
+        return []
+    top = max(float(v.max()) for v in data.values() if v.size)
+    bins = np.arange(0.0, math.ceil(top) + 1.0, 0.5)
+    cols = min(len(scen), 4)
+    rows_n = math.ceil(len(scen) / cols)
+    fig, axes = plt.subplots(rows_n, cols, figsize=(4.6 * cols, 3.2 * rows_n), dpi=110, squeeze=False, sharex=True)
+    for i, sk in enumerate(scen):
+        ax = axes[i // cols][i % cols]
+        for j, a in enumerate(exp.agent_labels()):
+            v = data[(sk, a)]
+            if v.size:
+                ax.hist(v, bins=bins, histtype="step", lw=1.5, color=f"C{j % 10}", density=True,
+                        label=f"{a} ({v.size} shots)")
+        if h_sat.get(sk) is not None:
+            ax.axvline(h_sat[sk], color="0.3", ls="--", lw=1, label=f"h_sat {h_sat[sk]:g} m")
+        ax.set_title(f"{exp.name}: {sk}" if len(scen) > 1 else exp.name, fontsize=9)
+        ax.set_xlabel("shot height (m)")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, frameon=False)
+    for k in range(len(scen), rows_n * cols):
+        axes[k // cols][k % cols].axis("off")
+    fig.tight_layout()
+    out = []
+    for ext in (".png", ".svg"):
+        p = path_stem.with_suffix(ext)
+        tmp = p.with_name(f".{p.name}.tmp{ext}")
+        fig.savefig(tmp)
+        os.replace(tmp, p)
+        out.append(p)
+    plt.close(fig)
+    return out
+
+
 def separation_lines(res: Results) -> list[str]:
     """For team experiments: per scenario and team, whether any two UAVs ever came closer
     than twice the UAV radius (the env's separation), from the trials' ``min_separation_m``."""
@@ -939,6 +1042,8 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     for m in exp.metrics:
         plots += plot_metric(res, m, out_dir / f"{exp.name}_{m}")
     table, rows = summary_table(res)
+    facts, fact_rows = search_facts(res)
+    plots += plot_shot_heights(res, out_dir / f"{exp.name}_shot_heights")
     claims = claim_lines(res)
     multi = len(exp.scenarios) > 1
     claim_text = [c.line(multi, thesis=bool(exp.thesis)) for c in claims]
@@ -962,6 +1067,11 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     clipped = sum(int(tr.meta.get("clipped_actions") or 0) for trs in res.trials.values() for tr in trs)
     md += [f"Actions outside the action space (the env clipped them): {clipped or 'none'}"
            + (" — see the table's last column." if clipped else "."), ""]
+    md += ["## Does the flight search?", "",
+           "Per agent: the prior map's RSE and the final one; in how many trials the map ends better than "
+           "the prior; the heights of its shots (quartiles over every shot of every trial) and the share taken "
+           "at or above the detector's saturation height, where it sees nothing; the people found at the end.",
+           "", facts, ""]
     md += separation_lines(res)
     tidy = write_tidy_table(res, out_dir)
     md += [f"Every trial, decision by decision (one row each, for pandas): `{tidy.name}`.", ""]
@@ -980,13 +1090,14 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     atomic_write(report, text.encode())
     summary = {"experiment": exp.name, "complete": res.complete, "expected": res.expected, "tidy_table": tidy.name,
                "errored": [list(e) for e in res.errored], "missing": [list(m) for m in res.missing],
-               "rows": rows,
+               "rows": rows, "search_facts": fact_rows,
                "claims": [{"line": line, "status": c.status, "p": c.p, "test": c.test, "n": list(c.n),
                            "subject": list(c.subject), "other": list(c.other) if c.other else None,
                            "metric": c.metric, "kind": c.claim.kind,
                            "window": list(c.window) if c.window else None, "values": c.values}
                           for c, line in zip(claims, claim_text)]}
     atomic_write(out_dir / "summary.json", (json.dumps(summary, indent=1, default=float) + "\n").encode())
-    return {"markdown": text, "table": table, "claims": claim_text, "claim_results": claims, "plots": plots,
+    return {"markdown": text, "table": table, "facts": facts, "claims": claim_text, "claim_results": claims,
+            "plots": plots,
             "report": report, "partial": res.partial, "complete": res.complete, "expected": res.expected,
             "errored": res.errored, "missing": res.missing, "tidy": tidy}

@@ -502,6 +502,18 @@ class SensorConfig(StrictModel):
     pixel_consensus: sim_camera.PixelConsensus = Field(1, description="ground pixels a cell needs to be updated (camera, 4.1)")
     camera: CameraConfig = CameraConfig()
 
+    @property
+    def saturation_height(self) -> float | None:
+        """The height from which the simulated detector sees nothing [m]: ``objects.h_sat_m``
+        for the object-level detector, the drawing model's ``h_sat_m`` for the per-cell one
+        with detections; None for continuous readings and the rendering camera."""
+        if self.measurement != "detections" or self.type == "camera":
+            return None
+        if self.type == "objects":
+            return float(self.objects.h_sat_m)
+        model = self.detection_model if self.detection_model is not None else self.classifier
+        return float(model.h_sat_m)
+
     @model_validator(mode="before")
     @classmethod
     def _default_type(cls, data: Any) -> Any:
