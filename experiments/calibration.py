@@ -39,7 +39,7 @@ What this module owns:
 
   and the claims per label (:func:`calibration_claims`): (a) the height of peak mean F1 lies
   in ``claims.peak_range_m``; (b) mean F1 is 0 at every height >= the detector's h_sat
-  (:func:`detector_h_sat`); (c) mean F1 at the lowest height is below the peak (l. 787: "the
+  (:func:`detector_h_sat`); (c) mean F1 at the lowest height is below the peak (l. 780–781: "the
   classifier was observed to not detect the humans correctly when the image was taken at a
   very low height"). The report is written from the files (:func:`write_calibration_report`;
   ``ipp-gym report <results>/fig3_13`` rewrites it), never from memory of the run.
@@ -723,7 +723,7 @@ def _markdown(curves: dict[str, Curve], claims: list[CalibrationClaim], record: 
         f"[{claims_cfg.peak_range_m[0]:g}, {claims_cfg.peak_range_m[1]:g}] m (the fit's h_opt {fit.h_opt_m:g} m); "
         "(b) mean F1 is 0 at every height >= the detector's h_sat (\"there is a saturation height beyond which the "
         "classifier fails completely\", l. 822); (c) mean F1 at the lowest height is below the peak (\"the classifier "
-        "was observed to not detect the humans correctly when the image was taken at a very low height\", l. 787).",
+        "was observed to not detect the humans correctly when the image was taken at a very low height\", l. 780–781).",
         "",
     ]
     lines += [f"- {c.line()}" for c in claims]

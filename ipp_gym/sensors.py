@@ -423,7 +423,7 @@ class ObjectDetector(StrictModel):
     and the others 12/255, and a cell reads the mean of its pixels (the released code's
     ``updateMapFromImage``). Its performance falls with height as *misses* ("fails to
     classify the humans correctly in an image taken from beyond a particular height",
-    l. 785). The model:
+    l. 779). The model:
 
     * **F1 curve** (Fig. 3.13 as 3.13's fit): F(h) = ``f1_peak`` · g(h) · s(h), with
       g(h) = exp(−½((h − h_opt)/σ)²) (``h_opt_m`` 10, ``sigma_m`` 10: l. 868) and the

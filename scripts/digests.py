@@ -141,7 +141,8 @@ def multi_episode(env_id: str, how: str, seed: int = 0, n_uavs: int = 2) -> str:
     from ipp_gym.envs.multi import MultiSearchEnv
 
     kw = ENV_IDS[env_id]
-    env = MultiSearchEnv(kw["scenario"], n_uavs=n_uavs, n_waypoints=kw["n_waypoints"], trace_info=True)
+    env = MultiSearchEnv(kw["scenario"], n_uavs=n_uavs, n_waypoints=kw["n_waypoints"], trace_info=True,
+                         scenario_pin=kw.get("scenario_pin"))
     obs, infos = env.reset(seed=seed)
     records = [[obs, {a: _info_record(i, reset=True) for a, i in infos.items()}]]
     team = None

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 THESIS = ["fig6_1", "fig6_4", "fig6_5", "fig6_9", "fig6_10", "fig6_11", "fig6_12", "fig6_13", "fig6_14",
-          "fig6_15", "fig6_17", "ch7_lab", "fig6_11_detector"]
+          "fig6_15", "fig6_17", "ch7_lab", "fig6_11_detector", "detector_sensitivity"]
 
 
 def _pm(values) -> str:
@@ -49,6 +49,54 @@ def tables(folder: Path) -> str:
         line = c["line"].split(" — ", 1)[-1].replace("|", "/")
         p = "–" if c.get("p") is None else f"{c['p']:.3g}"
         out.append(f"| {line} | {c['status']} | {p} |")
+    facts = s.get("search_facts")
+    if facts:
+        out += ["", "Does the flight search? (per agent: the map ends below the prior in k of n trials; the "
+                "heights its shots were taken at; the share of blind shots, at or above the detector's h_sat; "
+                "people found at the end)", "",
+                "| scenario | agent | prior RSE | final RSE | ends below the prior | shot height q1 / median / q3 [m] "
+                "| blind shots | people found |", "|---|---|---|---|---|---|---|---|"]
+        for r in facts:
+            q = r.get("shot_height_quartiles_m")
+            blind = r.get("blind_share")
+            out.append(f"| {r['scenario']} | {r['agent']} | {r['prior_rse']:.3f} | {_pm(r['final_rse'])} | "
+                       f"{r['ends_below_prior']}/{r['trials']} | "
+                       f"{' / '.join(f'{v:.1f}' for v in q) if q else '–'} | "
+                       f"{'–' if blind is None else f'{100 * blind:.0f} %'} | "
+                       f"{_pm(r['targets_found'])} of {r['targets_total']} |")
+    return "\n".join(out) + "\n"
+
+
+#: the verdicts the sensitivity table reports, in its column order: (kind, subject, other, at)
+SENSITIVITY_CLAIMS = [("better", "coverage_10m", "coverage_15m", "final"), ("better", "coverage_10m", "coverage_20m", "final"),
+                      ("better", "coverage_15m", "coverage_20m", "final"), ("better", "ipp", "coverage_10m", "auc"),
+                      ("better", "ipp", "random", "auc"), ("better", "ipp", "coverage_10m", "final"),
+                      ("better", "ipp", "random", "final")]
+
+
+def sensitivity(folder: Path) -> str:
+    """The sensitivity table: one row per detector variant (scenario label), the final RSE of
+    every agent and the verdict (with p) of each claim of Figs. 6.9 and 6.11."""
+    s = json.loads((folder / "report" / "summary.json").read_text())
+    agents = list(dict.fromkeys(r["agent"] for r in s["rows"]))
+    scen = list(dict.fromkeys(r["scenario"] for r in s["rows"]))
+    final = {(r["scenario"], r["agent"]): r.get("final_rse", []) for r in s["rows"]}
+    found = {(r["scenario"], r["agent"]): r.get("final_targets_found", []) for r in s["rows"]}
+    verdict = {}
+    for c in s["claims"]:
+        win = c.get("window")
+        at = "auc" if win else "final"
+        key = (c["subject"][0], c["kind"], c["subject"][1], (c.get("other") or [None, None])[1], at)
+        verdict[key] = ("✓" if c["status"] == "supported" else "✗") + (
+            "" if c.get("p") is None else f" {c['p']:.2g}")
+    head = ["variant"] + [f"final RSE {a} (found)" for a in agents] + [
+        f"{'6.9' if subj.startswith('coverage') else '6.11'}: {subj} < {other} ({at})"
+        for _, subj, other, at in SENSITIVITY_CLAIMS]
+    out = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for sc in scen:
+        cells = [sc] + [f"{_pm(final.get((sc, a), []))} ({_pm(found.get((sc, a), []))})" for a in agents]
+        cells += [verdict.get((sc, k, subj, other, at), "–") for k, subj, other, at in SENSITIVITY_CLAIMS]
+        out.append("| " + " | ".join(cells) + " |")
     return "\n".join(out) + "\n"
 
 

@@ -104,7 +104,10 @@ def render(seed: int) -> str:
     lines += [
         "sensor:   # as people_one_side",
         "  measurement: detections",
-        "  detection_model: {p_max: 0.95, p_min: 0.1, h_opt_m: 10, sigma_m: 10, h_sat_m: 20}",
+        "  type: objects   # the detector (YOLO) per object: recall from Fig. 3.13's fit (h_opt 10, sigma 10, "
+        "h_sat 20: l. 868), rare person-sized false boxes (ipp_gym.sensors.ObjectDetector)",
+        "  detection_model: {p_max: 0.95, p_min: 0.1, h_opt_m: 10, sigma_m: 10, h_sat_m: 20}   # the per-cell "
+        "model's draws (type per_cell, sensitivity runs): Fig. 3.14's fit",
         "  noise: {a: 1, b: 0.05}",
         "  miss_reading: 0.0470588235",
         "map:",
@@ -115,7 +118,8 @@ def render(seed: int) -> str:
         "  acquisition: ucb",
         "  kappa: 1.0",
         "  sigma2_cutoff: 0.02",
-        "  height_weight: {center_m: 18, width_m: 7}",
+        "  height_weight: {center_m: 10, width_m: 7}   # eq. 5.8: h_opt of Fig. 3.13 (10 m, l. 868) and the width "
+        "of Fig. 5.9 and the released code (7 m); the released N(18, 7) is agent ipp_released_weight",
     ]
     return "\n".join(lines) + "\n"
 

@@ -24,7 +24,10 @@ from ipp_gym.sensors import GaussianNoise, Measurement, Shot
 
 
 def _pair(tile=12, halo=6, dtype="float64"):
-    cfg = load_scenario("people_one_side")
+    # the per-cell detector the tolerances above were measured with: the looks' poses are
+    # drawn from the same generator as the readings, so the detector decides which looks
+    # these are (the maps get the same readings whatever the detector)
+    cfg = with_overrides(load_scenario("people_one_side"), {"sensor": {"type": "per_cell"}})
     local = with_overrides(cfg, {"map": {"type": "local_gp",
                                          "local_gp": {"tile_cells": tile, "halo_cells": halo, "dtype": dtype}}})
     return build(cfg, 0), build(local, 0)

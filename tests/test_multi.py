@@ -49,7 +49,9 @@ def test_render():
 def test_one_uav_flies_searchenvs_episode(scenario):
     for seed in (0, 1):
         single = SearchEnv(scenario, trace_info=True)
-        multi = multi_search_v0.parallel_env(scenario=scenario, n_uavs=1, **THESIS)
+        # the class against the class: multi_search_v0's factory pins the per-cell detector (it
+        # predates the object-level one), SearchEnv itself flies the scenario as it is
+        multi = multi_search_v0.parallel_env(scenario=scenario, n_uavs=1, **THESIS, scenario_pin=None)
         o1, _ = single.reset(seed=seed)
         o2, _ = multi.reset(seed=seed)
         assert np.array_equal(o1["belief"], o2["uav_0"]["belief"])

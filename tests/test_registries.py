@@ -119,7 +119,7 @@ def test_unknown_types_name_the_registered_ones():
 
     base = ScenarioConfig(name="x")
     for over, msg in ((({"map": {"type": "octree"}}), "map.type: unknown map type 'octree'; registered: gp, og"),
-                      (({"sensor": {"type": "lidar"}}), "sensor.type: unknown sensor type 'lidar'; registered: simulated"),
+                      (({"sensor": {"type": "lidar"}}), "sensor.type: unknown sensor type 'lidar'; registered: objects, per_cell, simulated"),
                       (({"obstacles": [{"type": "cone"}]}), "obstacles.0: unknown obstacle type 'cone'; registered: box")):
         with pytest.raises(ConfigError) as info:
             with_overrides(base, over)
