@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-from fidelity_table import THESIS, summary, tables  # noqa: E402
+from fidelity_table import THESIS, sensitivity, summary, tables  # noqa: E402
 
 HEAD = Path(__file__).with_name("fidelity_head.md")
 
@@ -58,10 +58,10 @@ altitude increases, the performance of the coverage planner decreases"; 10 m is 
 used for the benchmarks. No trial count is given: 25, as for the benchmarks.
 
 **Here**: one pass, start = end = (−10, 0, h), then it lands (the landing is a
-reconstruction). The simulated detector is the chapter-3 YOLO fit. At 20 m the detector is
-at its saturation height (h ≥ h_sat: it never fires), so the 20 m pass only confirms "no
-person" everywhere and the map ends near the all-zero map's RSE (7.07); at 15 m the fit's
-false-positive rate (0.15 per empty cell and picture) makes the map worse than the prior.
+reconstruction). The detector is the object-level one. At 20 m it is at its saturation
+height (s(20) = 0: it never fires), so the 20 m pass only reads "no person" everywhere and
+the map ends near the all-zero map's RSE (7.07); at 15 m a person in view is seen with
+recall 0.72 (0.90 at 10 m), over a larger footprint.
 """),
     ("fig6_10", "Fig. 6.10 — adaptive (UCB) vs non-adaptive (variance) IPP", """
 **Thesis** (l. 1790–1806): 25 experiments each on the Fig. 5.10 world: "both planners
@@ -69,7 +69,7 @@ behave the same at the beginning and then saturates at different values", the ad
 one lower; "if the victims are uniformly scattered in the environment, an adaptive planner
 performs like a non-adaptive planner".
 
-**Here**: `ipp` (UCB acquisition, the released code's height weight N(18 m, 7 m)) and
+**Here**: `ipp` (UCB acquisition, eq. 5.8's height weight N(h; 10 m, 7 m)) and
 `ipp_variance`, on `people_one_side` and on `people_scattered` (the released world's
 "Scattered Humans"). The margins (0.2 RSE, below the thesis's band std of its GP runs) were
 written in the YAML before the run.
@@ -79,15 +79,15 @@ written in the YAML before the run.
 adaptive IPP planner quickly reduces the RSE of the map compared to other planners".
 
 **Here**: the released code's people (initial RSE 7.30: the thesis's axis starts at 7.5),
-the chapter-3 YOLO fit as the detector, coverage in one pass. This is the README's headline
-figure.
+the object-level detector, eq. 5.8's height weight N(h; 10 m, 7 m), coverage in one pass.
+This is the README's headline figure.
 """),
     ("fig6_12", "Fig. 6.12 — the same on an occupancy grid", """
 **Thesis** (l. 1846–1852): "entropy reduction based IPP planner performs better than other
 planners like random sampling and coverage planner" (no trial count: 25 as Fig. 6.11).
 
 **Here**: `people_one_side_og` (the OG fuses with chapter 6's inverse model, the detector
-is the same YOLO fit), `ipp_og` with the released discrete planner's CMA-ES settings (step
+is the same object-level one), `ipp_og` with the released discrete planner's CMA-ES settings (step
 4.5 m, 15 offspring, 1 m between lattice levels).
 """),
     ("fig6_13", "Fig. 6.13 — CMA-ES vs BO, variance objective", """
@@ -127,10 +127,13 @@ saturation height); the entropy falls; all four people found.
 its YAML), `ipp_og`, 10 seeds. The start (1.0 m, a guess) is itself at h_sat, so "below 1 m"
 counts the start too.
 """),
-    ("fig6_11_detector", "Fig. 6.11 under both detector models (not a thesis figure)", """
-Not a thesis figure: the same experiment on the thesis world with the chapter-3 YOLO fit as
-the detector (`people_one_side`) and with a detector exactly as good as the map's chapter-6
-model assumes (`ch6_detector`: `sensor.detection_model: null`).
+    ("fig6_11_detector", "Fig. 6.11 under three detectors (not a thesis figure)", """
+Not a thesis figure: the same experiment on the thesis world with the object-level detector
+(`people_one_side`, the default), with the per-cell model drawn from the chapter-3 fit that
+was the default before issue 25 (`per_cell`), and with a per-cell detector exactly as good
+as the map's chapter-6 model assumes (`per_cell_ch6`: `sensor.detection_model: null`). The
+per-cell rows are the old benchmark's detector; the height weighting is eq. 5.8's
+N(h; 10 m, 7 m) in all three.
 """),
 ]
 
@@ -155,13 +158,76 @@ def _plots(folder: Path) -> list[Path]:
     return out
 
 
+CALIBRATION = """
+## Fig. 3.13 — the detector's calibration, re-run on the simulated detectors
+
+**Thesis** (l. 812–818): "100 flights were simulated in the environment shown in Figure 3.1
+with a human mannequin placed below the UAV. The UAV takes off from a height of 2m, directly
+above the human mannequin and flies to a height of 26m vertically, while capturing images.
+F1 score is evaluated after transforming each image to a sub map on the field." The curve
+"increases with height, reaches a maximum and then decreases to zero, staying zero beyond
+the saturation height"; the detector does "not detect the humans correctly when the image
+was taken at a very low height" (l. 780–781). Its fit (l. 868): h_opt 10 m, σ1 10 m, h_sat
+20 m. The figure itself (and so the peak's value) is lost.
+
+**Here**: `ipp-gym run fig3_13` (experiments/calibration.py): the `one_building` world, one
+mannequin (a 2 × 3-cell block, the released code's person as its cells mark it) under the
+UAV, 100 climbs from 2 to 26 m with a picture every 0.5 m, for the object-level detector
+(the default) and the per-cell model it replaced. Each picture is scored as the released code
+scores it (tmplanner_continuous `GridMap::updateMapFromImage`): over the picture's cells a
+cell is predicted a person when its reading exceeds 0.1; F1 = 2PR/(P + R), and 0 when no
+person cell is predicted. The three claims are the curve's shape, which is all the text
+gives: the peak within 8–12 m, zero from h_sat, below the peak at 2 m.
+"""
+
+SENSITIVITY = """
+## Sensitivity: the detector choices the thesis leaves open
+
+Each choice of the object-level detector that the thesis does not fix, changed one at a
+time on the Fig. 5.10 world (`ipp-gym run detector_sensitivity`: ipp, coverage at 10, 15
+and 20 m, random; 25 seeds each), against the verdicts of Fig. 6.9 (coverage: lower altitude
+better) and Fig. 6.11 (IPP better than coverage at 10 m and random, on the time-averaged RSE
+and at the end). The default row is the detector as argued in the models table above, chosen
+before these verdicts were measured; the other rows show what each choice does, not a
+candidate to pick. `weight_18m` is the released code's height weighting N(h; 18 m, 7 m) for
+the IPP planner (the coverage and random rows do not use the objective and repeat the
+default's); `per_cell` is the per-cell detector of the previous benchmark. Cells: final RSE
+mean ± std (people found of 7); ✓/✗ the one-sided Mann–Whitney verdict at α = 0.05 with its p.
+"""
+
+
 def main(root: Path) -> str:
     parts = [HEAD.read_text()]
+    parts.append(CALIBRATION)
+    cal = root / "fig3_13" / "report"
+    if (cal / "report.md").is_file():
+        import shutil
+
+        dest = Path(__file__).with_name("img") / "fidelity"
+        dest.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(cal / "fig3_13.png", dest / "fig3_13.png")
+        parts.append("\n![fig3_13: F1 against height, mean ± one std over 100 climbs](img/fidelity/fig3_13.png)\n\n")
+        text = (cal / "report.md").read_text()
+        claims = text.split("## Claims", 1)[1].split("\n## ", 1)[0].strip()
+        parts.append(claims + "\n")
+        for label in text.split("\n## ")[1:]:
+            head, _, body = label.partition("\n")
+            if head.strip() in ("Setup", "Scoring (the released code's convention)", "Claims"):
+                continue
+            parts.append(f"\n**{head.strip()}** (every 2 m)\n\n" + body.strip() + "\n")
+    else:
+        parts.append("\n(not run: `ipp-gym run fig3_13`)\n")
+    parts.append(SENSITIVITY)
+    sens = root / "detector_sensitivity"
+    if (sens / "report" / "summary.json").is_file():
+        parts.append("\n" + sensitivity(sens))
+    else:
+        parts.append("\n(not run: `ipp-gym run detector_sensitivity`)\n")
     parts.append("\n## The fidelity table: every claim, its verdict and p\n\n"
                  "One row per tested claim (per compared pair). \"Figures\" are the numbers the test "
                  "compared; the thesis's own values are in its words. A figure marked (k/N trials) was "
                  "stopped for time and reports its first k trials (seeds 0, 1, ... evenly over agents).\n\n")
-    parts.append(summary(root, THESIS))
+    parts.append(summary(root, [n for n in THESIS if n != "detector_sensitivity"]))
     for name, title, prose in FIGURES:
         parts.append(f"\n## {title}\n{prose}")
         if (root / name / "report" / "summary.json").is_file():

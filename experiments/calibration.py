@@ -722,7 +722,7 @@ def _markdown(curves: dict[str, Curve], claims: list[CalibrationClaim], record: 
         "(a) the height of peak mean F1 lies within "
         f"[{claims_cfg.peak_range_m[0]:g}, {claims_cfg.peak_range_m[1]:g}] m (the fit's h_opt {fit.h_opt_m:g} m); "
         "(b) mean F1 is 0 at every height >= the detector's h_sat (\"there is a saturation height beyond which the "
-        "classifier fails completely\", l. 822); (c) mean F1 at the lowest height is below the peak (\"the classifier "
+        "classifier fails completely\", l. 818–819); (c) mean F1 at the lowest height is below the peak (\"the classifier "
         "was observed to not detect the humans correctly when the image was taken at a very low height\", l. 780–781).",
         "",
     ]

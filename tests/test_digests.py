@@ -31,7 +31,7 @@ def test_episode_digests_are_unchanged():
     if want["platform"] != mod.platform_key():
         pytest.skip(f"digests were taken on {want['platform']}, this is {mod.platform_key()}")
     got = mod.compute(["episodes"])["episodes"]
-    assert set(got) == set(want["episodes"]) and len(got) == 16
+    assert set(got) == set(want["episodes"]) and len(got) == 32   # 8 thesis ids (-v0 pinned, -v1) x single/2-UAV x fixed/random
     differ = sorted(k for k in got if got[k] != want["episodes"][k])
     assert not differ, f"these episodes changed: {differ}"
 

@@ -174,3 +174,37 @@ def test_claim_without_trials_cannot_be_tested(tmp_path):
     folder = _write(tmp_path, exp, {(S, "A"): [1, 2], (S, "B"): [5, 6]}, skip={("B", 0), ("B", 1)})
     (c,) = claim_lines(load_results(folder))
     assert c.status == "cannot test" and c.n == (2, 0)
+
+
+def test_search_facts_prior_shot_heights_and_blind_shots(tmp_path):
+    """The report's "does the flight search?" table: trials ending below the prior (the
+    curve's first value), shot-height quartiles over every shot, the share at or above the
+    scenario detector's h_sat (20 m for the object-level detector) and people found."""
+    from ipp_gym.experiments.report import search_facts
+
+    exp = _experiment([], agents=("A", "B"), trials=4)
+    folder = tmp_path / exp.name
+    trials = plan_trials(exp)
+    _write_experiment(folder, exp, trials)
+    heights = {"A": [10.0, 10.0, 10.0, 20.0], "B": [20.0, 21.0, 25.0, 19.9]}
+    finals = {"A": [5.0, 5.0, 7.0, 5.0], "B": [6.5, 6.5, 6.5, 6.5]}   # A's third trial ends above its start
+    k: dict = {}
+    for t in trials:
+        i = k.get(t.agent, 0)
+        k[t.agent] = i + 1
+        res = {"status": "ok", "curve": _curve(finals[t.agent][i], start=6.0), "steps": 2, "terminated": False,
+               "truncated": True, "episode_return": 0.0, "plan_s_total": 1.0, "shot_heights_m": heights[t.agent]}
+        _write_trial(folder, t, res, {"backend": "test"})
+    res = load_results(folder)
+    table, rows = search_facts(res)
+    by = {r["agent"]: r for r in rows}
+    assert by["A"]["prior_rse"] == 6.0 and by["A"]["ends_below_prior"] == 3 and by["B"]["ends_below_prior"] == 0
+    assert by["A"]["h_sat_m"] == 20.0
+    assert by["A"]["shots"] == 16 and by["A"]["blind_share"] == pytest.approx(0.25)
+    assert by["B"]["blind_share"] == pytest.approx(0.75)
+    assert by["A"]["shot_height_quartiles_m"] == pytest.approx(list(np.percentile(heights["A"] * 4, [25, 50, 75])))
+    assert by["A"]["targets_found"] == [3.0] * 4 and by["A"]["targets_total"] == 7
+    assert "| A | 6.000 |" in table and "25 % of 16" in table
+    rep = write_report(folder)
+    assert "## Does the flight search?" in rep["markdown"]
+    assert any(p.name == "synthetic_shot_heights.png" for p in rep["plots"])
