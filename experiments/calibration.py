@@ -71,7 +71,7 @@ from pydantic import Field, ValidationInfo, model_validator
 from ipp_gym import configio
 from ipp_gym.config import ScenarioConfig, load_scenario
 from ipp_gym.configio import ConfigError, PositiveVec2, StrictModel, raise_errors
-from ipp_gym.experiments.config import ScenarioRef, _resolve_path
+from ipp_gym.experiments.config import ScenarioRef, scenario_refs
 from ipp_gym.experiments.harness import atomic_write, read_curve
 from ipp_gym.scenario import build, rect_cells
 
@@ -177,20 +177,8 @@ class CalibrationConfig(StrictModel):
         if not isinstance(data, dict):
             return data
         base = (info.context or {}).get("base_dir")
-        base = Path(base) if base is not None else None
-        scen = data.get("scenarios")
-        if isinstance(scen, str):
-            scen = [scen]
-        if isinstance(scen, (list, tuple)):
-            out = []
-            for s in scen:
-                if isinstance(s, str):
-                    s = {"name": s}
-                if isinstance(s, dict) and isinstance(s.get("name"), str):
-                    s = {**s, "name": _resolve_path(s["name"], base)}
-                out.append(s)
-            data = {**data, "scenarios": out}
-        return data
+        scen = scenario_refs(data.get("scenarios"), Path(base) if base is not None else None)
+        return data if scen is None else {**data, "scenarios": scen}
 
     @model_validator(mode="after")
     def _check(self) -> "CalibrationConfig":
@@ -659,16 +647,9 @@ def _plot(curves: dict[str, Curve], record: dict, fit: ChapterThreeFit, stem: Pa
         a.grid(alpha=0.3)
         a.legend(fontsize=7.5, frameon=False, loc="upper right")
     fig.tight_layout()
-    out = []
-    for ext in (".png", ".svg"):
-        p = stem.with_suffix(ext)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        tmp = p.with_name(f".{p.name}.tmp{ext}")
-        fig.savefig(tmp)
-        os.replace(tmp, p)
-        out.append(p)
-    plt.close(fig)
-    return out
+    from ipp_gym.experiments.report import save_plot
+
+    return save_plot(fig, stem)
 
 
 def _markdown(curves: dict[str, Curve], claims: list[CalibrationClaim], record: dict, fit: ChapterThreeFit,

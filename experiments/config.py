@@ -109,6 +109,25 @@ def _resolve_path(text: str, base_dir: Path | None) -> str:
     return text
 
 
+def scenario_refs(scen: Any, base_dir: Path | None) -> list | None:
+    """A config's ``scenarios`` as a list of ref dicts: a string is one name, a name is
+    ``{name}``, a relative YAML path is resolved against ``base_dir`` (the config file's
+    folder); anything else is left for validation to reject. None when ``scen`` is not a
+    string or a list."""
+    if isinstance(scen, str):
+        scen = [scen]
+    if not isinstance(scen, (list, tuple)):
+        return None
+    out = []
+    for s in scen:
+        if isinstance(s, str):
+            s = {"name": s}
+        if isinstance(s, dict) and isinstance(s.get("name"), str):
+            s = {**s, "name": _resolve_path(s["name"], base_dir)}
+        out.append(s)
+    return out
+
+
 class ScenarioRef(StrictModel):
     """One scenario of an experiment: a name or YAML path, a label, overrides."""
 
@@ -387,18 +406,9 @@ class ExperimentConfig(StrictModel):
         base = Path(base) if base is not None else None
         data = dict(data)
         errors: list[tuple[tuple, str, Any]] = []
-        scen = data.get("scenarios")
-        if isinstance(scen, str):
-            scen = [scen]
-        if isinstance(scen, (list, tuple)):
-            out = []
-            for s in scen:
-                if isinstance(s, str):
-                    s = {"name": s}
-                if isinstance(s, dict) and isinstance(s.get("name"), str):
-                    s = {**s, "name": _resolve_path(s["name"], base)}
-                out.append(s)
-            data["scenarios"] = out
+        scen = scenario_refs(data.get("scenarios"), base)
+        if scen is not None:
+            data["scenarios"] = scen
         if data.get("trials") is None and isinstance(data.get("seeds"), (list, tuple)):
             data["trials"] = len(data["seeds"]) or None  # seeds alone say how many trials
         elif data.get("trials") is None and data.get("seeds") is None:

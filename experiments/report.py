@@ -57,7 +57,7 @@ from ipp_gym.metrics import METRICS, lower_is_better
 
 __all__ = ["Results", "TrialData", "load_results", "step_values", "step_integral", "trial_value", "window_bounds",
            "window_mean", "band_grid", "band_matrix", "band_std", "band_std_permutation", "claim_lines", "ClaimResult",
-           "write_report", "summary_table", "search_facts", "plot_shot_heights", "tidy_rows", "write_tidy_table",
+           "write_report", "summary_table", "search_facts", "plot_shot_heights", "save_plot", "tidy_rows", "write_tidy_table",
            "TIDY_TRIAL_COLUMNS"]
 
 GRID_POINTS = 601
@@ -816,6 +816,23 @@ def write_tidy_table(res: Results, out_dir: Path) -> Path:
     return stem.with_suffix(".csv")
 
 
+def save_plot(fig, path_stem: Path) -> list[Path]:
+    """Write ``fig`` as ``<path_stem>.png`` and ``.svg`` (each through a temporary file and
+    ``os.replace``), close it, and return the two paths."""
+    import matplotlib.pyplot as plt
+
+    out = []
+    for ext in (".png", ".svg"):
+        p = Path(path_stem).with_suffix(ext)
+        p.parent.mkdir(parents=True, exist_ok=True)
+        tmp = p.with_name(f".{p.name}.tmp{ext}")
+        fig.savefig(tmp)
+        os.replace(tmp, p)
+        out.append(p)
+    plt.close(fig)
+    return out
+
+
 def _label(g: tuple[str, str], exp: ExperimentConfig) -> str:
     if len(exp.scenarios) == 1:
         return g[1]
@@ -887,16 +904,7 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
         fig.tight_layout(rect=(0, 0.045 * rows + 0.03, 1, 1))
     else:
         fig.tight_layout()
-    out = []
-    for ext in (".png", ".svg"):
-        p = path_stem.with_suffix(ext)
-        p.parent.mkdir(parents=True, exist_ok=True)
-        tmp = p.with_name(f".{p.name}.tmp{ext}")
-        fig.savefig(tmp)
-        os.replace(tmp, p)
-        out.append(p)
-    plt.close(fig)
-    return out
+    return save_plot(fig, path_stem)
 
 
 def _saturation_heights(res: Results) -> dict[str, float | None]:
@@ -990,15 +998,7 @@ def plot_shot_heights(res: Results, path_stem: Path) -> list[Path]:
     for k in range(len(scen), rows_n * cols):
         axes[k // cols][k % cols].axis("off")
     fig.tight_layout()
-    out = []
-    for ext in (".png", ".svg"):
-        p = path_stem.with_suffix(ext)
-        tmp = p.with_name(f".{p.name}.tmp{ext}")
-        fig.savefig(tmp)
-        os.replace(tmp, p)
-        out.append(p)
-    plt.close(fig)
-    return out
+    return save_plot(fig, path_stem)
 
 
 def separation_lines(res: Results) -> list[str]:
