@@ -219,3 +219,19 @@ def test_fig5_9_the_planner_objective_on_a_uniform_field():
     vals = [obj.acquisition_view(belief, [sensor.shot(np.array([0.0, 0.0, h]), grid)]) for h in hs]
     best = hs[int(np.argmax(vals))]
     assert abs(best - 16.09) <= 1.0, best
+
+
+def test_the_released_weighting_is_an_agent_config():
+    """The released code's N(h; 18, 7) stays runnable by name: agent ipp_released_weight
+    lays it over the scenario's eq. 5.8 weighting, and it sends the planner higher."""
+    from ipp_gym.agents.config import agent_from_config, load_agent_config
+    from ipp_gym.envs import SearchEnv
+
+    env = SearchEnv("people_one_side")
+    env.reset(seed=0)
+    ctx = env.planning_context()
+    released = agent_from_config(load_agent_config("ipp_released_weight"))
+    ipp = agent_from_config(load_agent_config("ipp"))
+    assert ctx.objective.height_weight.center_m == 10.0
+    assert released.objective_for(ctx).height_weight.center_m == 18.0
+    assert ipp.objective_for(ctx).height_weight.center_m == 10.0
