@@ -299,21 +299,11 @@ def load_calibration(name_or_path: str | os.PathLike[str]) -> CalibrationConfig:
 
 
 def detector_h_sat(cfg: ScenarioConfig) -> float | None:
-    """The height from which the scenario's detector sees nothing [m], from its sensor
-    config: ``sensor.objects.h_sat_m`` for type ``objects``; ``detection_model.h_sat_m``
-    (``classifier.h_sat_m`` when there is no detection model) for the per-cell model
-    (``per_cell``, formerly ``simulated``); None for any other type (a rendering camera
-    states none)."""
-    sensor = cfg.sensor
-    if sensor.type == "objects":
-        objects = getattr(sensor, "objects", None)
-        h = getattr(objects, "h_sat_m", None)
-        if h is not None:
-            return float(h)
-    if sensor.type in ("objects", "per_cell", "simulated"):
-        model = sensor.detection_model if sensor.detection_model is not None else sensor.classifier
-        return float(model.h_sat_m)
-    return None
+    """The height from which the scenario's detector sees nothing [m]
+    (:attr:`ipp_gym.config.SensorConfig.saturation_height`: ``sensor.objects.h_sat_m`` for
+    type ``objects``, the drawing model's for the per-cell one; None for continuous readings
+    and the rendering camera)."""
+    return cfg.sensor.saturation_height
 
 
 # --------------------------------------------------------------------------- scoring
