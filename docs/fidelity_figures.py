@@ -29,6 +29,12 @@ in three sittings, and the last 106 of them (seeds 47–99 of each arm, interlea
 the cores with other work, so their plans took longer in wall time (both arms alike); the thesis's hard constraint "3.7"
 in the released code is a −25 per sample within 0.5 m, the logistic one is only reached
 from its `testFunctions` (so the thesis's logistic runs used a build we do not have).
+Issue 25 and this figure: the variance objective ignores the readings and has no height
+weighting, so its flights and the trace its claims test are the same under either
+detector (checked: a 60 s `ipp_variance` flight on `random_small_15` and on
+`people_one_side`, seed 0, gives the same trace curve, bit for bit, under the per-cell and
+the object-level detector); only the RSE and the people found move. Where the table below
+has fewer trials than the thesis, the re-run was stopped for time.
 """),
     ("fig6_4", "Fig. 6.4 — 5 vs 15 small (13 m) random obstacles", """
 **Thesis** (l. 1625–1645): 100 flights per density, 300 s, variance objective; "as the
@@ -44,6 +50,12 @@ means is the figure to read (40.3 against 43.0 over 100 trials each: 6.5 %, the 
 world ending higher; that difference is itself clear, two-sided Welch t-test on the final
 traces p = 4e-24: "approximately the same" within 50, not the same). It stays as written, not re-tuned after the
 fact.
+Issue 25 and this figure: the variance objective ignores the readings and has no height
+weighting, so its flights and the trace its claims test are the same under either
+detector (checked: a 60 s `ipp_variance` flight on `random_small_15` and on
+`people_one_side`, seed 0, gives the same trace curve, bit for bit, under the per-cell and
+the object-level detector); only the RSE and the people found move. Where the table below
+has fewer trials than the thesis, the re-run was stopped for time.
 """),
     ("fig6_5", "Fig. 6.5 — 5 vs 15 tall (26 m) random obstacles", """
 **Thesis** (l. 1646–1660): as Fig. 6.4 with 26 m buildings; the initial variance falls with
@@ -51,6 +63,12 @@ the number of obstacles, and with more obstacles "the planner finds it increasin
 difficult to decrease the variance".
 
 **Here**: `random_tall_5`, `random_tall_15`, flight time.
+Issue 25 and this figure: the variance objective ignores the readings and has no height
+weighting, so its flights and the trace its claims test are the same under either
+detector (checked: a 60 s `ipp_variance` flight on `random_small_15` and on
+`people_one_side`, seed 0, gives the same trace curve, bit for bit, under the per-cell and
+the object-level detector); only the RSE and the people found move. Where the table below
+has fewer trials than the thesis, the re-run was stopped for time.
 """),
     ("fig6_9", "Fig. 6.9 — coverage at 10, 15 and 20 m", """
 **Thesis** (l. 1745–1785): coverage from and back to (−10, 0, h), one pass, 150 s; "as
@@ -117,6 +135,14 @@ field faster than both other planners".
 
 **Here**: `green_blobs_camera` (rendered with pybullet, an OpenCV colour sensor, noise 3.9
 with A = 0.05, B = 0.2). The detector split does not apply (continuous readings).
+
+Issue 25 does not touch this figure: the rendering camera is not the simulated detector,
+and the variance objective has no height weighting. A 40 s episode of each agent on seed 0
+gives bit-identical curves before (8660ed8) and after (3ffb36d) the change, so the full run
+of 300 flights was not repeated; its figures, from the previous page (frozen install of
+79766d7): final RSE 0.631 ± 0.069 (ipp), 3.36 ± 0.95 (coverage at 10 m), 2.04 ± 1.3
+(random); final trace 8.17 ± 0.51, 66.6, 76.2 ± 70; all four claims supported (p ≤ 1.3e-34).
+The quick variant below was re-run for the per-agent facts (shot heights).
 """),
     ("ch7_lab", "Chapter 7 — the lab flight", """
 **Thesis** (l. 1940–2060): one real flight, 150 s, OG map with 7.1–7.2; "The UAV took
@@ -234,8 +260,13 @@ def main(root: Path) -> str:
             for png in _plots(root / name):
                 parts.append(f"\n![{name}: {png.stem}](img/fidelity/{png.name})\n")
             parts.append("\n" + tables(root / name))
+        elif (root / f"{name}_quick" / "report" / "summary.json").is_file():
+            parts.append(f"\n(only the quick variant was run on this page's code: `ipp-gym run {name} --quick`)\n")
+            for png in _plots(root / f"{name}_quick"):
+                parts.append(f"\n![{name}_quick: {png.stem}](img/fidelity/{png.name})\n")
+            parts.append("\n" + tables(root / f"{name}_quick"))
         else:
-            parts.append(f"\n(not run: `ipp-gym run {name}`)\n")
+            parts.append(f"\n(not run on this page's code: `ipp-gym run {name}`)\n")
     tail = Path(__file__).with_name("fidelity_tail.md")
     if tail.is_file():
         parts.append("\n" + tail.read_text())
