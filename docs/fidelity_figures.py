@@ -35,6 +35,12 @@ detector (checked: a 60 s `ipp_variance` flight on `random_small_15` and on
 `people_one_side`, seed 0, gives the same trace curve, bit for bit, under the per-cell and
 the object-level detector); only the RSE and the people found move. Where the table below
 has fewer trials than the thesis, the re-run was stopped for time.
+Not re-run for issue 25 (time: 200 flights of 250 s in run time). Its previous run at the
+thesis's count (100 + 100 flights, the per-cell detector; the previous page) found: hard
+faster than logistic in plan time not supported (p = 0.61); both collision free
+(supported); the trace of hard lower not supported (p = 0.40); its band std lower not
+supported (p = 0.58). Those claims are about the trace and the plan time, which the
+detector does not change (above).
 """),
     ("fig6_4", "Fig. 6.4 — 5 vs 15 small (13 m) random obstacles", """
 **Thesis** (l. 1625–1645): 100 flights per density, 300 s, variance objective; "as the
