@@ -13,6 +13,14 @@ from fidelity_table import THESIS, sensitivity, summary, tables  # noqa: E402
 
 HEAD = Path(__file__).with_name("fidelity_head.md")
 
+VARIANCE_NOTE = """Issue 25 and this figure: the variance objective ignores the readings and has no height
+weighting, so its flights and the trace its claims test are the same under either
+detector (checked: a 60 s `ipp_variance` flight on `random_small_15` and on
+`people_one_side`, seed 0, gives the same trace curve, bit for bit, under the per-cell and
+the object-level detector); only the RSE and the people found move. Where the table below
+has fewer trials than the thesis, the re-run was stopped for time.
+"""
+
 FIGURES = [
     ("fig6_1", "Fig. 6.1 — hard vs logistic collision penalty", """
 **Thesis** (l. 1596–1615): 100 trials each of 250 s on the Fig. 5.10 world, variance
@@ -29,13 +37,7 @@ in three sittings, and the last 106 of them (seeds 47–99 of each arm, interlea
 the cores with other work, so their plans took longer in wall time (both arms alike); the thesis's hard constraint "3.7"
 in the released code is a −25 per sample within 0.5 m, the logistic one is only reached
 from its `testFunctions` (so the thesis's logistic runs used a build we do not have).
-Issue 25 and this figure: the variance objective ignores the readings and has no height
-weighting, so its flights and the trace its claims test are the same under either
-detector (checked: a 60 s `ipp_variance` flight on `random_small_15` and on
-`people_one_side`, seed 0, gives the same trace curve, bit for bit, under the per-cell and
-the object-level detector); only the RSE and the people found move. Where the table below
-has fewer trials than the thesis, the re-run was stopped for time.
-Not re-run for issue 25 (time: 200 flights of 250 s in run time). Its previous run at the
+{VARIANCE_NOTE}Not re-run for issue 25 (time: 200 flights of 250 s in run time). Its previous run at the
 thesis's count (100 + 100 flights, the per-cell detector; the previous page) found: hard
 faster than logistic in plan time not supported (p = 0.61); both collision free
 (supported); the trace of hard lower not supported (p = 0.40); its band std lower not
@@ -56,26 +58,14 @@ means is the figure to read (40.3 against 43.0 over 100 trials each: 6.5 %, the 
 world ending higher; that difference is itself clear, two-sided Welch t-test on the final
 traces p = 4e-24: "approximately the same" within 50, not the same). It stays as written, not re-tuned after the
 fact.
-Issue 25 and this figure: the variance objective ignores the readings and has no height
-weighting, so its flights and the trace its claims test are the same under either
-detector (checked: a 60 s `ipp_variance` flight on `random_small_15` and on
-`people_one_side`, seed 0, gives the same trace curve, bit for bit, under the per-cell and
-the object-level detector); only the RSE and the people found move. Where the table below
-has fewer trials than the thesis, the re-run was stopped for time.
-"""),
+{VARIANCE_NOTE}"""),
     ("fig6_5", "Fig. 6.5 — 5 vs 15 tall (26 m) random obstacles", """
 **Thesis** (l. 1646–1660): as Fig. 6.4 with 26 m buildings; the initial variance falls with
 the number of obstacles, and with more obstacles "the planner finds it increasingly
 difficult to decrease the variance".
 
 **Here**: `random_tall_5`, `random_tall_15`, flight time.
-Issue 25 and this figure: the variance objective ignores the readings and has no height
-weighting, so its flights and the trace its claims test are the same under either
-detector (checked: a 60 s `ipp_variance` flight on `random_small_15` and on
-`people_one_side`, seed 0, gives the same trace curve, bit for bit, under the per-cell and
-the object-level detector); only the RSE and the people found move. Where the table below
-has fewer trials than the thesis, the re-run was stopped for time.
-"""),
+{VARIANCE_NOTE}"""),
     ("fig6_9", "Fig. 6.9 — coverage at 10, 15 and 20 m", """
 **Thesis** (l. 1745–1785): coverage from and back to (−10, 0, h), one pass, 150 s; "as
 altitude increases, the performance of the coverage planner decreases"; 10 m is best and is
@@ -261,7 +251,7 @@ def main(root: Path) -> str:
                  "stopped for time and reports its first k trials (seeds 0, 1, ... evenly over agents).\n\n")
     parts.append(summary(root, [n for n in THESIS if n != "detector_sensitivity"]))
     for name, title, prose in FIGURES:
-        parts.append(f"\n## {title}\n{prose}")
+        parts.append(f"\n## {title}\n{prose.replace('{VARIANCE_NOTE}', VARIANCE_NOTE)}")
         if (root / name / "report" / "summary.json").is_file():
             for png in _plots(root / name):
                 parts.append(f"\n![{name}: {png.stem}](img/fidelity/{png.name})\n")
