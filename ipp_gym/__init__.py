@@ -55,6 +55,15 @@ _SAFE = {"contact": "stop", "reward": "normalised", "blas_threads": 1}
 #: chapter-3 fit, and the released code's height weighting N(h; 18 m, 7 m)
 #: (tmplanner_continuous grid_map.cpp ``predictMapUpdate``). Their episodes stay bit for bit
 #: what they were (the training records of models/README.md).
+#: The learnable ids since issue 26: the search reward (people found, false alarms, the RSE
+#: drop, contacts: :mod:`ipp_gym.envs.rewards`), a spent budget terminates the episode, and a
+#: leg is at least 1 m long. A 1 m leg from rest to rest takes 3.3 s at the scenarios' reference
+#: speed and acceleration (a 0.01 m one 0.1 s), so a 150 s budget ends within about 50 steps
+#: whatever the policy does, well inside the 200-step TimeLimit. A longer minimum pushes the
+#: short connecting legs of planners into buildings: with 4 m (the shipped PPO's ``min_leg_m``,
+#: configs/agents/ppo.yaml) the coverage baseline touched buildings 5 times in 4 procedural
+#: flights, with 1 m never (measured, issue 26).
+_SEARCH = {"contact": "stop", "reward": "search", "blas_threads": 1, "budget_end": "terminated", "min_leg_m": 1.0}
 PRE_DETECTOR_PIN = {"sensor": {"type": "per_cell"}, "objective": {"height_weight": {"center_m": 18.0, "width_m": 7.0}}}
 _PRE = {"scenario_pin": PRE_DETECTOR_PIN}
 
@@ -75,7 +84,22 @@ ENV_IDS = {
     "ipp_gym/SearchOG-v1": {"scenario": "people_one_side_og", "n_waypoints": 2},
     "ipp_gym/SearchWaypoint-v1": {"scenario": "people_one_side", "n_waypoints": 1},
     "ipp_gym/SearchRandom-v1": {"scenario": "random_small_15", "n_waypoints": 2},
+    # the learnable ids with the search reward (issue 26); SearchSafeProcedural-v0 is the one to learn on
+    "ipp_gym/SearchSafe-v2": {"scenario": "people_one_side", "n_waypoints": 1, **_SEARCH, "gp_dtype": "float32"},
+    "ipp_gym/SearchSafeOG-v1": {"scenario": "people_one_side_og", "n_waypoints": 1, **_SEARCH},
+    "ipp_gym/SearchSafeRandomPeople-v2": {"scenario": "people_random_side", "n_waypoints": 1, **_SEARCH,
+                                          "gp_dtype": "float32"},
+    "ipp_gym/SearchSafeProcedural-v0": {"scenario": "procedural_search", "n_waypoints": 1, **_SEARCH,
+                                        "gp_dtype": "float32"},
 }
+
+#: The seed split of the learnable ids (issue 26): seeds from TRAIN_SEED_START on are for
+#: training (the shipped policies' ``train_seed_start``, configs/agents/ppo.yaml, and their
+#: model selection), TEST_SEEDS are held out for evaluation (the harness's trials and the
+#: yardstick, :mod:`ipp_gym.experiments.yardstick`, use seeds from 0). On the procedural id a
+#: seed draws the buildings and the people, so a held-out seed is a held-out task.
+TRAIN_SEED_START = 100_000
+TEST_SEEDS = range(0, 1000)
 
 #: Gymnasium's step limit per id (a TimeLimit truncation): well above what the budget
 #: allows a sensible flight, so the budget ends episodes; it bounds a degenerate one (a

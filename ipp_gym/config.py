@@ -631,6 +631,21 @@ class MetricsConfig(StrictModel):
     found_threshold: Probability = Field(0.5, description="belief above which a target is found")
 
 
+class RewardConfig(StrictModel):
+    """The weights of the search reward (``reward="search"``, the learnable ids' since issue 26;
+    :mod:`ipp_gym.envs.rewards`). Each weight multiplies one named term of
+    :data:`~ipp_gym.envs.rewards.REWARD_TERMS`; an env's ``reward_weights`` option overrides them.
+    The thesis fixes none of them (its reward is 5.1): each default is a stated choice, argued
+    in the table of docs/rewards.md."""
+
+    found: NonNegativeFloat = Field(1.0, description="per person newly found (metrics.targets_found)")
+    false_alarm: NonNegativeFloat = Field(0.5, description="cost per new false-alarm region (metrics.false_alarms)")
+    rse: NonNegativeFloat = Field(0.0, description="per unit drop of the map's RSE (6.1)")
+    information: NonNegativeFloat = Field(0.5, description="per fraction of the prior's uncertainty removed")
+    contact: NonNegativeFloat = Field(0.5, description="cost per leg that touched something")
+    time: NonNegativeFloat = Field(0.0, description="cost per budget's worth of flight time")
+
+
 # --------------------------------------------------------------------------- scenario
 
 
@@ -643,7 +658,9 @@ class ScenarioConfig(StrictModel):
     field: FieldConfig = FieldConfig()
     flight: FlightConfig = FlightConfig()
     obstacles: tuple[Obstacle, ...] = ()
-    random_obstacles: RandomObstacles | None = None
+    random_obstacles: RandomObstacles | tuple[RandomObstacles, ...] | None = Field(
+        None, description="boxes drawn per seed: one group, or a list of groups drawn in order "
+                          "(e.g. low buildings the UAV can overfly among tall ones it cannot)")
     targets: tuple[Target, ...] = ()
     random_targets: RandomTargets | None = None
     truth_file: Path | None = Field(
@@ -655,8 +672,16 @@ class ScenarioConfig(StrictModel):
     map: MapConfig = MapConfig()
     objective: objectives.Objective = objectives.Objective()
     metrics: MetricsConfig = MetricsConfig()
+    reward: RewardConfig = RewardConfig()
 
     kind: ClassVar[str] = "scenario"
+
+    def random_obstacle_groups(self) -> tuple[RandomObstacles, ...]:
+        """The groups of :attr:`random_obstacles`, in drawing order (none, one, or several)."""
+        ro = self.random_obstacles
+        if ro is None:
+            return ()
+        return ro if isinstance(ro, tuple) else (ro,)
 
     @model_validator(mode="before")
     @classmethod
@@ -753,14 +778,15 @@ class ScenarioConfig(StrictModel):
                                f"target extends outside the {where} "
                                f"(extent {fmt(lo)} to {fmt(hi)})", t.model_dump()))
 
-        ro = self.random_obstacles
-        if ro is not None:
+        groups = self.random_obstacle_groups()
+        for i, ro in enumerate(groups):
+            at = ("random_obstacles", i) if isinstance(self.random_obstacles, tuple) else ("random_obstacles",)
             if ro.height_m > top + _EPS_M:
-                errors.append((("random_obstacles", "height_m"),
+                errors.append(((*at, "height_m"),
                                f"must be <= the ceiling {fmt(top)} m "
                                f"(got {fmt(ro.height_m)})", ro.height_m))
             if ro.footprint_m[0] > fx[1] - fx[0] or ro.footprint_m[1] > fy[1] - fy[0]:
-                errors.append((("random_obstacles", "footprint_m"),
+                errors.append(((*at, "footprint_m"),
                                f"does not fit in the field (got {fmt(ro.footprint_m)})",
                                list(ro.footprint_m)))
 

@@ -16,12 +16,13 @@ from functools import cached_property
 from typing import Callable, Sequence
 
 import numpy as np
+from scipy import ndimage
 
 from ipp_gym._numpy import clip
 from ipp_gym.maps import entropy
 from ipp_gym.registry import Registry
 
-__all__ = ["rse", "targets_found", "precision_recall", "map_metrics", "Metric", "MapView", "METRICS",
+__all__ = ["rse", "targets_found", "false_alarms", "precision_recall", "map_metrics", "Metric", "MapView", "METRICS",
            "register_metric", "map_metric_names", "curve_metric_names", "lower_is_better"]
 
 
@@ -43,6 +44,28 @@ def targets_found(mean: np.ndarray, target_cells: Sequence[np.ndarray], threshol
     add = np.add.reduce
     return int(sum(1 for cells in target_cells
                    if len(cells) and add(m[np.asarray(cells)]) / len(cells) >= threshold))
+
+
+def false_alarms(mean: np.ndarray, target_cells: Sequence[np.ndarray], shape: tuple[int, int],
+                 threshold: float = 0.5) -> int:
+    """How many believed-positive regions hold no target: the 4-connected regions of cells
+    whose mean reaches ``threshold`` (the found threshold of :func:`targets_found`) that
+    contain no cell of any target. A region touching a person is that person's detection,
+    however far it spills over; one that touches none would send a rescuer to an empty spot.
+
+    Args:
+        mean: the belief mean, flat (ny·nx,) in the grid's row-major order.
+        target_cells: each target's flat cell indices.
+        shape: the grid's (ny, nx).
+    """
+    positive = (np.asarray(mean) >= threshold).reshape(shape)
+    if not positive.any():
+        return 0
+    labels, n = ndimage.label(positive)  # 4-connectivity (the default cross structure)
+    flat = labels.reshape(-1)
+    hit = {int(x) for cells in target_cells if len(cells) for x in flat[np.asarray(cells)]}
+    hit.discard(0)
+    return int(n - len(hit))
 
 
 def precision_recall(mean: np.ndarray, truth: np.ndarray, threshold: float = 0.5) -> tuple[float, float]:
@@ -119,6 +142,8 @@ def _entropy_metric(view: MapView) -> float:
 register_metric("entropy", _entropy_metric, "Entropy (nats)", True)
 register_metric("targets_found", lambda v: targets_found(v.mean, v.target_cells, v.threshold), "Targets found", False)
 register_metric("targets_total", lambda v: len(v.target_cells), "Targets", None)
+register_metric("false_alarms", lambda v: false_alarms(v.mean, v.target_cells, v.belief.grid.shape, v.threshold),
+                "False alarms (positive regions without a person)", True)
 register_metric("precision", lambda v: v.precision_recall[0], "Precision", False)
 register_metric("recall", lambda v: v.precision_recall[1], "Recall", False)
 register_metric("collisions", None, "Collisions", True)
@@ -147,7 +172,8 @@ def map_metrics(belief, truth: np.ndarray, target_cells: Sequence[np.ndarray], t
     Built in: ``rse``; ``trace`` (the belief's ``trace()``: the GP's covariance trace, or for
     the occupancy grid, whose cells are independent Bernoulli variables, Σ p(1 − p));
     ``entropy`` (Σ cell entropy in nats of the mean read as occupancy probabilities: exact
-    for the OG); ``targets_found``, ``targets_total``, ``precision``, ``recall``.
+    for the OG); ``targets_found``, ``targets_total``, ``false_alarms`` (:func:`false_alarms`), ``precision``,
+    ``recall``.
     """
     view = MapView(belief, belief.mean, truth, target_cells, threshold)
     return {name: m.fn(view) for name, m in METRICS.items() if m.fn is not None}

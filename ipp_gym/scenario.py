@@ -108,8 +108,9 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
 
     fixed_targets = [(np.asarray(t.center_m) - np.asarray(t.size_m) / 2,
                       np.asarray(t.center_m) + np.asarray(t.size_m) / 2) for t in cfg.targets]
-    ro = cfg.random_obstacles
-    if ro is not None and ro.count > 0:
+    for ro in cfg.random_obstacle_groups():  # drawn in order from the one generator
+        if ro.count == 0:
+            continue
         boxes = random_boxes(
             bounds, ro.count, tuple(ro.footprint_m), ro.height_m, rng,
             keep_clear=[(start, fl.uav_radius_m + 0.5)],

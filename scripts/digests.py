@@ -43,6 +43,8 @@ INFO_KEYS = ("rse", "trace", "entropy", "targets_found", "targets_total", "preci
              "min_separation_m")
 CURVE_KEYS = ("t_s", "rse", "trace", "entropy", "targets_found", "targets_total", "precision", "recall",
               "collisions", "reward")
+#: curve columns added after the runs' digests were recorded (not part of the pinned numbers)
+ADDED_COLUMNS = ("false_alarms",)
 N_FIXED_STEPS = 6
 PARTS = ("episodes", "policies", "runs")
 
@@ -81,10 +83,14 @@ def digest(x) -> str:
 
 
 def platform_key() -> dict:
+    import scipy.linalg  # noqa: F401  (SciPy's BLAS is part of the key: load it first, whatever ran before)
     from threadpoolctl import threadpool_info
 
+    # numpy's and scipy's BLAS only (what the maps compute with): torch or pybullet, loaded or
+    # not by whatever ran before, bring their own, and the key must not depend on import order
     blas = sorted({f"{i.get('internal_api')}:{i.get('architecture')}" for i in threadpool_info()
-                   if i.get("user_api") == "blas"})
+                   if i.get("user_api") == "blas" and any(f"{lib}.libs" in str(i.get("filepath", ""))
+                                                           for lib in ("numpy", "scipy"))})
     return {"machine": platform.machine(), "numpy": np.__version__, "blas": blas}
 
 
@@ -207,7 +213,7 @@ def policies() -> dict:
 def _csv_digest(path: Path) -> str:
     lines = path.read_text().splitlines()
     header = lines[0].split(",")
-    keep = [i for i, h in enumerate(header) if h != "plan_s"]
+    keep = [i for i, h in enumerate(header) if h not in ("plan_s", *ADDED_COLUMNS)]
     return digest([[line.split(",")[i] for i in keep] for line in lines])
 
 

@@ -13,22 +13,44 @@ import numpy as np
 from ipp_gym._numpy import clip
 from ipp_gym.config import ScenarioConfig, load_scenario, with_overrides
 from ipp_gym.maps import GP_DTYPES, BeliefMap
-from ipp_gym.objectives import Objective
+from ipp_gym.envs.rewards import REWARDS, Reward, make_reward
 from ipp_gym.scenario import Instance, build
-from ipp_gym.sensors import Shot
+from ipp_gym.envs.fusion import fuse_plain, fuse_shots, fuse_team_shots  # noqa: F401  (their old home)
 
 __all__ = ["ScenarioSource", "config_with_options", "validate_action", "fuse_shots", "fuse_team_shots",
-           "belief_image", "normalise_pose", "EnvOptions", "CONTACT_MODES", "REWARD_KINDS", "OBSERVATION_KINDS",
+           "belief_image", "normalise_pose", "EnvOptions", "CONTACT_MODES", "CONTACT_RULES", "ContactRule",
+           "REWARD_KINDS", "BUDGET_ENDS", "OBSERVATION_KINDS",
            "fuse_plain", "flat_observation", "Rendering"]
 
 #: what a contact does: ``terminate`` (the thesis: the episode ends at the contact, with the
 #: collision penalty) or ``stop`` (the leg is cut just before the contact, the UAV hovers
 #: ``contact_hover_s`` there with its camera on, takes ``contact_penalty``, and flies on).
 CONTACT_MODES = ("terminate", "stop")
-#: the reward: ``thesis`` (5.1, the scenario objective's information and collision penalty
-#: per second of flight) or ``normalised`` (the fraction of the prior's total uncertainty the
-#: step removed, minus ``contact_penalty`` per contact: an episode's sum lies in [-k·p, 1]).
-REWARD_KINDS = ("thesis", "normalised")
+#: the reward kinds built in (:data:`ipp_gym.envs.rewards.REWARDS` holds them and any a user
+#: registers): ``thesis`` (5.1, the scenario objective's information and collision penalty
+#: per second of flight), ``normalised`` (the fraction of the prior's total uncertainty the
+#: step removed, minus ``contact_penalty`` per contact: an episode's sum lies in [-k·p, 1]),
+#: ``search`` (people found, false alarms, RSE drop, contacts, time: the scenario's ``reward``
+#: weights; the learnable ids' since issue 26).
+REWARD_KINDS = ("thesis", "normalised", "search")
+#: what a spent budget is: ``truncated`` (the ids registered before issue 26) or ``terminated``
+#: (the remaining budget is in the observation, so nothing lies beyond it: a learner must not
+#: bootstrap there, as SB3 does on ``truncated``).
+BUDGET_ENDS = ("truncated", "terminated")
+
+
+@dataclass(frozen=True)
+class ContactRule:
+    """What a contact does to the episode: end it (``terminates``) or cut the leg and hover
+    ``contact_hover_s`` before flying on (``hovers``)."""
+
+    terminates: bool
+    hovers: bool
+
+
+#: :data:`CONTACT_MODES`' rules, by name
+CONTACT_RULES = {"terminate": ContactRule(terminates=True, hovers=False),
+                 "stop": ContactRule(terminates=False, hovers=True)}
 #: the observation: ``dict`` (belief image, pose, budget, ...) or ``box`` (one flat float32
 #: vector in [-1, 1]: the image / 255 then the rest, for MLP policies and MARL wrappers).
 OBSERVATION_KINDS = ("dict", "box")
@@ -44,7 +66,17 @@ class EnvOptions:
         contact_hover_s: [s] the hover after a cut leg (``stop``), > 0: the clock and the
             budget advance by it, so pressing against a wall still spends the budget.
         contact_penalty: the ``normalised`` reward's cost of one contact, >= 0.
-        reward: one of :data:`REWARD_KINDS` (default ``thesis``).
+        reward: a reward kind of :data:`ipp_gym.envs.rewards.REWARDS` (built in: :data:`REWARD_KINDS`;
+            default ``thesis``).
+        reward_weights: the weighted kinds' term weights by name (``normalised``: over
+            ``{information: 1, contact: contact_penalty}``; ``search``: over the scenario's
+            ``reward`` section), None for the kind's own.
+        budget_end: one of :data:`BUDGET_ENDS` (default ``truncated``; the learnable ids since
+            issue 26: ``terminated``).
+        min_leg_m: [m] the shortest leg (default 0: any): an action whose waypoints lie closer
+            to the UAV than this along the leg is pushed out to this length
+            (:meth:`~ipp_gym.envs.search.WaypointMapping.with_min_leg`), so a policy pointing
+            where it already is cannot spin through steps of a tenth of a second.
         observation: one of :data:`OBSERVATION_KINDS` (default ``dict``).
         trace_info: put the step's variable-length ``path`` and ``shot_poses`` in the info
             (off by default: every info value then has a fixed shape, as Gymnasium's vector
@@ -80,12 +112,25 @@ class EnvOptions:
     blas_threads: int | None = None
     gp_dtype: str | None = None
     scenario_pin: dict | None = None
+    reward_weights: dict | None = None
+    budget_end: str = "truncated"
+    min_leg_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for name, allowed in (("contact", CONTACT_MODES), ("reward", REWARD_KINDS),
-                              ("observation", OBSERVATION_KINDS)):
+        for name, allowed in (("contact", CONTACT_MODES), ("observation", OBSERVATION_KINDS),
+                              ("budget_end", BUDGET_ENDS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {list(allowed)}, got {getattr(self, name)!r}")
+        if not isinstance(self.reward, str) or self.reward not in REWARDS.names():
+            raise ValueError(f"reward must be one of {list(REWARDS.names())}, got {self.reward!r}")
+        if self.reward_weights is not None:
+            if not isinstance(self.reward_weights, dict):
+                raise ValueError(f"reward_weights must be a mapping of term names to weights or None, "
+                                 f"got {self.reward_weights!r}")
+            make_reward(self.reward, {}, self.reward_weights, self.contact_penalty)  # names a bad term or weight
+        m = self.min_leg_m
+        if isinstance(m, bool) or not isinstance(m, (int, float)) or not np.isfinite(m) or m < 0:
+            raise ValueError(f"min_leg_m must be a finite number >= 0 [m], got {m!r}")
         h = self.contact_hover_s
         if isinstance(h, bool) or not isinstance(h, (int, float)) or not np.isfinite(h) or h <= 0:
             raise ValueError(f"contact_hover_s must be a finite number > 0 [s], got {h!r}")
@@ -116,11 +161,19 @@ class EnvOptions:
         cap_blas_threads(self.blas_threads)
 
     @property
+    def contact_rule(self) -> ContactRule:
+        """What a contact does (:data:`CONTACT_RULES` of :attr:`contact`)."""
+        return CONTACT_RULES[self.contact]
+
+    def make_reward(self, cfg: ScenarioConfig) -> Reward:
+        """This env's reward kind for an episode of ``cfg`` (its ``reward`` section weighs ``search``)."""
+        return make_reward(self.reward, cfg.reward.model_dump(), self.reward_weights, self.contact_penalty)
+
+    @property
     def reward_terms(self) -> tuple[str, ...]:
-        """The names of ``info["reward_terms"]`` (the same every step)."""
-        if self.reward == "normalised":
-            return ("information", "contact")
-        return ("information", "collision", "flight_time")
+        """The names of ``info["reward_terms"]`` under the default scenario weights (the same every step)."""
+        return make_reward(self.reward, ScenarioConfig.model_fields["reward"].default.model_dump(),
+                           self.reward_weights, self.contact_penalty).terms
 
     def zero_terms(self) -> dict:
         return {k: 0.0 for k in self.reward_terms}
@@ -163,7 +216,7 @@ class ScenarioSource:
     @staticmethod
     def is_random(cfg: ScenarioConfig) -> bool:
         """Whether ``cfg`` draws its obstacles or targets anew each episode."""
-        return bool((cfg.random_obstacles and cfg.random_obstacles.count)
+        return bool(any(g.count for g in cfg.random_obstacle_groups())
                     or (cfg.random_targets and cfg.random_targets.count))
 
     def instance(self, cfg: ScenarioConfig, rng: np.random.Generator | None) -> Instance:
@@ -220,29 +273,6 @@ def validate_action(action, shape: tuple, who: str = "action") -> tuple[np.ndarr
     return clip(a, -1.0, 1.0), bool((a < -1.0).any() or (a > 1.0).any())
 
 
-def fuse_team_shots(objective: Objective, belief: BeliefMap, shots: dict, timeline: list, inst: Instance,
-                    rng: np.random.Generator) -> dict:
-    """Simulate and fuse the shots of ``timeline`` (``(owner, shot)`` in the order taken);
-    return each owner's information under ``objective`` on the belief before them. For a
-    ``realised`` term (variance reduction) that is the realised drop of the belief's total
-    uncertainty over its shots (equal to the predicted one: a GP's covariance update ignores
-    the readings); for the others, the objective's prediction for ``shots[owner]`` jointly."""
-    realised = objective.term.realised
-    info = {k: (0.0 if realised else objective.information(belief, s)) for k, s in shots.items()}
-    for owner, shot in timeline:
-        before = belief.total_uncertainty() if realised else 0.0
-        belief.update(inst.sensor.measure(shot, inst.truth, rng, targets=inst.target_cells))
-        if realised:
-            info[owner] += before - belief.total_uncertainty()
-    return info
-
-
-def fuse_shots(objective: Objective, belief: BeliefMap, shots: list[Shot], inst: Instance,
-               rng: np.random.Generator) -> float:
-    """:func:`fuse_team_shots` for one UAV's ``shots`` in order: their information."""
-    return float(fuse_team_shots(objective, belief, {0: shots}, [(0, s) for s in shots], inst, rng)[0])
-
-
 _BLAS_LIBS = None
 
 
@@ -261,15 +291,6 @@ def cap_blas_threads(threads: int | None) -> None:
     for lib in _BLAS_LIBS:
         if lib.get_num_threads() > threads:
             lib.set_num_threads(threads)
-
-
-def fuse_plain(belief: BeliefMap, shots: list[Shot], inst: Instance, rng: np.random.Generator) -> float:
-    """Simulate and fuse ``shots`` in order; return the realised drop of the belief's total
-    uncertainty (GP trace, OG entropy) over them (the ``normalised`` reward's information)."""
-    before = belief.total_uncertainty()
-    for shot in shots:
-        belief.update(inst.sensor.measure(shot, inst.truth, rng, targets=inst.target_cells))
-    return float(before - belief.total_uncertainty())
 
 
 def flat_observation(obs: dict) -> np.ndarray:

@@ -165,6 +165,10 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
                                   reward=reward, observation=observation, trace_info=trace_info,
                                   blas_threads=blas_threads, gp_dtype=gp_dtype, scenario_pin=scenario_pin)
+        if self.options.reward not in ("thesis", "normalised"):
+            # the team's per-UAV credit of found people and false alarms is not defined yet
+            raise ValueError(f"MultiSearchEnv takes reward 'thesis' or 'normalised', got {reward!r} "
+                             "(the search reward is SearchEnv's for now)")
         self.options.apply_blas_threads()
         if team_end not in ("each", "together"):
             raise ValueError(f"team_end must be 'each' or 'together', got {team_end!r}")

@@ -19,6 +19,7 @@ from gymnasium import spaces
 
 from ipp_gym._numpy import clip
 from ipp_gym.config import ScenarioConfig
+from ipp_gym.envs.rewards import StepOutcome
 from ipp_gym.envs.common import (  # noqa: F401  (the helpers' old home: re-exported)
     EnvOptions,
     Rendering,
@@ -81,6 +82,39 @@ class WaypointMapping:
         clips an action outside the box before it maps it, and the harness counts those)."""
         a = np.asarray(action, dtype=float).reshape(-1, 3)
         return self.low + (a + 1.0) / 2.0 * (self.high - self.low)
+
+    def with_min_leg(self, start: np.ndarray, waypoints: np.ndarray, min_leg_m: float) -> np.ndarray:
+        """``waypoints`` (K, 3) [m] with a leg from ``start`` at least ``min_leg_m`` long.
+
+        The leg's length is that of the polyline start → waypoints. A shorter leg keeps its
+        first K − 1 waypoints and moves the last one along the leg's last direction (straight
+        up if the last segment is under a millimetre) until the polyline is ``min_leg_m`` long, within the box
+        ``low``/``high``; if the box stops it short there, the opposite direction is taken
+        when it gets further. ``min_leg_m`` 0 returns ``waypoints`` themselves."""
+        if min_leg_m <= 0:
+            return waypoints
+        pts = np.vstack([np.asarray(start, dtype=float).reshape(1, 3), np.asarray(waypoints, dtype=float)])
+        steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if steps.sum() >= min_leg_m:
+            return waypoints
+        prev = pts[-2]
+        need = min_leg_m - steps[:-1].sum()  # what the last segment must cover
+        d = pts[-1] - prev
+        n = float(np.linalg.norm(d))
+        # a leg under a millimetre has no direction (a float32 action pointing at the UAV's own
+        # position misses it by ~1e-6 m, in no meaningful direction): straight up
+        u = d / n if n > 1e-3 else np.array([0.0, 0.0, 1.0])
+        best = None
+        for direction in (u, -u):
+            end = np.minimum(np.maximum(prev + need * direction, self.low), self.high)
+            reach = float(np.linalg.norm(end - prev))
+            if best is None or reach > best[0] + 1e-9:
+                best = (reach, end)
+            if reach >= need - 1e-9:
+                break
+        out = np.array(waypoints, dtype=float, copy=True).reshape(-1, 3)
+        out[-1] = best[1]
+        return out
 
     def to_action(self, waypoints: np.ndarray) -> np.ndarray:
         """The normalised action (float32, (K·3,)) that flies through ``waypoints`` [m],
@@ -293,14 +327,16 @@ class SearchEnv(Rendering, gym.Env):
                  overrides: dict | None = None, render_mode: str | None = None, *, contact: str = "terminate",
                  contact_hover_s: float = 1.0, contact_penalty: float = 0.05, reward: str = "thesis",
                  observation: str = "dict", trace_info: bool = False, blas_threads: int | None = None,
-                 gp_dtype: str | None = None, scenario_pin: dict | None = None) -> None:
+                 gp_dtype: str | None = None, scenario_pin: dict | None = None, reward_weights: dict | None = None,
+                 budget_end: str = "truncated", min_leg_m: float = 0.0) -> None:
         if isinstance(n_waypoints, bool) or int(n_waypoints) != n_waypoints or n_waypoints < 1:
             raise ValueError(f"n_waypoints must be a positive integer, got {n_waypoints!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None, got {render_mode!r}")
         self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
                                   reward=reward, observation=observation, trace_info=trace_info,
-                                  blas_threads=blas_threads, gp_dtype=gp_dtype, scenario_pin=scenario_pin)
+                                  blas_threads=blas_threads, gp_dtype=gp_dtype, scenario_pin=scenario_pin,
+                                  reward_weights=reward_weights, budget_end=budget_end, min_leg_m=min_leg_m)
         self.options.apply_blas_threads()
         self.n_waypoints = int(n_waypoints)
         self.render_mode = render_mode
@@ -338,6 +374,7 @@ class SearchEnv(Rendering, gym.Env):
         inst = self._instance
         self._mapping = WaypointMapping.for_world(inst.world)
         self._objective = Objective.from_config(inst.config.objective)
+        self._reward = self.options.make_reward(inst.config)
         b = inst.world.bounds
         self._pose_lo = np.array([b.x_min, b.y_min, inst.world.min_height_m])
         self._pose_hi = np.array([b.x_max, b.y_max, inst.world.max_height_m])
@@ -376,7 +413,7 @@ class SearchEnv(Rendering, gym.Env):
         self._prior_uncertainty = max(float(self._belief.total_uncertainty()), 1e-300)
         info = {**self._step_info(inst.start_m[None, :].copy(), np.zeros((0, 3))), "action_clipped": False,
                 "waypoints": np.repeat(inst.start_m[None, :], self.n_waypoints, axis=0), "contact": False,
-                "reward_terms": self.options.zero_terms()}
+                "reward_terms": dict.fromkeys(self._reward.terms, 0.0)}
         self._render_human()
         return self._observe(), info
 
@@ -392,48 +429,49 @@ class SearchEnv(Rendering, gym.Env):
         if self._done:
             raise RuntimeError("the episode has ended; call reset()")
         a, clipped = self._validate(action)
-        inst = self._instance
-        opts = self.options
-        waypoints = self._mapping.to_waypoints(a)
+        inst, opts, rule = self._instance, self.options, self.options.contact_rule
+        waypoints = self._mapping.with_min_leg(self._state.position, self._mapping.to_waypoints(a), opts.min_leg_m)
         flight = self.planning_context(copy_belief=False).flight(waypoints)
         contact = bool(flight.terminated)
-        if opts.reward == "normalised":
-            gain = fuse_plain(self._belief, flight.shots, inst, self.np_random)
-            terms = {"information": 0.0, "contact": -opts.contact_penalty if contact else 0.0}
-        else:  # information of the shots on the belief before them, then fuse the readings
-            gain = fuse_shots(self._objective, self._belief, flight.shots, inst, self.np_random)
-            terms = self._objective.score(None, flight.shots, flight.clearance, inst.world.uav_radius_m,
-                                          flight.t_flown, information=gain, contact=flight.contact)
-            thesis_reward = float(terms.pop("total"))
+        information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random)
+        self._advance(flight)
+        spent = bool(flight.truncated)
+        shot_poses, hover_information = flight.shot_poses, 0.0
+        if contact and rule.hovers and not spent:  # the leg was cut before the contact: hover, camera on
+            poses, hover_information, spent = self._hover(opts.contact_hover_s)
+            shot_poses = np.concatenate([np.reshape(shot_poses, (-1, 3)), poses])
+        before = self._metrics
+        info = self._step_info(self._step_path(flight), shot_poses)
+        reward, terms = self._reward.score(StepOutcome(
+            flight=flight, information=information, hover_information=hover_information, contact=contact,
+            before=before, after=self._metrics, prior_uncertainty=self._prior_uncertainty,
+            budget_s=inst.budget_s, objective=self._objective, uav_radius_m=inst.world.uav_radius_m))
+        budget_terminal = opts.budget_end == "terminated"
+        terminated = (contact and rule.terminates) or (spent and budget_terminal)
+        truncated = spent and not budget_terminal
+        self._done = terminated or truncated
+        info.update(action_clipped=clipped, waypoints=waypoints, contact=contact, reward_terms=terms)
+        self._render_human()
+        return self._observe(), reward, bool(terminated), bool(truncated), info
+
+    def _advance(self, flight: Flight) -> None:
+        """The clock, the sensor's phase, the state, the contacts and the shot poses after ``flight``."""
         self._elapsed += flight.t_flown
         self._phase = flight.next_phase_s
         self._state = flight.end_state  # at rest: after a cut plan (contact, budget) or at the plan's end
-        self._collisions += int(contact)
-        if self.options.trace_info:
-            self._flush_path()
-            step_path = flight.path()
-            self._path.extend(step_path[1:])
-        else:  # drawn when someone reads env.path (the same positions: the same trajectory, later)
-            self._path_pending.append((flight.flown, flight.t_flown))
-            step_path = None
+        self._collisions += int(flight.terminated)
         self._shot_poses.extend(flight.shot_poses)
-        shot_poses = flight.shot_poses
-        terminated = contact and opts.contact == "terminate"
-        truncated = bool(flight.truncated)
-        if contact and opts.contact == "stop" and not truncated:
-            # the leg is cut just before the contact: the UAV hovers there, camera on, then flies on
-            poses, hover_gain, truncated = self._hover(opts.contact_hover_s)
-            shot_poses = np.concatenate([np.reshape(shot_poses, (-1, 3)), poses])
-            if opts.reward == "normalised":
-                gain += hover_gain
-        if opts.reward == "normalised":
-            terms["information"] = gain / self._prior_uncertainty
-        reward = float(sum(terms.values())) if opts.reward == "normalised" else thesis_reward
-        self._done = terminated or truncated
-        info = {**self._step_info(step_path, shot_poses), "action_clipped": clipped, "waypoints": waypoints,
-                "contact": contact, "reward_terms": terms}
-        self._render_human()
-        return self._observe(), reward, bool(terminated), bool(truncated), info
+
+    def _step_path(self, flight: Flight) -> np.ndarray | None:
+        """The step's path for the info with ``trace_info`` (appended to the env's path now);
+        without it None, and the path is drawn when someone reads :attr:`path`."""
+        if not self.options.trace_info:
+            self._path_pending.append((flight.flown, flight.t_flown))
+            return None
+        self._flush_path()
+        step_path = flight.path()
+        self._path.extend(step_path[1:])
+        return step_path
 
     def hover(self, duration_s: float) -> dict:
         """Hover in place for ``duration_s`` seconds (the UAV waits while its planner

@@ -1,0 +1,208 @@
+"""The yardstick of the learnable ids: what simple policies return, find and map on held-out seeds.
+
+``python -m ipp_gym.experiments.yardstick`` (from a checkout also ``python -m experiments.yardstick``)
+flies, for each learnable id, on the held-out seeds (:data:`ipp_gym.TEST_SEEDS`; none of them
+is a training seed, :data:`ipp_gym.TRAIN_SEED_START` on):
+
+* ``uniform_random`` — an action drawn uniformly from the action box every step;
+* ``hover`` — the action pointing where the UAV already is (the env's minimum leg moves it
+  ``min_leg_m`` up or down: the closest a learnable id lets a policy come to hovering);
+* ``coverage_best`` — the lawnmower (the coverage baseline, one pass) at the height of
+  :data:`COVERAGE_HEIGHTS_M` with the highest mean return on the *training* seeds
+  :data:`SELECTION_SEEDS` (chosen there, measured here);
+* ``blind_lawnmower`` — the same lawnmower at :data:`BLIND_HEIGHT_M`, above the detector's
+  saturation height h_sat = 20 m (Fig. 3.13): it sees nothing;
+* ``ppo`` — a saved SB3 policy, if one is given (``--ppo ID=PATH``).
+
+It prints (and with ``--markdown PATH`` writes) one table per id: return, people found, false
+alarms, RSE and contacts, mean ± std over the seeds; ``--json PATH`` writes every episode.
+The README's yardstick table is this module's output, with the command that made it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+import ipp_gym
+from ipp_gym.agents.base import BaseAgent
+from ipp_gym.agents.registry import make_agent
+from ipp_gym.agents.rollout import run_episode
+
+__all__ = ["LEARNABLE_IDS", "COVERAGE_HEIGHTS_M", "BLIND_HEIGHT_M", "SELECTION_SEEDS", "HoverAgent",
+           "UniformRandomAgent", "policy", "evaluate", "best_coverage_height", "yardstick", "markdown", "main"]
+
+#: the learnable ids with the search reward (issue 26)
+LEARNABLE_IDS = ("ipp_gym/SearchSafeProcedural-v0", "ipp_gym/SearchSafe-v2", "ipp_gym/SearchSafeRandomPeople-v2",
+                 "ipp_gym/SearchSafeOG-v1")
+#: the lawnmower heights the best one is chosen from [m]: around the detector's h_opt 10 m
+COVERAGE_HEIGHTS_M = (5.0, 7.5, 10.0, 12.5, 15.0)
+#: the blind lawnmower's height [m]: above h_sat 20 m (Fig. 3.13, l. 868), inside the 26 m band
+BLIND_HEIGHT_M = 25.0
+#: training seeds the best coverage height is chosen on (never test seeds)
+SELECTION_SEEDS = tuple(range(ipp_gym.TRAIN_SEED_START, ipp_gym.TRAIN_SEED_START + 5))
+
+
+class HoverAgent(BaseAgent):
+    """Points where the UAV already is, every step (the env's minimum leg decides the rest)."""
+
+    name = "hover"
+
+    def act(self, observation: Any, context: Any) -> np.ndarray:
+        wps = np.repeat(np.asarray(context.position, dtype=float)[None, :], context.n_waypoints, axis=0)
+        return np.clip(context.mapping.to_action(wps), -1.0, 1.0)
+
+
+class UniformRandomAgent(BaseAgent):
+    """An action drawn uniformly from the action box [-1, 1]^(3K) every step (seeded)."""
+
+    name = "uniform_random"
+
+    def act(self, observation: Any, context: Any) -> np.ndarray:
+        return self.rng.uniform(-1.0, 1.0, 3 * context.n_waypoints).astype(np.float32)
+
+
+def _coverage(height_m: float) -> BaseAgent:
+    return make_agent("coverage", altitude_m=float(height_m), passes=1, return_to_start=False)
+
+
+def policy(name: str, height_m: float | None = None, ppo_path: str | None = None) -> BaseAgent:
+    """A yardstick policy by name (``coverage`` needs ``height_m``, ``ppo`` a checkpoint)."""
+    if name == "uniform_random":
+        return UniformRandomAgent()
+    if name == "hover":
+        return HoverAgent()
+    if name == "coverage":
+        return _coverage(height_m)
+    if name == "blind_lawnmower":
+        return _coverage(BLIND_HEIGHT_M)
+    if name == "ppo":
+        return make_agent("ppo", checkpoint=ppo_path, deterministic=True)
+    raise ValueError(f"unknown yardstick policy {name!r}")
+
+
+@dataclass(frozen=True)
+class Episode:
+    seed: int
+    ret: float
+    found: int
+    total: int
+    false_alarms: int
+    rse: float
+    collisions: int
+    steps: int
+
+    def as_dict(self) -> dict:
+        return {"seed": self.seed, "return": self.ret, "found": self.found, "total": self.total,
+                "false_alarms": self.false_alarms, "rse": self.rse, "collisions": self.collisions,
+                "steps": self.steps}
+
+
+def evaluate(env_id: str, make: Callable[[], BaseAgent], seeds, env_kwargs: dict | None = None) -> list[Episode]:
+    """Fly a fresh ``make()`` agent once per seed in ``gymnasium.make(env_id)``; the episodes."""
+    import gymnasium as gym
+
+    out = []
+    env = gym.make(env_id, **(env_kwargs or {}))
+    try:
+        for seed in seeds:
+            res = run_episode(env, make(), int(seed))
+            last = res["curve"][-1]
+            out.append(Episode(int(seed), float(res["return"]), int(last["targets_found"]),
+                               int(last["targets_total"]), int(last.get("false_alarms", 0)), float(last["rse"]),
+                               int(last["collisions"]), int(res["steps"])))
+    finally:
+        env.close()
+    return out
+
+
+def best_coverage_height(env_id: str, seeds=SELECTION_SEEDS, heights=COVERAGE_HEIGHTS_M) -> tuple[float, dict]:
+    """The lawnmower height of ``heights`` with the highest mean return on ``seeds`` (training seeds)."""
+    means = {h: float(np.mean([e.ret for e in evaluate(env_id, lambda h=h: _coverage(h), seeds)])) for h in heights}
+    return max(means, key=lambda h: (means[h], -h)), means
+
+
+def yardstick(env_ids=LEARNABLE_IDS, seeds=None, ppo: dict | None = None, progress: bool = True) -> dict:
+    """Every yardstick policy on every id: ``{env_id: {"coverage_height_m", "selection", "policies":
+    {name: [episode dicts]}}}``."""
+    seeds = tuple(ipp_gym.TEST_SEEDS[:10] if seeds is None else seeds)
+    out = {}
+    for env_id in env_ids:
+        h, means = best_coverage_height(env_id)
+        runs = {"uniform_random": lambda: policy("uniform_random"), "hover": lambda: policy("hover"),
+                f"coverage_{h:g}m": lambda: policy("coverage", h), "blind_lawnmower": lambda: policy("blind_lawnmower")}
+        if ppo and env_id in ppo:
+            runs["ppo"] = lambda: policy("ppo", ppo_path=ppo[env_id])
+        res = {}
+        for name, make in runs.items():
+            res[name] = [e.as_dict() for e in evaluate(env_id, make, seeds)]
+            if progress:
+                r = [e["return"] for e in res[name]]
+                print(f"{env_id} {name}: return {np.mean(r):.3f} ± {np.std(r, ddof=1):.3f}", file=sys.stderr)
+        out[env_id] = {"coverage_height_m": h, "selection": {f"{k:g}": v for k, v in means.items()},
+                       "seeds": list(seeds), "policies": res}
+    return out
+
+
+def _ms(values) -> str:
+    v = np.asarray(values, dtype=float)
+    sd = float(np.std(v, ddof=1)) if v.size > 1 else 0.0
+    return f"{v.mean():.2f} ± {sd:.2f}"
+
+
+def markdown(result: dict) -> str:
+    """The yardstick tables (one per id) as markdown."""
+    lines = []
+    for env_id, r in result.items():
+        n = len(r["seeds"])
+        lines += [f"**`{env_id}`** — {n} held-out seeds ({r['seeds'][0]}–{r['seeds'][-1]}); coverage height "
+                  f"{r['coverage_height_m']:g} m, chosen on training seeds {SELECTION_SEEDS[0]}–{SELECTION_SEEDS[-1]}",
+                  "", "| policy | return | people found | false alarms | RSE | contacts |", "|---|---|---|---|---|---|"]
+        for name, eps in r["policies"].items():
+            total = eps[0]["total"] if eps else 0
+            lines.append(f"| {name} | {_ms([e['return'] for e in eps])} | {_ms([e['found'] for e in eps])} of {total} "
+                         f"| {_ms([e['false_alarms'] for e in eps])} | {_ms([e['rse'] for e in eps])} "
+                         f"| {_ms([e['collisions'] for e in eps])} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--ids", nargs="*", default=list(LEARNABLE_IDS), help="env ids (default: every learnable id)")
+    ap.add_argument("--seeds", type=int, default=10, help="how many held-out seeds (from ipp_gym.TEST_SEEDS)")
+    ap.add_argument("--ppo", action="append", default=[], metavar="ID=PATH", help="a saved SB3 PPO policy for an id")
+    ap.add_argument("--json", type=Path, help="write every episode here")
+    ap.add_argument("--markdown", type=Path, help="write the tables here")
+    args = ap.parse_args(argv)
+    if args.seeds < 2:
+        ap.error("--seeds must be at least 2 (a std needs two)")
+    ppo = {}
+    for item in args.ppo:
+        if "=" not in item:
+            ap.error(f"--ppo takes ID=PATH, got {item!r}")
+        k, v = item.split("=", 1)
+        if not Path(v).is_file():
+            ap.error(f"--ppo {k}: no file {v}")
+        ppo[k] = v
+    unknown = [i for i in args.ids if i not in ipp_gym.ENV_IDS]
+    if unknown:
+        ap.error(f"unknown env ids {unknown}; learnable ones: {list(LEARNABLE_IDS)}")
+    result = yardstick(args.ids, ipp_gym.TEST_SEEDS[:args.seeds], ppo)
+    text = markdown(result)
+    print(text)
+    if args.markdown:
+        args.markdown.write_text(text + "\n")
+    if args.json:
+        args.json.write_text(json.dumps(result, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
