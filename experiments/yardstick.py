@@ -68,6 +68,57 @@ class UniformRandomAgent(BaseAgent):
         return self.rng.uniform(-1.0, 1.0, 3 * context.n_waypoints).astype(np.float32)
 
 
+class SB3Agent(BaseAgent):
+    """A saved stable-baselines3 policy acting on the env's own observation and action
+    (deterministic, as SB3's ``evaluate_policy`` does by default)."""
+
+    name = "ppo"
+
+    def __init__(self, path: str, algo: str = "ppo") -> None:
+        super().__init__()
+        import stable_baselines3 as sb3
+
+        self.model = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo].load(path, device="cpu")
+
+    def act(self, observation: Any, context: Any) -> np.ndarray:
+        action, _ = self.model.predict(observation, deterministic=True)
+        return np.asarray(action, dtype=np.float32)
+
+
+def train_default(env_id: str, out: Path, steps: int = 200_000, algo: str = "ppo",
+                  seed: int = ipp_gym.TRAIN_SEED_START) -> dict:
+    """Train SB3's ``algo`` with its default hyperparameters (``MultiInputPolicy``, one env,
+    SB3's own defaults for everything else) for ``steps`` on ``env_id``, the episodes seeded
+    from ``seed`` (a training seed: :data:`ipp_gym.TRAIN_SEED_START`); save ``out/model.zip``
+    and ``out/record.json`` (what was run, on what, how long). One torch thread."""
+    import platform
+    import time
+
+    import gymnasium as gym
+    import stable_baselines3 as sb3
+    import torch
+    from stable_baselines3.common.env_util import make_vec_env
+
+    torch.set_num_threads(1)
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
+    venv = make_vec_env(env_id, n_envs=1, seed=seed)
+    model = cls("MultiInputPolicy", venv, seed=seed, device="cpu", verbose=0)
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=int(steps))
+    wall = time.perf_counter() - t0
+    model.save(out / "model.zip")
+    venv.close()
+    record = {"env_id": env_id, "algo": algo, "policy": "MultiInputPolicy", "hyperparameters": "SB3 defaults",
+              "total_timesteps": int(steps), "seed": int(seed), "wall_s": wall, "steps_per_s": steps / wall,
+              "versions": {"ipp_gym": ipp_gym.__version__, "stable_baselines3": sb3.__version__,
+                           "torch": torch.__version__, "gymnasium": gym.__version__,
+                           "python": platform.python_version()}}
+    (out / "record.json").write_text(json.dumps(record, indent=1) + "\n")
+    return record
+
+
 def _coverage(height_m: float) -> BaseAgent:
     return make_agent("coverage", altitude_m=float(height_m), passes=1, return_to_start=False)
 
@@ -83,7 +134,9 @@ def policy(name: str, height_m: float | None = None, ppo_path: str | None = None
     if name == "blind_lawnmower":
         return _coverage(BLIND_HEIGHT_M)
     if name == "ppo":
-        return make_agent("ppo", checkpoint=ppo_path, deterministic=True)
+        return SB3Agent(ppo_path, "ppo")
+    if name == "sac":
+        return SB3Agent(ppo_path, "sac")
     raise ValueError(f"unknown yardstick policy {name!r}")
 
 
