@@ -52,7 +52,7 @@ try:  # PettingZoo is the `multi` extra
 except ImportError:  # pragma: no cover
     ParallelEnv = object  # type: ignore[misc,assignment]
 
-__all__ = ["nearest_teammate", "team_observation", "TeamTrainingEnv", "TeamPPOParams", "TeamPPOAgent",
+__all__ = ["sb3_vec_env", "nearest_teammate", "team_observation", "TeamTrainingEnv", "TeamPPOParams", "TeamPPOAgent",
            "warm_start", "evaluate_team_rse", "train_team", "make_team_vec_env"]
 
 NEAREST_DIM = 4
@@ -331,6 +331,43 @@ def make_team_vec_env(ts: TeamTrainSettings, seed_start: int | None = None):
             return super().get_attr(attr_name, indices)
 
     return VecMonitor(_SeededBySchedule(vec))
+
+
+def sb3_vec_env(num_vec_envs: int = 1, num_cpus: int = 0, **env_kwargs):
+    """``multi_search_v0`` through SuperSuit as an SB3 VecEnv that takes a seed, so
+    ``PPO("MlpPolicy", sb3_vec_env(), seed=0)`` works (SuperSuit's own SB3 wrapper forwards
+    ``seed()`` to its ``ConcatVecEnv``, which has none: ``'ConcatVecEnv' object has no
+    attribute 'seed'``). The seed is kept and passed to the next reset, as SB3's own VecEnvs
+    do: the vector env's copy ``i`` is reset with ``seed + i`` (SuperSuit's rule), every later
+    episode draws from the generators that seed started. One sub-env per UAV
+    (``pettingzoo_env_to_vec_env_v1``), ``num_vec_envs`` copies (``concat_vec_envs_v1``, in
+    ``num_cpus`` worker processes; 0 in this one). ``env_kwargs`` go to
+    :func:`ipp_gym.multi_search_v0.parallel_env` (``observation="box"`` unless given)."""
+    import supersuit as ss
+    from supersuit.vector.sb3_vector_wrapper import SB3VecEnvWrapper
+
+    from ipp_gym import multi_search_v0
+
+    class SeededSB3VecEnv(SB3VecEnvWrapper):
+        """SuperSuit's SB3 wrapper with a ``seed`` that SB3 can call."""
+
+        def __init__(self, venv) -> None:
+            super().__init__(venv)
+            self._seed = None
+
+        def seed(self, seed=None):
+            self._seed = seed
+            return [None if seed is None else seed + i for i in range(self.num_envs)]
+
+        def reset(self, seed=None, options=None):
+            seed, self._seed = (self._seed if seed is None else seed), None
+            observations, self.reset_infos = self.venv.reset(seed=seed, options=options)
+            return observations
+
+    par = multi_search_v0.parallel_env(**{"observation": "box", **env_kwargs})
+    venv = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(par), num_vec_envs, num_cpus=num_cpus,
+                                 base_class="stable_baselines3")
+    return SeededSB3VecEnv(venv.venv)
 
 
 def train_team(config: Any, output_dir: str | os.PathLike[str] | None = None, total_timesteps: int | None = None,

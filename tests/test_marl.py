@@ -95,3 +95,34 @@ def test_supersuit_to_sb3_ppo_trains_without_project_wrappers():
     act, _ = model.predict(obs, deterministic=True)
     assert act.shape == (2, 6)  # two UAVs, two waypoints each
     venv.close()
+
+
+def test_supersuit_to_sb3_ppo_takes_a_seed():
+    """SB3's PPO(..., seed=) on SuperSuit's vector env: through ipp_gym.agents.rl_team.sb3_vec_env
+    it works, and the same seed trains the same policy (issue 26)."""
+    pytest.importorskip("supersuit")
+    sb3 = pytest.importorskip("stable_baselines3")
+    from ipp_gym.agents.rl_team import sb3_vec_env
+
+    params = []
+    for _ in range(2):
+        venv = sb3_vec_env(scenario="people_one_side_og")
+        model = sb3.PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0, verbose=0)
+        model.learn(total_timesteps=64)
+        obs = venv.reset()
+        act, _ = model.predict(obs, deterministic=True)
+        assert act.shape == (2, 6)
+        params.append(np.concatenate([p.detach().numpy().ravel() for p in model.policy.parameters()]))
+        venv.close()
+    np.testing.assert_array_equal(params[0], params[1])
+    # the seed reaches the envs: the next reset draws the seed's world (people redrawn per seed)
+    venv = sb3_vec_env(scenario="people_random_side")
+    par = venv.venv.vec_envs[0].par_env
+
+    def people(seed):
+        venv.seed(seed)
+        venv.reset()
+        return [c.tolist() for c in par._instance.target_cells]
+
+    assert people(5) == people(5) != people(6)
+    venv.close()
