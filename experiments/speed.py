@@ -32,8 +32,10 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   (these and the next) is the best of three consecutive windows (``_steps_per_s``): a
   shared machine slows a window by up to 2x, and CartPole is measured the same way.
 * ``env_steps_per_s_gp_random``, ``env_steps_per_s_og_random`` — random-policy steps per
-  second, resets included, one process, of the learnable ids ``ipp_gym/SearchSafe-v1``
-  (GP, float32 covariance) and ``ipp_gym/SearchSafeOG-v0`` (OG), whose random episodes
+  second, resets included, one process, of the learnable ids ``ipp_gym/SearchSafe-v2``
+  (GP, float32 covariance) and ``ipp_gym/SearchSafeOG-v1`` (OG) with the search reward (issue
+  26), and ``env_steps_per_s_search_random`` of the recommended id
+  ``ipp_gym/SearchSafeProcedural-v0`` (GP, a new world per seed), whose random episodes
   last the whole budget (the thesis ids' end within two steps, so their figures above are
   mostly resets), with ``cartpole_steps_per_s_rl`` measured in the same group;
   ``env_steps_per_s_gp_random_v0`` — the same for ``SearchSafe-v0`` (float64, the
@@ -396,8 +398,10 @@ def bench_env_rl() -> dict:
 
     out = {
         "cartpole_steps_per_s_rl": _steps_per_s(lambda: gym.make("CartPole-v1"), seconds=2.0),
-        "env_steps_per_s_gp_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v1"), seconds=6.0),
-        "env_steps_per_s_og_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeOG-v0"), seconds=4.0),
+        "env_steps_per_s_gp_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v2"), seconds=6.0),
+        "env_steps_per_s_og_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeOG-v1"), seconds=4.0),
+        "env_steps_per_s_search_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeProcedural-v0"),
+                                                      seconds=6.0),
         "env_steps_per_s_gp_random_v0": _steps_per_s(lambda: _make_quietly("ipp_gym/SearchSafe-v0"), seconds=6.0),
     }
     out.update(_gp_update_bound())
@@ -774,6 +778,7 @@ TARGETS = {
     "env_steps_per_s_og": (">=", 200.0),
     "env_steps_per_s_gp_random": (">=", 100.0),
     "env_steps_per_s_og_random": (">=", 1000.0),
+    "env_steps_per_s_search_random": (">=", 100.0),
     "render_fps_rgb_array": (">=", 10.0),
     "replan_to_flight_time_ratio": ("<=", 1.0),
     "harness_parallel_efficiency_2w": (">=", 0.8),

@@ -61,6 +61,23 @@ def false_alarms(mean: np.ndarray, target_cells: Sequence[np.ndarray], shape: tu
     positive = (np.asarray(mean) >= threshold).reshape(shape)
     if not positive.any():
         return 0
+    cells = [np.asarray(c) for c in target_cells if len(c)]
+    held = np.zeros(positive.size, dtype=bool)
+    if cells:
+        held[np.concatenate(cells)] = True
+    held = held.reshape(shape) & positive
+    rest = positive & ~held
+    if not rest.any():
+        return 0  # every positive cell is a person's: every region holds one
+    # the common case, without labelling: every other positive cell touches a person's
+    # positive cell, so its region holds that person
+    near = np.zeros_like(held)
+    near[1:] |= held[:-1]
+    near[:-1] |= held[1:]
+    near[:, 1:] |= held[:, :-1]
+    near[:, :-1] |= held[:, 1:]
+    if not (rest & ~near).any():
+        return 0
     labels, n = ndimage.label(positive)  # 4-connectivity (the default cross structure)
     flat = labels.reshape(-1)
     hit = {int(x) for cells in target_cells if len(cells) for x in flat[np.asarray(cells)]}

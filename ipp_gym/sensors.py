@@ -592,9 +592,10 @@ class ObjectSensor(Sensor):
                     box = box + np.tile(rng.normal(0.0, det.localisation_std_m, 2), 2)
                 out.append(box)
         if cells.size:
-            size = np.asarray(det.false_box_size_m if det.false_box_size_m is not None
-                              else _median_size(grid, targets), dtype=float)
-            out += _random_boxes(grid, cells, rng, det.false_rate(h), lambda: size)
+            # the size only when a false box is drawn (rarely: the median is no draw, the bits are the same)
+            out += _random_boxes(grid, cells, rng, det.false_rate(h),
+                                 lambda: np.asarray(det.false_box_size_m if det.false_box_size_m is not None
+                                                    else _median_size(grid, targets), dtype=float))
             if not det.size_filter:
                 lo, hi = det.giant_size_m
                 out += _random_boxes(grid, cells, rng, det.giant_rate(h), lambda: rng.uniform(lo, hi, 2))

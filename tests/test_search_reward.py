@@ -208,3 +208,19 @@ def test_search_step_reads_as_orchestration():
     src = inspect.getsource(SearchEnv._step)
     assert "opts.reward ==" not in src and "opts.contact ==" not in src and '"normalised"' not in src
     assert len(src.splitlines()) <= 32
+
+
+def test_false_alarms_fast_paths_agree_with_labelling():
+    """The shortcuts (every positive cell a person's, or touching one) give what labelling
+    the positive regions gives, on random maps and targets."""
+    from scipy import ndimage
+
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        shape = (int(rng.integers(2, 9)), int(rng.integers(2, 9)))
+        n = shape[0] * shape[1]
+        mean = rng.random(n) * (rng.random() + 0.3)
+        targets = [rng.choice(n, size=int(rng.integers(1, 4)), replace=False) for _ in range(int(rng.integers(0, 4)))]
+        labels, count = ndimage.label((mean >= 0.5).reshape(shape))
+        held = {int(labels.reshape(-1)[c]) for t in targets for c in t} - {0}
+        assert false_alarms(mean, targets, shape) == count - len(held)

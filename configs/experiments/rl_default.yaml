@@ -6,8 +6,11 @@
 # does the planner still beat the policy.
 kind: experiment
 name: rl_default
-description: "Learned policy (PPO) vs IPP, coverage at 10 m and 20 m, random sampling; GP map, 150 s"
-scenarios: [people_one_side]
+description: "Learned policy (PPO) vs IPP, coverage at 10 m and 20 m, random sampling, on the policy's training world; GP map, 150 s"
+# The world the shipped policy was trained on (issue 26): people_one_side_v1, the first
+# reconstruction of the default world (per-cell detector, the released code's height
+# weighting N(18, 7)), not people_one_side as issues 12 and 25 made it; the planners fly it too.
+scenarios: [people_one_side_v1]
 agents: [ppo, ipp, coverage, coverage_20m, random]
 trials: 20
 seed: 0

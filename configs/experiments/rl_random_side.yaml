@@ -9,6 +9,12 @@ kind: experiment
 name: rl_random_side
 description: "PPO and SAC trained on people redrawn per seed vs IPP, coverage, random; GP map, 150 s"
 scenarios: [people_random_side]
+# the world the policies were trained on (issue 26): SearchSafeRandomPeople-v0 pins the
+# per-cell detector and the released code's weighting over people_random_side
+# (ipp_gym.PRE_DETECTOR_PIN), which issue 25 moved to the object-level detector
+overrides:
+  sensor: {type: per_cell}
+  objective: {height_weight: {center_m: 18.0, width_m: 7.0}}
 agents: [ppo_random_side, sac_random_side, ipp, coverage, coverage_20m, random]
 trials: 20
 seed: 0
