@@ -20,6 +20,11 @@ id                                 scenario                                     
 ``ipp_gym/SearchOG-v1``            SearchOG-v0 with the object-level detector        2
 ``ipp_gym/SearchWaypoint-v1``      SearchWaypoint-v0 with the object-level detector  1
 ``ipp_gym/SearchRandom-v1``        SearchRandom-v0 with the object-level detector    2
+``ipp_gym/SearchSafe-v2``          ``people_one_side``, the search reward (below)    1
+``ipp_gym/SearchSafeOG-v1``        ``people_one_side_og``, the search reward         1
+``ipp_gym/SearchSafeRandomPeople-v2`` ``people_random_side``, the search reward     1
+``ipp_gym/SearchSafeProcedural-v0`` ``procedural_search``: buildings and people      1
+                                   drawn per seed, the search reward; learn on this
 =================================  ================================================  =========
 
 Every id registered before the object-level detector (``sensor.type: objects``, the
@@ -27,7 +32,12 @@ scenarios' default since issue 25) pins the per-cell detector and the released c
 weighting N(h; 18 m, 7 m) over its scenario (the env option ``scenario_pin``), so it stays
 what it was, bit for bit. The thesis's ``-v1`` ids fly the scenarios as they are now: the
 object-level detector, eq. 5.8's weighting N(h; 10 m, 7 m). The learnable ids with the new
-detector come with the search reward (issue 26).
+detector come with the search reward (issue 26): ``reward="search"`` pays people found
+(1 each), costs false alarms (0.5 each) and contacts (0.5 each) and pays exploration (the
+share of the prior's uncertainty removed, at most 0.5 an episode); a spent budget is
+``terminated``; a leg is at least 1 m long (``min_leg_m``). docs/rewards.md has the terms,
+their weights and why, the seed split (:data:`TRAIN_SEED_START`, :data:`TEST_SEEDS`) and the
+version history; :mod:`ipp_gym.experiments.yardstick` measures simple policies on them.
 
 The first four are the thesis's env: a contact ends the episode, the reward is 5.1. The
 ``Safe`` ids are the ones to learn on (SB3 with its default hyperparameters): a contact cuts

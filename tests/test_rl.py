@@ -332,7 +332,10 @@ def test_the_chapter_2_policies_are_shipped_recorded_and_fly_an_unseen_world(con
     assert file in (root / "models" / "README.md").read_text()
     cfg = load_agent_config(config)
     assert cfg.params["checkpoint"] == f"models/{file}"
-    res = run_episode(SearchEnv("people_random_side"), agent_from_config(cfg), seed=0)
+    from ipp_gym import PRE_DETECTOR_PIN
+
+    # rl_random_side's world: the training id's (SearchSafeRandomPeople-v0 pins the per-cell detector)
+    res = run_episode(SearchEnv("people_random_side", scenario_pin=PRE_DETECTOR_PIN), agent_from_config(cfg), seed=0)
     assert res["truncated"] and not res["terminated"] and res["curve"][-1]["collisions"] == 0
     # seed 0 of rl_random_side: both end below random sampling's mean final RSE there (7.63)
     assert res["curve"][-1]["rse"] < 7.0

@@ -231,7 +231,12 @@ class SearchEnv(Rendering, gym.Env):
         v0: first release. Later in v0 (before any result depended on them): the
         ``contact``, ``reward``, ``observation`` and ``trace_info`` options, defaults
         unchanged except that the info's variable-length ``path``/``shot_poses`` moved
-        behind ``trace_info``.
+        behind ``trace_info``. Issue 25: the scenarios' object-level detector (the ids
+        registered before pin the per-cell one). Issue 26: reward kinds as registered
+        terms (:mod:`ipp_gym.envs.rewards`; ``reward="search"``, ``reward_weights``), the
+        ``budget_end`` and ``min_leg_m`` options and the ``false_alarms`` metric in the
+        info, every default unchanged (the ids' versions: ``ipp_gym/__init__.py``,
+        docs/rewards.md).
 
     Args:
         scenario: a scenario name from ``configs/scenarios``, a YAML path, or a
@@ -245,7 +250,12 @@ class SearchEnv(Rendering, gym.Env):
             learnable ids use, see *Episode end*).
         contact_hover_s: [s] the hover after a cut leg with ``contact="stop"`` (default 1).
         contact_penalty: the cost of one contact in the ``normalised`` reward (default 0.05).
-        reward: ``"thesis"`` (5.1; default) or ``"normalised"`` (see *Reward*).
+        reward: a kind of :data:`ipp_gym.envs.rewards.REWARDS`: ``"thesis"`` (5.1;
+            default), ``"normalised"`` or ``"search"`` (see *Reward*).
+        reward_weights: the weighted kinds' term weights by name, over the kind's own
+            (``search``: the scenario's ``reward`` section).
+        budget_end: ``"truncated"`` (default) or ``"terminated"``: what a spent budget is.
+        min_leg_m: [m] the shortest leg (default 0; the search ids 1 m).
         observation: ``"dict"`` (default) or ``"box"`` (one flat float32 vector).
         trace_info: add the step's ``path`` and ``shot_poses`` (variable length) to the info.
         blas_threads: cap the process's BLAS threads (see :class:`EnvOptions`).
@@ -292,6 +302,10 @@ class SearchEnv(Rendering, gym.Env):
         of the prior's total uncertainty (GP trace, OG entropy) the step's shots removed,
         realised (hover shots included), so an episode's information sums to at most 1;
         ``contact`` is ``−contact_penalty`` for a step whose leg touched something, else 0.
+        ``reward="search"``: Σ weight · term over ``found`` (people newly found),
+        ``false_alarm`` (minus new false-alarm regions), ``information`` (as above),
+        ``contact`` (−1 per contact), ``rse`` (the RSE's drop) and ``time`` (−flight time /
+        budget); the weights are the scenario's ``reward`` section (docs/rewards.md).
 
     Episode end:
         ``contact="terminate"`` (the thesis): terminated — the plan touched an obstacle,
@@ -303,12 +317,14 @@ class SearchEnv(Rendering, gym.Env):
         hovers ``contact_hover_s`` with its camera on, and the episode goes on: the next
         action plans from there. The clock and budget advance by the hover, so an agent
         pressing into a wall still spends its budget. Never terminated.
-        truncated — the flight-time budget is spent (the plan is flown up to it). The
-        registered ids also carry Gymnasium's ``max_episode_steps``.
+        truncated — the flight-time budget is spent (the plan is flown up to it); with
+        ``budget_end="terminated"`` (the search ids) that is terminated instead: the
+        remaining budget is observed, nothing lies beyond it. The registered ids also carry
+        Gymnasium's ``max_episode_steps``.
 
     Info (every value of a fixed shape and type, so vector envs can stack them):
         ``reward_terms``; the map metrics (``rse``, ``trace``, ``entropy``,
-        ``targets_found``, ``targets_total``, ``precision``, ``recall``) after the step;
+        ``targets_found``, ``targets_total``, ``false_alarms``, ``precision``, ``recall``) after the step;
         ``is_success`` — every target found (``targets_found == targets_total``);
         ``collisions`` — contacts so far; ``contact`` — this step's leg touched something;
         ``elapsed_s``, ``remaining_s``; ``position`` (3,) — the UAV at the step's end;
