@@ -22,7 +22,7 @@ id                                 scenario                                     
 ``ipp_gym/SearchRandom-v1``        SearchRandom-v0 with the object-level detector    2
 ``ipp_gym/SearchSafe-v2``          ``people_one_side``, the search reward (below)    1
 ``ipp_gym/SearchSafeOG-v1``        ``people_one_side_og``, the search reward         1
-``ipp_gym/SearchSafeRandomPeople-v2`` ``people_random_side``, the search reward     1
+``ipp_gym/SearchSafeRandomPeople-v2`` ``people_random_side_v2``, the search reward  1
 ``ipp_gym/SearchSafeProcedural-v0`` ``procedural_search``: buildings and people      1
                                    drawn per seed, the search reward; learn on this
 =================================  ================================================  =========
@@ -97,7 +97,7 @@ ENV_IDS = {
     # the learnable ids with the search reward (issue 26); SearchSafeProcedural-v0 is the one to learn on
     "ipp_gym/SearchSafe-v2": {"scenario": "people_one_side", "n_waypoints": 1, **_SEARCH, "gp_dtype": "float32"},
     "ipp_gym/SearchSafeOG-v1": {"scenario": "people_one_side_og", "n_waypoints": 1, **_SEARCH},
-    "ipp_gym/SearchSafeRandomPeople-v2": {"scenario": "people_random_side", "n_waypoints": 1, **_SEARCH,
+    "ipp_gym/SearchSafeRandomPeople-v2": {"scenario": "people_random_side_v2", "n_waypoints": 1, **_SEARCH,
                                           "gp_dtype": "float32"},
     "ipp_gym/SearchSafeProcedural-v0": {"scenario": "procedural_search", "n_waypoints": 1, **_SEARCH,
                                         "gp_dtype": "float32"},
