@@ -68,26 +68,9 @@ class UniformRandomAgent(BaseAgent):
         return self.rng.uniform(-1.0, 1.0, 3 * context.n_waypoints).astype(np.float32)
 
 
-class SB3Agent(BaseAgent):
-    """A saved stable-baselines3 policy acting on the env's own observation and action
-    (deterministic, as SB3's ``evaluate_policy`` does by default)."""
-
-    name = "ppo"
-
-    def __init__(self, path: str, algo: str = "ppo") -> None:
-        super().__init__()
-        import stable_baselines3 as sb3
-
-        self.model = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo].load(path, device="cpu")
-
-    def act(self, observation: Any, context: Any) -> np.ndarray:
-        action, _ = self.model.predict(observation, deterministic=True)
-        return np.asarray(action, dtype=np.float32)
-
-
 def train_default(env_id: str, out: Path, steps: int = 200_000, algo: str = "ppo",
                   seed: int = ipp_gym.TRAIN_SEED_START) -> dict:
-    """Train SB3's ``algo`` with its default hyperparameters (``MultiInputPolicy``, one env,
+    """Train SB3's ``algo`` (``ppo`` or ``sac``) with its default hyperparameters (``MultiInputPolicy``, one env,
     SB3's own defaults for everything else) for ``steps`` on ``env_id``, the episodes seeded
     from ``seed`` (a training seed: :data:`ipp_gym.TRAIN_SEED_START`); save ``out/model.zip``
     and ``out/record.json`` (what was run, on what, how long). One torch thread."""
@@ -108,6 +91,8 @@ def train_default(env_id: str, out: Path, steps: int = 200_000, algo: str = "ppo
     t0 = time.perf_counter()
     model.learn(total_timesteps=int(steps))
     wall = time.perf_counter() - t0
+    # the env's own action: the project's SB3 agents (ipp_gym.agents.rl) fly it as it is
+    model.ipp_gym_action = {"action": "native", "min_leg_m": 0.0, "env_id": env_id}
     model.save(out / "model.zip")
     venv.close()
     record = {"env_id": env_id, "algo": algo, "policy": "MultiInputPolicy", "hyperparameters": "SB3 defaults",
@@ -133,10 +118,8 @@ def policy(name: str, height_m: float | None = None, ppo_path: str | None = None
         return _coverage(height_m)
     if name == "blind_lawnmower":
         return _coverage(BLIND_HEIGHT_M)
-    if name == "ppo":
-        return SB3Agent(ppo_path, "ppo")
-    if name == "sac":
-        return SB3Agent(ppo_path, "sac")
+    if name in ("ppo", "sac"):  # the project's SB3 agents (ipp_gym.agents.rl), deterministic
+        return make_agent(name, checkpoint=str(ppo_path), deterministic=True)
     raise ValueError(f"unknown yardstick policy {name!r}")
 
 
