@@ -61,6 +61,7 @@ from ipp_gym.agents.registry import resolve_agent_class
 from ipp_gym import configio
 from ipp_gym.config import ScenarioConfig, load_scenario
 from ipp_gym.configio import ConfigError, StrictModel, raise_errors
+from ipp_gym.envs.common import EnvOptions
 from ipp_gym.metrics import curve_metric_names, lower_is_better
 
 __all__ = [
@@ -107,6 +108,14 @@ def _resolve_path(text: str, base_dir: Path | None) -> str:
     if not p.is_absolute() and (base_dir / p).exists():
         return str((base_dir / p).resolve())
     return text
+
+
+#: the env options an experiment's ``env`` may set (the rest are the harness's own: it records
+#: paths, keeps the observation a dict and the scenario as the experiment gives it)
+ENV_OPTION_KEYS = ("contact", "contact_hover_s", "contact_penalty", "reward", "reward_weights", "budget_end",
+                   "min_leg_m", "gp_dtype")
+#: the ones a team's env (MultiSearchEnv) does not take
+SINGLE_UAV_ENV_KEYS = ("reward_weights", "budget_end", "min_leg_m")
 
 
 def scenario_refs(scen: Any, base_dir: Path | None) -> list | None:
@@ -395,6 +404,10 @@ class ExperimentConfig(StrictModel):
     time_axis: Literal["flight", "run"] = Field(
         "flight", description="flight: curves and budget count flight time; run: run time, the UAV hovering (camera "
                               "on) while it plans, as the released code logs its curves (machine-dependent)")
+    env: dict[str, Any] = Field(
+        default_factory=dict,
+        description="env options every trial's env takes (ipp_gym.envs.common.EnvOptions: contact, contact_hover_s, "
+                    "contact_penalty, reward, reward_weights, budget_end, min_leg_m); default: the thesis's env")
 
     @model_validator(mode="before")
     @classmethod
@@ -464,6 +477,19 @@ class ExperimentConfig(StrictModel):
                 errors.append((("n_uavs", i), "a team has 1 to 16 UAVs", n))
             elif n in self.n_uavs[:i]:
                 errors.append((("n_uavs", i), "repeats a team size", n))
+        bad_env = sorted(set(self.env) - set(ENV_OPTION_KEYS))
+        if bad_env:
+            errors.append((("env", bad_env[0]), f"not an env option a trial takes (one of {list(ENV_OPTION_KEYS)})",
+                           self.env[bad_env[0]]))
+        else:
+            try:
+                EnvOptions(**self.env)
+            except ValueError as exc:
+                errors.append((("env",), str(exc), dict(self.env)))
+            single = sorted(set(self.env) & set(SINGLE_UAV_ENV_KEYS))
+            if single and any(int(n) != 1 for n in self.n_uavs):
+                errors.append((("env", single[0]), "a team's env does not take this option (n_uavs: [1] only)",
+                               self.env[single[0]]))
         if self.time_axis == "run" and any(int(n) != 1 for n in self.n_uavs):
             errors.append((("time_axis",), "run time is supported for single UAVs only (n_uavs: [1])", self.time_axis))
         names = [a.name for a in self.agents]

@@ -135,6 +135,7 @@ class Trial:
     start_spacing_m: float = 3.0
     time_axis: str = "flight"
     code: dict = field(default_factory=dict, repr=False, compare=False)
+    env_options: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def code_key(self) -> str:
@@ -157,6 +158,8 @@ class Trial:
             data.update(n_uavs=self.n_uavs, start_spacing_m=self.start_spacing_m)
         if self.time_axis != "flight":  # a flight-time trial's fingerprint is what it was before run time
             data.update(time_axis=self.time_axis)
+        if self.env_options:  # a thesis-env trial's fingerprint is what it was before env options
+            data.update(env=self.env_options)
         blob = json.dumps(data, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()
 
@@ -164,7 +167,7 @@ class Trial:
         return {"experiment": self.experiment, "scenario": self.scenario, "agent": self.agent, "seed": self.seed,
                 "scenario_config": self.scenario_config, "agent_config": self.agent_config,
                 "n_waypoints": self.n_waypoints, "n_uavs": self.n_uavs, "start_spacing_m": self.start_spacing_m,
-                "time_axis": self.time_axis}
+                "time_axis": self.time_axis, "env_options": dict(self.env_options)}
 
     def __str__(self) -> str:
         return f"{self.scenario}/{self.agent}/seed {self.seed}"
@@ -201,7 +204,7 @@ def plan_trials(exp: ExperimentConfig) -> list[Trial]:
             codes[a.name] = code_record(a.type, dict(a.params))
         agents.append((label, a.model_dump(mode="json"), n, codes[a.name]))
     return [Trial(exp.name, label, name, int(seed), scfg, acfg, nwp, n, float(exp.start_spacing_m), exp.time_axis,
-                  code)
+                  code, dict(exp.env))
             for seed in exp.trial_seeds() for (label, scfg, nwp) in scen for (name, acfg, n, code) in agents]
 
 
@@ -229,14 +232,15 @@ def run_trial(payload: dict) -> dict:
         acfg = payload["agent_config"]
         n_uavs = int(payload.get("n_uavs", 1))
         if n_uavs == 1:
-            env = SearchEnv(cfg, n_waypoints=payload["n_waypoints"], trace_info=True)
+            env = SearchEnv(cfg, n_waypoints=payload["n_waypoints"], trace_info=True, **payload.get("env_options", {}))
             agent = make_agent(acfg["type"], name=acfg["name"], **acfg.get("params", {}))
             with threadpool_limits(limits=1):
                 res = run_episode(env, agent, seed=int(payload["seed"]), time_axis=payload.get("time_axis", "flight"))
             out["shot_heights_m"] = [round(float(z), 4) for z in env.shot_poses[:, 2]]
         else:
             env = MultiSearchEnv(cfg, n_uavs=n_uavs, n_waypoints=payload["n_waypoints"],
-                                 start_spacing_m=float(payload.get("start_spacing_m", 3.0)), trace_info=True)
+                                 start_spacing_m=float(payload.get("start_spacing_m", 3.0)), trace_info=True,
+                                 **payload.get("env_options", {}))
             team = TeamAgent(acfg["type"], n_uavs, name=payload["agent"], **acfg.get("params", {}))
             with threadpool_limits(limits=1):
                 res = run_team_episode(env, team, seed=int(payload["seed"]))

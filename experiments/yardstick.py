@@ -216,7 +216,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ppo", action="append", default=[], metavar="ID=PATH", help="a saved SB3 PPO policy for an id")
     ap.add_argument("--json", type=Path, help="write every episode here")
     ap.add_argument("--markdown", type=Path, help="write the tables here")
+    ap.add_argument("--train", choices=["ppo", "sac"], help="instead: train this SB3 algorithm with its defaults "
+                    "on the first --ids id and save it in --out (train_default)")
+    ap.add_argument("--steps", type=int, default=200_000, help="(--train) total timesteps")
+    ap.add_argument("--out", type=Path, help="(--train) output folder (model.zip, record.json)")
     args = ap.parse_args(argv)
+    if args.train:
+        if args.out is None or args.steps < 1:
+            ap.error("--train needs --out and a positive --steps")
+        print(json.dumps(train_default(args.ids[0], args.out, args.steps, args.train), indent=1))
+        return 0
     if args.seeds < 2:
         ap.error("--seeds must be at least 2 (a std needs two)")
     ppo = {}

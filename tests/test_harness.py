@@ -288,3 +288,26 @@ def test_trial_status_and_stale_temp_files(tmp_path):
     live.write_text("x")
     assert remove_stale_temp_files(tmp_path) == 1
     assert not dead.exists() and live.exists()
+
+
+def test_experiment_env_options_reach_every_trial(tmp_path):
+    """An experiment's ``env`` section is the trials' env options (issue 26): the learnable
+    ids' search task, flown by the harness; a bad key or value is named."""
+    from ipp_gym.experiments.harness import run_trial
+
+    path = _tiny(tmp_path, agents=("coverage",), seeds=1, budget=30,
+                 extra="env: {contact: stop, reward: search, budget_end: terminated, min_leg_m: 1.0}\n")
+    exp = load_experiment(path)
+    (trial,) = plan_trials(exp)
+    assert trial.env_options["reward"] == "search"
+    plain = plan_trials(load_experiment(_tiny(tmp_path, name="plain", agents=("coverage",), seeds=1, budget=30)))[0]
+    assert trial.fingerprint != plain.fingerprint  # another env is another trial
+    out = run_trial(trial.payload())
+    assert out["status"] == "ok", out
+    assert out["terminated"] and not out["truncated"]  # budget_end: terminated reached the env
+    assert out["episode_return"] == pytest.approx(sum(r["reward"] for r in out["curve"][1:]))
+    for extra, msg in (("env: {observation: box}\n", "env.observation: not an env option"),
+                       ("env: {reward: people}\n", "reward must be one of"),
+                       ("env: {min_leg_m: 1.0}\nn_uavs: [2]\n", "env.min_leg_m: a team's env does not take")):
+        with pytest.raises(ConfigError, match=msg):
+            load_experiment(_tiny(tmp_path, name="bad", extra=extra))

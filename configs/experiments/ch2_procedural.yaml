@@ -1,0 +1,28 @@
+# Issue 26, point 6: the chapter-2 verdict on the procedural family. The thesis dismisses
+# policy learning for target search without testing it ("policy learning is not the most
+# suitable solution for target search using UAV", ch. 2). Here every agent flies the
+# learnable id's env (ipp_gym/SearchSafeProcedural-v0's options: a contact cuts the leg, the
+# search reward, a spent budget terminates, a leg at least 1 m) on 25 worlds none has seen
+# (seeds 0-24; training seeds are >= 100000): the thesis planner, coverage at the height the
+# yardstick chose on training seeds (10 m), random sampling, and PPO with SB3's default
+# hyperparameters, 200k steps (configs/agents/ppo_search.yaml). The GP covariance is float64
+# here (the id's float32 differs by ~1e-5 in the reward). SAC is not in it yet (issue 26's
+# note). Metrics: people found over time, RSE; the report adds the time until all are found.
+kind: experiment
+name: ch2_procedural
+description: "Chapter 2 on the procedural worlds: IPP vs coverage at 10 m vs random vs default PPO, search reward"
+thesis: "ch. 2 (policy learning), on Figs. 6.2-6.5's random worlds"
+scenarios: [procedural_search]
+agents: [ipp, coverage, random, ppo_search]
+trials: 25
+seed: 0
+budget_s: 150
+env: {contact: stop, reward: search, budget_end: terminated, min_leg_m: 1.0}
+metrics: [targets_found, rse]
+claims:
+  - {better: ppo_search, than: random, metric: targets_found, at: final,
+     text: "default PPO finds more people than random sampling (issue 26)"}
+  - {better: ipp, than: ppo_search, metric: targets_found, at: final,
+     text: "policy learning is not the most suitable solution for target search using UAV (ch. 2)"}
+  - {better: ipp, than: ppo_search, metric: rse, at: final}
+quick: {trials: 2}
