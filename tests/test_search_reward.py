@@ -224,3 +224,22 @@ def test_false_alarms_fast_paths_agree_with_labelling():
         labels, count = ndimage.label((mean >= 0.5).reshape(shape))
         held = {int(labels.reshape(-1)[c]) for t in targets for c in t} - {0}
         assert false_alarms(mean, targets, shape) == count - len(held)
+
+
+def test_yardstick_cli_writes_the_table(tmp_path, capsys):
+    out = tmp_path / "yardstick.md"
+    js = tmp_path / "yardstick.json"
+    assert ys.main(["--ids", "ipp_gym/SearchSafeOG-v1", "--seeds", "2", "--markdown", str(out), "--json", str(js)]) == 0
+    text = out.read_text()
+    for name in ("uniform_random", "hover", "blind_lawnmower", "coverage_"):
+        assert f"| {name}" in text
+    import json
+
+    res = json.loads(js.read_text())["ipp_gym/SearchSafeOG-v1"]
+    assert res["seeds"] == [0, 1] and res["coverage_height_m"] in ys.COVERAGE_HEIGHTS_M
+    assert set(res["selection"]) == {f"{h:g}" for h in ys.COVERAGE_HEIGHTS_M}
+    for bad, msg in ((["--seeds", "1"], "at least 2"), (["--ids", "ipp_gym/Nope-v0"], "unknown env ids"),
+                     (["--ppo", "x"], "ID=PATH"), (["--train", "ppo"], "--train needs --out")):
+        with pytest.raises(SystemExit):
+            ys.main(bad)
+        assert msg in capsys.readouterr().err
