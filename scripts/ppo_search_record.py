@@ -1,0 +1,77 @@
+"""Ship a default-SB3 policy of a search id with its record (issue 26, point 5).
+
+    python scripts/ppo_search_record.py --run out/ppo_search --yardstick out/yardstick.json \
+        --env-id ipp_gym/SearchSafeProcedural-v0 --name ppo_search_procedural
+
+copies ``<run>/model.zip`` (written by ``python -m ipp_gym.experiments.yardstick --train ppo``)
+to ``models/<name>.zip`` and writes ``models/<name>.json``: the training record, the file's
+SHA-256, and the held-out evaluation read from the yardstick's JSON (made with
+``--ppo ID=models/<name>.zip``): people found, return and RSE per policy, the one-sided
+Mann–Whitney tests "PPO finds more people than uniform random / than hovering", and whether
+the policies' order by return is their order by people found.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import mannwhitneyu
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def summary(result: dict, env_id: str) -> dict:
+    pol = result[env_id]["policies"]
+    if "ppo" not in pol:
+        raise SystemExit(f"the yardstick JSON has no ppo episodes for {env_id}: run it with --ppo {env_id}=PATH")
+    stats = {}
+    for name, eps in pol.items():
+        f = np.array([e["found"] for e in eps], dtype=float)
+        r = np.array([e["return"] for e in eps], dtype=float)
+        stats[name] = {"found_mean": float(f.mean()), "found_std": float(f.std(ddof=1)), "return_mean": float(r.mean()),
+                       "return_std": float(r.std(ddof=1)), "rse_mean": float(np.mean([e["rse"] for e in eps])),
+                       "contacts_mean": float(np.mean([e["collisions"] for e in eps]))}
+    ppo = [e["found"] for e in pol["ppo"]]
+    tests = {}
+    for other in ("uniform_random", "hover"):
+        u = mannwhitneyu(ppo, [e["found"] for e in pol[other]], alternative="greater")
+        tests[f"ppo finds more people than {other}"] = {"test": "one-sided Mann-Whitney U", "U": float(u.statistic),
+                                                         "p": float(u.pvalue), "holds": bool(u.pvalue < 0.05)}
+    by_return = sorted(stats, key=lambda k: -stats[k]["return_mean"])
+    by_found = sorted(stats, key=lambda k: -stats[k]["found_mean"])
+    return {"seeds": result[env_id]["seeds"], "coverage_height_m": result[env_id]["coverage_height_m"],
+            "policies": stats, "tests": tests,
+            "order_by_return": by_return, "order_by_found": by_found,
+            "ppo_rank_by_return": by_return.index("ppo") + 1, "ppo_rank_by_found": by_found.index("ppo") + 1}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--run", type=Path, required=True, help="the training folder (model.zip, record.json)")
+    ap.add_argument("--yardstick", type=Path, required=True, help="the yardstick's --json output, with ppo")
+    ap.add_argument("--env-id", required=True)
+    ap.add_argument("--name", required=True, help="the shipped file's stem under models/")
+    args = ap.parse_args(argv)
+    for p in (args.run / "model.zip", args.run / "record.json", args.yardstick):
+        if not p.is_file():
+            ap.error(f"no file {p}")
+    dest = ROOT / "models" / f"{args.name}.zip"
+    shutil.copyfile(args.run / "model.zip", dest)
+    record = json.loads((args.run / "record.json").read_text())
+    record.update(file=dest.name, sha256=hashlib.sha256(dest.read_bytes()).hexdigest(),
+                  command=(f"python -m ipp_gym.experiments.yardstick --train {record['algo']} --ids {args.env_id} "
+                           f"--steps {record['total_timesteps']} --out {args.run.name}"),
+                  evaluation=summary(json.loads(args.yardstick.read_text()), args.env_id))
+    (ROOT / "models" / f"{args.name}.json").write_text(json.dumps(record, indent=1) + "\n")
+    print(json.dumps(record["evaluation"], indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
