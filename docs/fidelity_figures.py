@@ -157,6 +157,22 @@ as the map's chapter-6 model assumes (`per_cell_ch6`: `sensor.detection_model: n
 per-cell rows are the old benchmark's detector; the height weighting is eq. 5.8's
 N(h; 10 m, 7 m) in all three.
 """),
+    ("ch2_procedural", "Chapter 2 on the procedural worlds — does policy learning search?", """
+**Thesis** (ch. 2, l. 277–279): "Although reinforcement learning techniques demonstrate some
+hope in IPP frameworks [53–55], they are far from being applied in a real-time active
+perception problems. Therefore, policy learning is not the most suitable solution for target
+search using UAV." The thesis tests no learned policy.
+
+**Here** (issue 26): every agent flies the learnable id `SearchSafeProcedural-v0`'s env (a
+contact cuts the leg, the search reward of docs/rewards.md, a spent budget terminates, legs
+of at least 1 m) on 25 worlds none of them has seen (seeds 0–24; the buildings, low and
+tall, and the seven people drawn per seed; training seeds are ≥ 100000): the thesis planner
+(`ipp`, CMA-ES with UCB acquisition), coverage at 10 m (the height the yardstick chose on
+training seeds), random sampling, and PPO with stable-baselines3's default hyperparameters
+after 200k steps (`ppo_search`, models/README.md). The GP covariance is float64 here (the
+id's float32 moves the reward by about 1e-5). SAC is not in it yet. Metrics: people found
+(the map's mean over a person's cells at 0.5 or more), RSE.
+"""),
 ]
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 THESIS = ["fig6_1", "fig6_4", "fig6_5", "fig6_9", "fig6_10", "fig6_11", "fig6_12", "fig6_13", "fig6_14",
-          "fig6_15", "fig6_17", "ch7_lab", "fig6_11_detector", "detector_sensitivity"]
+          "fig6_15", "fig6_17", "ch7_lab", "fig6_11_detector", "detector_sensitivity", "ch2_procedural"]
 
 
 def _pm(values) -> str:
