@@ -2,7 +2,7 @@
 # policy learning for target search without testing it ("policy learning is not the most
 # suitable solution for target search using UAV", ch. 2). Here every agent flies the
 # learnable id's env (ipp_gym/SearchSafeProcedural-v0's options: a contact cuts the leg, the
-# search reward, a spent budget terminates, a leg at least 1 m) on 25 worlds none has seen
+# search reward, a spent budget terminates, a leg at least 1 m, one waypoint per action) on 25 worlds none has seen
 # (seeds 0-24; training seeds are >= 100000): the thesis planner, coverage at the height the
 # yardstick chose on training seeds (10 m), random sampling, and PPO with SB3's default
 # hyperparameters, 200k steps (configs/agents/ppo_search.yaml). The GP covariance is float64
@@ -18,6 +18,8 @@ trials: 25
 seed: 0
 budget_s: 150
 env: {contact: stop, reward: search, budget_end: terminated, min_leg_m: 1.0}
+overrides:
+  flight: {control_points: 2}   # one waypoint per action, as the learnable id (n_waypoints 1)
 metrics: [targets_found, rse]
 claims:
   - {better: ppo_search, than: random, metric: targets_found, at: final,
