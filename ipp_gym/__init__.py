@@ -111,6 +111,14 @@ ENV_IDS = {
 TRAIN_SEED_START = 100_000
 TEST_SEEDS = range(0, 1000)
 
+#: Gymnasium's ``reward_threshold`` of the search ids, by a stated rule: the mean return of the
+#: lawnmower at its best height (the coverage baseline, the height chosen on training seeds)
+#: over 10 held-out seeds, rounded down to 0.1, as the yardstick measured it
+#: (``python -m ipp_gym.experiments.yardstick``, README): a policy above it searches better
+#: than a lawnmower. The other ids have none: their rewards do not measure the search.
+REWARD_THRESHOLDS = {"ipp_gym/SearchSafeProcedural-v0": 4.9, "ipp_gym/SearchSafe-v2": 6.2,
+                     "ipp_gym/SearchSafeRandomPeople-v2": 5.5, "ipp_gym/SearchSafeOG-v1": 6.1}
+
 #: Gymnasium's step limit per id (a TimeLimit truncation): well above what the budget
 #: allows a sensible flight, so the budget ends episodes; it bounds a degenerate one (a
 #: learnable id's agent pressing into a wall still spends a second of budget per step).
@@ -128,7 +136,7 @@ def _register() -> None:
     for env_id, kwargs in ENV_IDS.items():
         if env_id not in registry:
             register(id=env_id, entry_point="ipp_gym.envs.search:SearchEnv", kwargs=dict(kwargs),
-                     max_episode_steps=MAX_EPISODE_STEPS[env_id])
+                     max_episode_steps=MAX_EPISODE_STEPS[env_id], reward_threshold=REWARD_THRESHOLDS.get(env_id))
 
 
 _register()

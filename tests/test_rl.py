@@ -339,3 +339,32 @@ def test_the_chapter_2_policies_are_shipped_recorded_and_fly_an_unseen_world(con
     assert res["truncated"] and not res["terminated"] and res["curve"][-1]["collisions"] == 0
     # seed 0 of rl_random_side: both end below random sampling's mean final RSE there (7.63)
     assert res["curve"][-1]["rse"] < 7.0
+
+
+def test_the_default_ppo_search_policy_is_shipped_with_its_record():
+    """Issue 26, point 5: SB3's default PPO, 200k steps on the procedural search id, is
+    shipped with its record: the file its record hashes, the command that made it, the
+    held-out evaluation the README quotes; it flies a held-out world through the agent
+    config ``ppo_search`` (the env's own action)."""
+    pytest.importorskip("stable_baselines3")
+    import hashlib
+
+    import gymnasium as gym
+
+    from ipp_gym.agents.config import agent_from_config, load_agent_config
+    from ipp_gym.agents.rollout import run_episode
+
+    root = Path(__file__).resolve().parents[1]
+    path = root / "models" / "ppo_search_procedural.zip"
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert meta["command"].startswith("python -m ipp_gym.experiments.yardstick --train ppo")
+    assert meta["total_timesteps"] == 200_000 and meta["hyperparameters"] == "SB3 defaults"
+    ev = meta["evaluation"]
+    assert ev["seeds"] == list(range(10)) and set(ev["tests"]) == {"ppo finds more people than uniform_random",
+                                                                  "ppo finds more people than hover"}
+    assert "ppo_search_procedural.zip" in (root / "models" / "README.md").read_text()
+    agent = agent_from_config(load_agent_config("ppo_search"))
+    assert agent.action_settings["action"] == "native"
+    res = run_episode(gym.make("ipp_gym/SearchSafeProcedural-v0"), agent, seed=0)
+    assert res["terminated"] and res["steps"] < 200

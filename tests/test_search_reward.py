@@ -243,3 +243,14 @@ def test_yardstick_cli_writes_the_table(tmp_path, capsys):
         with pytest.raises(SystemExit):
             ys.main(bad)
         assert msg in capsys.readouterr().err
+
+
+def test_search_ids_state_a_reward_threshold_from_the_yardstick():
+    """reward_threshold is the lawnmower's mean return at its best height (the yardstick's
+    rule, README): set on the search ids only, and above what hovering and a blind flight earn."""
+    for env_id, thr in ipp_gym.REWARD_THRESHOLDS.items():
+        assert gym.spec(env_id).reward_threshold == thr
+    assert gym.spec("ipp_gym/SearchSafe-v1").reward_threshold is None
+    env_id = "ipp_gym/SearchSafe-v2"
+    thr = ipp_gym.REWARD_THRESHOLDS[env_id]
+    assert _mean_return(env_id, "blind_lawnmower") < thr and _mean_return(env_id, "hover") < thr
