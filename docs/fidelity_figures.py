@@ -37,12 +37,15 @@ in three sittings, and the last 106 of them (seeds 47–99 of each arm, interlea
 the cores with other work, so their plans took longer in wall time (both arms alike); the thesis's hard constraint "3.7"
 in the released code is a −25 per sample within 0.5 m, the logistic one is only reached
 from its `testFunctions` (so the thesis's logistic runs used a build we do not have).
-{VARIANCE_NOTE}Not re-run for issue 25 (time: 200 flights of 250 s in run time). Its previous run at the
-thesis's count (100 + 100 flights, the per-cell detector; the previous page) found: hard
-faster than logistic in plan time not supported (p = 0.61); both collision free
-(supported); the trace of hard lower not supported (p = 0.40); its band std lower not
-supported (p = 0.58). Those claims are about the trace and the plan time, which the
-detector does not change (above).
+{VARIANCE_NOTE}Re-run for issue 25 only in part (the table's count: 200 flights of 250 s in run time take
+hours on 2 cores; `bash scripts/thesis_figures.sh fig6_1` resumes it), from a frozen install
+of 3ffb36d, on 2 workers sharing the cores with other work part of the time (both arms
+alike). Its previous run at the thesis's count (100 + 100 flights, the per-cell detector;
+the previous page) found: hard faster than logistic in plan time not supported (p = 0.61);
+both collision free (supported); the trace of hard lower not supported (p = 0.40); its band
+std lower not supported (p = 0.58). Those claims are about the trace and the plan time,
+which the detector does not change (above); the re-run adds the per-agent facts (RSE against
+the prior, shot heights, people found) under the object-level detector.
 """),
     ("fig6_4", "Fig. 6.4 — 5 vs 15 small (13 m) random obstacles", """
 **Thesis** (l. 1625–1645): 100 flights per density, 300 s, variance objective; "as the
