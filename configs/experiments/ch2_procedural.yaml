@@ -3,8 +3,9 @@
 # suitable solution for target search using UAV", ch. 2). Here every agent flies the
 # learnable id's env (ipp_gym/SearchSafeProcedural-v0's options: a contact cuts the leg, the
 # search reward, a spent budget terminates, a leg at least 1 m, one waypoint per action) on 25 worlds none has seen
-# (seeds 0-24; training seeds are >= 100000): the thesis planner, coverage at the height the
-# yardstick chose on training seeds (10 m), random sampling, and PPO with SB3's default
+# (seeds 0-24; training seeds are >= 100000): the thesis planner, coverage at 10 m (the
+# thesis's) and at 12.5 m (the height the yardstick chose on training seeds), random
+# sampling, and PPO with SB3's default
 # hyperparameters, 200k steps (configs/agents/ppo_search.yaml). The GP covariance is float64
 # here (the id's float32 differs by ~1e-5 in the reward). SAC is not in it yet (issue 26's
 # note). Metrics: people found over time, RSE; the report adds the time until all are found.
@@ -13,7 +14,12 @@ name: ch2_procedural
 description: "Chapter 2 on the procedural worlds: IPP vs coverage at 10 m vs random vs default PPO, search reward"
 thesis: "ch. 2 (policy learning), on Figs. 6.2-6.5's random worlds"
 scenarios: [procedural_search]
-agents: [ipp, coverage, random, ppo_search]
+agents:
+  - ipp
+  - coverage
+  - {config: coverage, name: coverage_12.5m, params: {altitude_m: 12.5}}
+  - random
+  - ppo_search
 trials: 25
 seed: 0
 budget_s: 150
