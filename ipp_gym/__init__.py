@@ -39,19 +39,22 @@ share of the prior's uncertainty removed, at most 0.5 an episode); a spent budge
 their weights and why, the seed split (:data:`TRAIN_SEED_START`, :data:`TEST_SEEDS`) and the
 version history; :mod:`ipp_gym.experiments.yardstick` measures simple policies on them.
 
-The first four are the thesis's env: a contact ends the episode, the reward is 5.1. The
-``Safe`` ids are the ones to learn on (SB3 with its default hyperparameters): a contact cuts
-the leg, the UAV hovers a second and flies on (``contact="stop"``), the reward is the
-fraction of the prior's uncertainty removed minus 0.05 per contact
-(``reward="normalised"``), one waypoint per action, and they cap their process's BLAS at
-one thread (``blas_threads=1``: vector envs and a learner share the cores). Every id has fixed-shape infos
+The ``Search``, ``SearchOG``, ``SearchWaypoint`` and ``SearchRandom`` ids are the thesis's
+env: a contact ends the episode, the reward is 5.1. The ``Safe`` ids are for learning: a
+contact cuts the leg, the UAV hovers a second and flies on (``contact="stop"``), one waypoint
+per action, and they cap their process's BLAS at one thread (``blas_threads=1``: vector envs
+and a learner share the cores). The search ids (``SearchSafeProcedural-v0``, the one to learn
+on, ``SearchSafe-v2``, ``SearchSafeOG-v1``, ``SearchSafeRandomPeople-v2``) pay the search
+reward above; the older ``Safe`` ids pay the fraction of the prior's uncertainty removed
+minus 0.05 per contact (``reward="normalised"``), which a blind flight earns as well as a
+searching one, and stay for the training records of ``models/README.md``. Every id has fixed-shape infos
 (Gymnasium's ``make_vec``, sync and async), ``info["is_success"]`` and
 ``max_episode_steps`` (:data:`MAX_EPISODE_STEPS`).
 
 The ``-v1`` GP ids are the ``-v0`` ones with the GP map's covariance stored and updated in
 float32 (``gp_dtype="float32"``): the same env to about six significant digits, with about
-twice the throughput (the covariance downdate is a GP step's cost). Learn on them; the
-``-v0`` ids stay, bit for bit, for the training records of ``models/README.md``.
+twice the throughput (the covariance downdate is a GP step's cost); the search GP ids are
+float32 too. The ``-v0`` ids stay, bit for bit, for the training records of ``models/README.md``.
 
 Any of them takes ``scenario=``, ``n_waypoints=``, ``overrides=`` and the env options
 (``contact``, ``reward``, ``observation``, ``trace_info``, ...) in ``gymnasium.make``.
