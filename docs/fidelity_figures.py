@@ -173,7 +173,8 @@ tall, and the seven people drawn per seed; training seeds are ≥ 100000): the t
 (`ipp`, CMA-ES with UCB acquisition), coverage at 10 m (the thesis's) and at 12.5 m (the
 height the yardstick chose on training seeds), random sampling, and PPO with stable-baselines3's default hyperparameters
 after 200k steps (`ppo_search`, models/README.md). The GP covariance is float64 here (the
-id's float32 moves the reward by about 1e-5). SAC is not in it yet. Metrics: people found
+id's float32 moves the reward by about 1e-5). Run from a frozen install of 1308f36 (the
+YAML as it is now). SAC is not in it yet. Metrics: people found
 (the map's mean over a person's cells at 0.5 or more), RSE.
 """),
 ]
