@@ -37,10 +37,9 @@ in three sittings, and the last 106 of them (seeds 47–99 of each arm, interlea
 the cores with other work, so their plans took longer in wall time (both arms alike); the thesis's hard constraint "3.7"
 in the released code is a −25 per sample within 0.5 m, the logistic one is only reached
 from its `testFunctions` (so the thesis's logistic runs used a build we do not have).
-{VARIANCE_NOTE}Re-run for issue 25 only in part (the table's count: 200 flights of 250 s in run time take
-hours on 2 cores; `bash scripts/thesis_figures.sh fig6_1` resumes it), from a frozen install
-of 3ffb36d, on 2 workers sharing the cores with other work part of the time (both arms
-alike). Its previous run at the thesis's count (100 + 100 flights, the per-cell detector;
+{VARIANCE_NOTE}Re-run for issue 25 at the thesis's count (100 + 100 flights, from a frozen install of
+3ffb36d, in three sittings, on 1 or 2 workers sharing the cores with other work part of the
+time: both arms alike, but the run-time axis and plan times are this loaded machine's). Its previous run at the thesis's count (100 + 100 flights, the per-cell detector;
 the previous page) found: hard faster than logistic in plan time not supported (p = 0.61);
 both collision free (supported); the trace of hard lower not supported (p = 0.40); its band
 std lower not supported (p = 0.58). Those claims are about the trace and the plan time,
