@@ -276,6 +276,16 @@ class SB3Agent:
                               float(self.action_settings.get("min_leg_m", 0.0)))
         if self._act_dim != 3 * k:
             raise ValueError(f"policy {self.path.name} acts with {self._act_dim // 3} waypoints, the env takes {k}")
+        frame = self.action_settings.get("frame", "absolute")
+        if frame != getattr(context.mapping, "frame", "absolute"):
+            # trained in another action frame (e.g. SearchSafeProcedural-v1's relative one): the
+            # same waypoints, expressed in the frame of the env it flies in now
+            from ipp_gym.envs import WaypointMapping
+
+            m = context.mapping
+            wps = WaypointMapping(m.low, m.high, frame, np.asarray(context.position, dtype=float)).to_waypoints(
+                np.clip(action, -1.0, 1.0))
+            return np.clip(m.at(context.position).to_action(wps), -1.0, 1.0)
         return action
 
 

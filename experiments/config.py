@@ -113,9 +113,9 @@ def _resolve_path(text: str, base_dir: Path | None) -> str:
 #: the env options an experiment's ``env`` may set (the rest are the harness's own: it records
 #: paths, keeps the observation a dict and the scenario as the experiment gives it)
 ENV_OPTION_KEYS = ("contact", "contact_hover_s", "contact_penalty", "reward", "reward_weights", "budget_end",
-                   "min_leg_m", "gp_dtype")
+                   "min_leg_m", "gp_dtype", "action_frame")
 #: the ones a team's env (MultiSearchEnv) does not take
-SINGLE_UAV_ENV_KEYS = ("reward_weights", "budget_end", "min_leg_m")
+SINGLE_UAV_ENV_KEYS = ("reward_weights", "budget_end", "min_leg_m", "action_frame")
 
 
 def scenario_refs(scen: Any, base_dir: Path | None) -> list | None:

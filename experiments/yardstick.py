@@ -39,8 +39,8 @@ __all__ = ["LEARNABLE_IDS", "COVERAGE_HEIGHTS_M", "BLIND_HEIGHT_M", "SELECTION_S
            "UniformRandomAgent", "policy", "evaluate", "best_coverage_height", "yardstick", "markdown", "main"]
 
 #: the learnable ids with the search reward (issue 26)
-LEARNABLE_IDS = ("ipp_gym/SearchSafeProcedural-v0", "ipp_gym/SearchSafe-v2", "ipp_gym/SearchSafeRandomPeople-v2",
-                 "ipp_gym/SearchSafeOG-v1")
+LEARNABLE_IDS = ("ipp_gym/SearchSafeProcedural-v1", "ipp_gym/SearchSafeProcedural-v0", "ipp_gym/SearchSafe-v2",
+                 "ipp_gym/SearchSafeRandomPeople-v2", "ipp_gym/SearchSafeOG-v1")
 #: the lawnmower heights the best one is chosen from [m]: around the detector's h_opt 10 m
 COVERAGE_HEIGHTS_M = (5.0, 7.5, 10.0, 12.5, 15.0)
 #: the blind lawnmower's height [m]: above h_sat 20 m (Fig. 3.13, l. 868), inside the 26 m band
@@ -86,13 +86,16 @@ def train_default(env_id: str, out: Path, steps: int = 200_000, algo: str = "ppo
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
-    venv = make_vec_env(env_id, n_envs=1, seed=seed)
+    # the episodes' returns and lengths as they come (SB3's Monitor CSV): the learning curve
+    venv = make_vec_env(env_id, n_envs=1, seed=seed, monitor_dir=str(out / "monitor"))
     model = cls("MultiInputPolicy", venv, seed=seed, device="cpu", verbose=0)
     t0 = time.perf_counter()
     model.learn(total_timesteps=int(steps))
     wall = time.perf_counter() - t0
     # the env's own action: the project's SB3 agents (ipp_gym.agents.rl) fly it as it is
-    model.ipp_gym_action = {"action": "native", "min_leg_m": 0.0, "env_id": env_id}
+    # (and its frame: a relative-frame policy flown in an absolute-frame env is converted)
+    frame = gym.spec(env_id).kwargs.get("action_frame", "absolute")
+    model.ipp_gym_action = {"action": "native", "min_leg_m": 0.0, "env_id": env_id, "frame": frame}
     model.save(out / "model.zip")
     venv.close()
     record = {"env_id": env_id, "algo": algo, "policy": "MultiInputPolicy", "hyperparameters": "SB3 defaults",

@@ -24,7 +24,9 @@ id                                 scenario                                     
 ``ipp_gym/SearchSafeOG-v1``        ``people_one_side_og``, the search reward         1
 ``ipp_gym/SearchSafeRandomPeople-v2`` ``people_random_side_v2``, the search reward  1
 ``ipp_gym/SearchSafeProcedural-v0`` ``procedural_search``: buildings and people      1
-                                   drawn per seed, the search reward; learn on this
+                                   drawn per seed, the search reward
+``ipp_gym/SearchSafeProcedural-v1`` the same worlds; a contact ends the episode, x and   1
+                                   y are a move from the UAV; learn on this
 =================================  ================================================  =========
 
 Every id registered before the object-level detector (``sensor.type: objects``, the
@@ -43,8 +45,11 @@ The ``Search``, ``SearchOG``, ``SearchWaypoint`` and ``SearchRandom`` ids are th
 env: a contact ends the episode, the reward is 5.1. The ``Safe`` ids are for learning: a
 contact cuts the leg, the UAV hovers a second and flies on (``contact="stop"``), one waypoint
 per action, and they cap their process's BLAS at one thread (``blas_threads=1``: vector envs
-and a learner share the cores). The search ids (``SearchSafeProcedural-v0``, the one to learn
-on, ``SearchSafe-v2``, ``SearchSafeOG-v1``, ``SearchSafeRandomPeople-v2``) pay the search
+and a learner share the cores); ``SearchSafeProcedural-v1``, the one to learn on, is the
+exception: a contact ends its episode, as in the thesis (why: docs/rewards.md), and its
+action's x and y are a displacement from the UAV (``action_frame="relative"``). The search
+ids (``SearchSafeProcedural-v1`` and ``-v0``, ``SearchSafe-v2``, ``SearchSafeOG-v1``,
+``SearchSafeRandomPeople-v2``) pay the search
 reward above; the older ``Safe`` ids pay the fraction of the prior's uncertainty removed
 minus 0.05 per contact (``reward="normalised"``), which a blind flight earns as well as a
 searching one, and stay for the training records of ``models/README.md``. Every id has fixed-shape infos
@@ -77,6 +82,15 @@ _SAFE = {"contact": "stop", "reward": "normalised", "blas_threads": 1}
 #: configs/agents/ppo.yaml) the coverage baseline touched buildings 5 times in 4 procedural
 #: flights, with 1 m never (measured, issue 26).
 _SEARCH = {"contact": "stop", "reward": "search", "blas_threads": 1, "budget_end": "terminated", "min_leg_m": 1.0}
+#: SearchSafeProcedural-v1's options: the search ids' with the thesis's contact rule (a
+#: contact ends the episode, with the reward's contact cost) and the relative action frame
+#: (x, y a move from the UAV; :data:`ipp_gym.envs.search.ACTION_FRAMES`). Why (issue 26,
+#: point 5; docs/rewards.md): SB3's default PPO on v0 drove its x mean to 3.8 (std 0.5),
+#: outside the action box, where every sample clips to the same waypoint, so the env gives
+#: that axis no learning signal; with absolute waypoints that is one fixed point of the
+#: field, and with ``contact="stop"`` a policy pinned against a building there takes −0.5
+#: every ~1 s step for the rest of the budget (138 contacts an episode, return −68).
+_SEARCH_V1 = {**_SEARCH, "contact": "terminate", "action_frame": "relative"}
 PRE_DETECTOR_PIN = {"sensor": {"type": "per_cell"}, "objective": {"height_weight": {"center_m": 18.0, "width_m": 7.0}}}
 _PRE = {"scenario_pin": PRE_DETECTOR_PIN}
 
@@ -104,6 +118,9 @@ ENV_IDS = {
                                           "gp_dtype": "float32"},
     "ipp_gym/SearchSafeProcedural-v0": {"scenario": "procedural_search", "n_waypoints": 1, **_SEARCH,
                                         "gp_dtype": "float32"},
+    # v1 (issue 26, point 5): a contact ends the episode and x, y are a move from the UAV
+    "ipp_gym/SearchSafeProcedural-v1": {"scenario": "procedural_search", "n_waypoints": 1, **_SEARCH_V1,
+                                        "gp_dtype": "float32"},
 }
 
 #: The seed split of the learnable ids (issue 26): seeds from TRAIN_SEED_START on are for
@@ -119,7 +136,7 @@ TEST_SEEDS = range(0, 1000)
 #: over 10 held-out seeds, rounded down to 0.1, as the yardstick measured it
 #: (``python -m ipp_gym.experiments.yardstick``, README): a policy above it searches better
 #: than a lawnmower. The other ids have none: their rewards do not measure the search.
-REWARD_THRESHOLDS = {"ipp_gym/SearchSafeProcedural-v0": 4.9, "ipp_gym/SearchSafe-v2": 6.2,
+REWARD_THRESHOLDS = {"ipp_gym/SearchSafeProcedural-v1": 4.9, "ipp_gym/SearchSafeProcedural-v0": 4.9, "ipp_gym/SearchSafe-v2": 6.2,
                      "ipp_gym/SearchSafeRandomPeople-v2": 5.5, "ipp_gym/SearchSafeOG-v1": 6.1}
 
 #: Gymnasium's step limit per id (a TimeLimit truncation): well above what the budget

@@ -368,3 +368,28 @@ def test_the_default_ppo_search_policy_is_shipped_with_its_record():
     assert agent.action_settings["action"] == "native"
     res = run_episode(gym.make("ipp_gym/SearchSafeProcedural-v0"), agent, seed=0)
     assert res["terminated"] and res["steps"] < 200
+
+
+def test_a_policy_flies_the_same_waypoints_in_either_action_frame():
+    """A native-action SB3 policy carries its training env's action frame in the checkpoint
+    (``ipp_gym_action["frame"]``); flown in an env of the other frame, the agent converts,
+    so the same observation gives the same waypoints in both."""
+    pytest.importorskip("stable_baselines3")
+    from ipp_gym.agents.config import agent_from_config, load_agent_config
+    from ipp_gym.envs import SearchEnv
+
+    agent = agent_from_config(load_agent_config("ppo_search"))
+    opts = {"contact": "stop", "reward": "search", "budget_end": "terminated", "min_leg_m": 1.0}
+    envs = {f: SearchEnv("procedural_search", n_waypoints=1, action_frame=f, **opts) for f in ("absolute", "relative")}
+    trained = agent.action_settings.get("frame", "absolute")
+    for seed in (0, 1):
+        wps = {}
+        for frame, env in envs.items():
+            obs, _ = env.reset(seed=seed)
+            for _ in range(3):  # a few steps in, so the UAV is not at the start
+                ctx = env.planning_context()
+                a = agent.act(obs, ctx)
+                wps.setdefault(frame, []).append(ctx.mapping.to_waypoints(a))
+                obs, *_ = env.step(a)
+        np.testing.assert_allclose(np.array(wps["absolute"]), np.array(wps["relative"]), atol=1e-4)
+    assert trained in ("absolute", "relative")

@@ -16,7 +16,7 @@ from ipp_gym.metrics import false_alarms
 from ipp_gym.scenario import build
 
 SEARCH_IDS = ["ipp_gym/SearchSafe-v2", "ipp_gym/SearchSafeOG-v1", "ipp_gym/SearchSafeRandomPeople-v2",
-              "ipp_gym/SearchSafeProcedural-v0"]
+              "ipp_gym/SearchSafeProcedural-v0", "ipp_gym/SearchSafeProcedural-v1"]
 HELD_OUT = tuple(ipp_gym.TEST_SEEDS[:5])
 
 
@@ -25,7 +25,8 @@ def _mean_return(env_id, name, **kw):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("env_id", ["ipp_gym/SearchSafe-v2", "ipp_gym/SearchSafeProcedural-v0"])
+@pytest.mark.parametrize("env_id", ["ipp_gym/SearchSafe-v2", "ipp_gym/SearchSafeProcedural-v0",
+                                    "ipp_gym/SearchSafeProcedural-v1"])
 def test_search_reward_ranks_hand_made_policies_by_how_they_search(env_id):
     """Expected return on held-out seeds: the lawnmower at the detector's best height (h_opt
     10 m, Fig. 3.13) > the same lawnmower above h_sat, blind > hovering in place; and the
@@ -254,3 +255,62 @@ def test_search_ids_state_a_reward_threshold_from_the_yardstick():
     env_id = "ipp_gym/SearchSafe-v2"
     thr = ipp_gym.REWARD_THRESHOLDS[env_id]
     assert _mean_return(env_id, "blind_lawnmower") < thr and _mean_return(env_id, "hover") < thr
+
+
+def test_relative_frame_maps_every_reachable_point_and_inverts():
+    """The relative frame: x, y a displacement from the origin (each later waypoint from the
+    one before) scaled by the reachable span, z absolute; to_action inverts to_waypoints
+    from anywhere, a zero action stays put, and +1 on x reaches the far wall from anywhere."""
+    m = WaypointMapping(np.array([1.0, 2.0, 1.0]), np.array([29.0, 22.0, 25.0]), "relative")
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        pos = rng.uniform(m.low, m.high)
+        w = rng.uniform(m.low, m.high, (3, 3))
+        a = m.at(pos).to_action(w)
+        assert np.all(np.abs(a) <= 1.0 + 1e-6)
+        np.testing.assert_allclose(m.at(pos).to_waypoints(a), w, atol=1e-4)
+        stay = m.at(pos).to_waypoints(np.array([0.0, 0.0, 0.5], np.float32))[0]
+        np.testing.assert_allclose(stay[:2], pos[:2])
+        assert stay[2] == pytest.approx(m.low[2] + 0.75 * (m.high[2] - m.low[2]))
+        assert m.at(pos).to_waypoints(np.array([1.0, 0.0, 0.0]))[0, 0] == pytest.approx(m.high[0])
+    # the absolute frame is unchanged by an origin
+    ab = WaypointMapping(m.low, m.high)
+    np.testing.assert_allclose(ab.at(np.zeros(3)).to_waypoints(np.zeros(3)), ab.to_waypoints(np.zeros(3)))
+    with pytest.raises(ValueError, match="relative action frame needs"):
+        m.to_waypoints(np.zeros(3))
+    with pytest.raises(ValueError, match="action frame must be one of"):
+        WaypointMapping(m.low, m.high, "polar")
+    with pytest.raises(ValueError, match="action_frame must be one of"):
+        SearchEnv("procedural_search", n_waypoints=1, action_frame="polar")
+
+
+def test_procedural_v1_ends_at_contact_and_reads_moves_from_the_uav():
+    """SearchSafeProcedural-v1: the same worlds as v0; a contact terminates with the contact
+    cost; the same action flies to a different point from a different position (relative),
+    and the planning context's mapping turns a waypoint into the action that flies there."""
+    env = gym.make("ipp_gym/SearchSafeProcedural-v1")
+    v0 = gym.make("ipp_gym/SearchSafeProcedural-v0")
+    _, info = env.reset(seed=7)
+    _, info0 = v0.reset(seed=7)
+    np.testing.assert_array_equal(env.unwrapped.instance.obstacle_mask, v0.unwrapped.instance.obstacle_mask)
+    ctx = env.unwrapped.planning_context()
+    assert ctx.mapping.frame == "relative"
+    target = ctx.position + np.array([2.0, 0.0, 0.0])
+    target[2] = 12.0
+    if ctx.flight(target[None, :]).terminated:
+        target[0] -= 4.0
+    _, r, term, trunc, info = env.step(ctx.mapping.to_action(target[None, :]))
+    np.testing.assert_allclose(info["position"], target, atol=1e-6)
+    # drive into the tallest building: the episode ends there, with the contact cost
+    env.reset(seed=7)
+    tall = max(env.unwrapped.instance.world.obstacles, key=lambda b: b.center_m[2] + b.size_m[2] / 2)
+    for _ in range(60):
+        ctx = env.unwrapped.planning_context()
+        goal = np.clip([tall.center_m[0], tall.center_m[1], 8.0], ctx.mapping.low, ctx.mapping.high)
+        _, r, term, trunc, info = env.step(ctx.mapping.to_action(goal[None, :]))
+        if info["contact"] or term or trunc:
+            break
+    assert info["contact"] and term and not trunc
+    assert info["reward_terms"]["contact"] == pytest.approx(-0.5)
+    with pytest.raises(RuntimeError, match="episode has ended"):
+        env.step(env.action_space.sample())

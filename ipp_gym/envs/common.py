@@ -77,6 +77,10 @@ class EnvOptions:
             to the UAV than this along the leg is pushed out to this length
             (:meth:`~ipp_gym.envs.search.WaypointMapping.with_min_leg`), so a policy pointing
             where it already is cannot spin through steps of a tenth of a second.
+        action_frame: how an action's x and y are read, one of
+            :data:`ipp_gym.envs.search.ACTION_FRAMES`: ``absolute`` (default: a point of the
+            field) or ``relative`` (a displacement from the UAV, scaled so that every point of
+            the field is one action away; ``SearchSafeProcedural-v1``). z is absolute in both.
         observation: one of :data:`OBSERVATION_KINDS` (default ``dict``).
         trace_info: put the step's variable-length ``path`` and ``shot_poses`` in the info
             (off by default: every info value then has a fixed shape, as Gymnasium's vector
@@ -115,10 +119,13 @@ class EnvOptions:
     reward_weights: dict | None = None
     budget_end: str = "truncated"
     min_leg_m: float = 0.0
+    action_frame: str = "absolute"
 
     def __post_init__(self) -> None:
+        from ipp_gym.envs.search import ACTION_FRAMES
+
         for name, allowed in (("contact", CONTACT_MODES), ("observation", OBSERVATION_KINDS),
-                              ("budget_end", BUDGET_ENDS)):
+                              ("budget_end", BUDGET_ENDS), ("action_frame", ACTION_FRAMES)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {list(allowed)}, got {getattr(self, name)!r}")
         if not isinstance(self.reward, str) or self.reward not in REWARDS.names():

@@ -52,36 +52,71 @@ from ipp_gym.sensors import Sensor, Shot
 from ipp_gym.trajectory import State, Trajectory, measurement_times
 from ipp_gym.world import World
 
-__all__ = ["SearchEnv", "PlanningContext", "WaypointMapping"]
+__all__ = ["SearchEnv", "PlanningContext", "WaypointMapping", "ACTION_FRAMES"]
+
+
+#: how an action's x and y are read (the env option ``action_frame``): ``absolute`` — a
+#: point of the field, ``low + (a + 1) / 2 · (high − low)``; ``relative`` — a displacement
+#: from the previous waypoint (the UAV for the first), ``a · (high − low)``, the result
+#: clipped to ``low``/``high``, so every reachable point is one action away from anywhere.
+#: z is absolute in both (the flight height is the detector's trade-off, not a move).
+ACTION_FRAMES = ("absolute", "relative")
 
 
 @dataclass(frozen=True)
 class WaypointMapping:
-    """The affine map between the normalised action box [-1, 1]^3 and the flyable volume.
+    """The map between the normalised action box [-1, 1]^3 and the flyable volume.
 
-    ``waypoint = low + (a + 1) / 2 · (high − low)`` per axis, with ``low``/``high`` the field
-    shrunk by the UAV radius + ``WALL_MARGIN_M`` in x and y, and the flight band shrunk by
-    ``BAND_MARGIN_M`` in z.
+    ``low``/``high`` are the field shrunk by the UAV radius + ``WALL_MARGIN_M`` in x and y,
+    and the flight band shrunk by ``BAND_MARGIN_M`` in z. In the ``absolute`` frame (the
+    default) ``waypoint = low + (a + 1) / 2 · (high − low)`` per axis. In the ``relative``
+    frame (:data:`ACTION_FRAMES`) x and y are a displacement from ``origin`` (the UAV's
+    position; each later waypoint from the one before), ``clip(prev + a · (high − low))``,
+    and z stays absolute; :meth:`at` sets the origin (the env and the planning context
+    hand out the mapping at the UAV's position, so :meth:`to_action` of a waypoint is the
+    action that flies there in either frame).
     """
 
     low: np.ndarray
     high: np.ndarray
+    frame: str = "absolute"
+    origin: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.frame not in ACTION_FRAMES:
+            raise ValueError(f"action frame must be one of {list(ACTION_FRAMES)}, got {self.frame!r}")
 
     @classmethod
-    def for_world(cls, world: World) -> "WaypointMapping":
+    def for_world(cls, world: World, frame: str = "absolute") -> "WaypointMapping":
         """The mapping of ``world``: its field less the UAV radius and ``WALL_MARGIN_M`` in x
         and y, its flight band less ``BAND_MARGIN_M`` in z (what the env's action reaches)."""
         b = world.bounds
         m = world.uav_radius_m + WALL_MARGIN_M
         low = np.array([b.x_min + m, b.y_min + m, world.min_height_m + BAND_MARGIN_M])
         high = np.array([b.x_max - m, b.y_max - m, world.max_height_m - BAND_MARGIN_M])
-        return cls(low, high)
+        return cls(low, high, frame)
+
+    def at(self, position: np.ndarray) -> "WaypointMapping":
+        """This mapping with its origin (a relative frame's first reference) at ``position`` [m]."""
+        return WaypointMapping(self.low, self.high, self.frame, np.asarray(position, dtype=float).reshape(3).copy())
+
+    def _origin(self) -> np.ndarray:
+        if self.origin is None:
+            raise ValueError("a relative action frame needs the UAV's position: use mapping.at(position)")
+        return np.clip(np.asarray(self.origin, dtype=float), self.low, self.high)
 
     def to_waypoints(self, action: np.ndarray) -> np.ndarray:
         """The waypoints [m], (K, 3), of a normalised action (K·3 numbers in [-1, 1]; the env
         clips an action outside the box before it maps it, and the harness counts those)."""
         a = np.asarray(action, dtype=float).reshape(-1, 3)
-        return self.low + (a + 1.0) / 2.0 * (self.high - self.low)
+        span = self.high - self.low
+        out = self.low + (a + 1.0) / 2.0 * span
+        if self.frame == "relative":
+            prev = self._origin()
+            for k in range(a.shape[0]):
+                out[k, :2] = np.clip(prev[:2] + a[k, :2] * span[:2], self.low[:2], self.high[:2])
+                prev = out[k]
+        return out
 
     def with_min_leg(self, start: np.ndarray, waypoints: np.ndarray, min_leg_m: float) -> np.ndarray:
         """``waypoints`` (K, 3) [m] with a leg from ``start`` at least ``min_leg_m`` long.
@@ -121,7 +156,12 @@ class WaypointMapping:
         (K, 3): the inverse of :meth:`to_waypoints`. A waypoint outside the reachable volume
         maps outside [-1, 1] and would be clipped: keep it within ``low``/``high``."""
         w = np.asarray(waypoints, dtype=float).reshape(-1, 3)
-        return (2.0 * (w - self.low) / (self.high - self.low) - 1.0).reshape(-1).astype(np.float32)
+        span = self.high - self.low
+        a = 2.0 * (w - self.low) / span - 1.0
+        if self.frame == "relative":
+            prev = np.vstack([self._origin()[None, :], w[:-1]])
+            a[:, :2] = (w[:, :2] - prev[:, :2]) / span[:2]
+        return a.reshape(-1).astype(np.float32)
 
 
 @dataclass(frozen=True)
@@ -236,7 +276,8 @@ class SearchEnv(Rendering, gym.Env):
         terms (:mod:`ipp_gym.envs.rewards`; ``reward="search"``, ``reward_weights``), the
         ``budget_end`` and ``min_leg_m`` options and the ``false_alarms`` metric in the
         info, every default unchanged (the ids' versions: ``ipp_gym/__init__.py``,
-        docs/rewards.md).
+        docs/rewards.md); the ``action_frame`` option (default ``absolute``, unchanged;
+        ``SearchSafeProcedural-v1`` flies ``relative``).
 
     Args:
         scenario: a scenario name from ``configs/scenarios``, a YAML path, or a
@@ -256,6 +297,8 @@ class SearchEnv(Rendering, gym.Env):
             (``search``: the scenario's ``reward`` section).
         budget_end: ``"truncated"`` (default) or ``"terminated"``: what a spent budget is.
         min_leg_m: [m] the shortest leg (default 0; the search ids 1 m).
+        action_frame: ``"absolute"`` (default) or ``"relative"``: the action's x and y are a
+            point of the field or a displacement from the UAV (see *Action space*).
         observation: ``"dict"`` (default) or ``"box"`` (one flat float32 vector).
         trace_info: add the step's ``path`` and ``shot_poses`` (variable length) to the info.
         blas_threads: cap the process's BLAS threads (see :class:`EnvOptions`).
@@ -270,6 +313,9 @@ class SearchEnv(Rendering, gym.Env):
         ``Box(-1, 1, (3·n_waypoints,), float32)``: the waypoints (x, y, z) of the next plan,
         each axis mapped affinely onto the flyable volume (see :class:`WaypointMapping`):
         x and y span the field less the UAV radius + 0.1 m, z the flight band less 0.05 m.
+        With ``action_frame="relative"`` x and y are a displacement from the UAV (each later
+        waypoint from the one before), ``a · (high − low)``, clipped to the same volume; z
+        stays absolute. ``planning_context().mapping`` converts in either frame.
         Out-of-box values are clipped and ``info["action_clipped"]`` is True. A NaN or inf
         entry or a wrong shape raises ``ValueError`` before any state changes.
 
@@ -344,7 +390,7 @@ class SearchEnv(Rendering, gym.Env):
                  contact_hover_s: float = 1.0, contact_penalty: float = 0.05, reward: str = "thesis",
                  observation: str = "dict", trace_info: bool = False, blas_threads: int | None = None,
                  gp_dtype: str | None = None, scenario_pin: dict | None = None, reward_weights: dict | None = None,
-                 budget_end: str = "truncated", min_leg_m: float = 0.0) -> None:
+                 budget_end: str = "truncated", min_leg_m: float = 0.0, action_frame: str = "absolute") -> None:
         if isinstance(n_waypoints, bool) or int(n_waypoints) != n_waypoints or n_waypoints < 1:
             raise ValueError(f"n_waypoints must be a positive integer, got {n_waypoints!r}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -352,7 +398,8 @@ class SearchEnv(Rendering, gym.Env):
         self.options = EnvOptions(contact=contact, contact_hover_s=contact_hover_s, contact_penalty=contact_penalty,
                                   reward=reward, observation=observation, trace_info=trace_info,
                                   blas_threads=blas_threads, gp_dtype=gp_dtype, scenario_pin=scenario_pin,
-                                  reward_weights=reward_weights, budget_end=budget_end, min_leg_m=min_leg_m)
+                                  reward_weights=reward_weights, budget_end=budget_end, min_leg_m=min_leg_m,
+                                  action_frame=action_frame)
         self.options.apply_blas_threads()
         self.n_waypoints = int(n_waypoints)
         self.render_mode = render_mode
@@ -388,7 +435,7 @@ class SearchEnv(Rendering, gym.Env):
         """What depends on the episode's instance (a reset option may change the world or
         the objective): the waypoint mapping, the objective and the pose normalisation."""
         inst = self._instance
-        self._mapping = WaypointMapping.for_world(inst.world)
+        self._mapping = WaypointMapping.for_world(inst.world, self.options.action_frame)
         self._objective = Objective.from_config(inst.config.objective)
         self._reward = self.options.make_reward(inst.config)
         b = inst.world.bounds
@@ -446,7 +493,8 @@ class SearchEnv(Rendering, gym.Env):
             raise RuntimeError("the episode has ended; call reset()")
         a, clipped = self._validate(action)
         inst, opts, rule = self._instance, self.options, self.options.contact_rule
-        waypoints = self._mapping.with_min_leg(self._state.position, self._mapping.to_waypoints(a), opts.min_leg_m)
+        mapping = self._mapping.at(self._state.position)
+        waypoints = mapping.with_min_leg(self._state.position, mapping.to_waypoints(a), opts.min_leg_m)
         flight = self.planning_context(copy_belief=False).flight(waypoints)
         contact = bool(flight.terminated)
         information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random)
@@ -569,7 +617,7 @@ class SearchEnv(Rendering, gym.Env):
             remaining_s=max(inst.budget_s - self._elapsed, 0.0), elapsed_s=self._elapsed,
             sensor_phase_s=self._phase, n_waypoints=self.n_waypoints,
             speed_mps=inst.config.flight.speed_mps, accel_mps2=inst.config.flight.accel_mps2,
-            mapping=self._mapping, obstacle_mask=inst.obstacle_mask,
+            mapping=self._mapping.at(self._state.position), obstacle_mask=inst.obstacle_mask,
         )
 
     @property
