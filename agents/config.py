@@ -41,6 +41,9 @@ class AgentConfig(BaseModel):
 
     @model_validator(mode="after")
     def _check_params(self) -> "AgentConfig":
+        problem = configio.name_problem(self.name)
+        if problem:
+            configio.raise_errors([(("name",), problem, self.name)])
 
         try:
             cls = resolve_agent_class(self.type)

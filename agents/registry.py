@@ -15,6 +15,8 @@ are passed as keyword arguments, ``YourClass(**params)``.
 
 from __future__ import annotations
 
+import inspect
+
 import importlib
 from importlib.metadata import entry_points
 from typing import Any
@@ -61,23 +63,61 @@ def entry_point_names() -> list[str]:
 
 
 def resolve_agent_class(spec: str):
-    """The class an agent spec names (see the module docstring)."""
+    """The class an agent spec names (see the module docstring), checked to be an agent
+    class before anything of it is called: a class with ``reset`` and ``act`` methods.
+    Any other callable (``subprocess:call``, a function, a class without the interface) is
+    refused here, at ``validate``, instead of being called with the config's params."""
     if spec in AGENT_TYPES:
-        return _load(AGENT_TYPES[spec])
+        return _check_agent_class(spec, _load(AGENT_TYPES[spec]))
     if ":" in spec:
-        return _load(spec)
+        return _check_agent_class(spec, _load(spec))
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name == spec:
             try:
-                return ep.load()
+                cls = ep.load()
             except Exception as exc:  # a broken plugin is a clear error, not a deep traceback
                 raise AgentSpecError(f"entry point {spec!r} ({ep.value}) failed to load: {exc}") from exc
+            return _check_agent_class(spec, cls)
     known = sorted(AGENT_TYPES) + entry_point_names()
     raise AgentSpecError(f"unknown agent {spec!r}; known: {', '.join(known)} (or 'package.module:ClassName')")
 
 
+def _names_a_config(spec: str) -> bool:
+    """Whether ``spec`` is an agent config rather than a type: not a built-in, an import path
+    or an entry point, and a YAML path or a shipped agent config's name."""
+    if spec in AGENT_TYPES or ":" in spec or spec in entry_point_names():
+        return False
+    if spec.endswith((".yaml", ".yml")):
+        return True
+    from ipp_gym.agents.config import list_agent_configs
+
+    return spec in list_agent_configs()
+
+
+def _check_agent_class(spec: str, cls: Any):
+    """``cls`` if it is a class with callable ``reset`` and ``act`` (the Agent protocol's
+    methods; ``name`` may be set per instance), else AgentSpecError naming what is missing."""
+    if not inspect.isclass(cls):
+        raise AgentSpecError(f"agent {spec!r} names a {type(cls).__name__}, not a class: an agent type is a class "
+                             "with reset(context, seed) and act(observation, context)")
+    missing = [m for m in ("reset", "act") if not callable(getattr(cls, m, None))]
+    if missing:
+        raise AgentSpecError(f"agent {spec!r} ({cls.__module__}.{cls.__qualname__}) has no {' or '.join(missing)}: "
+                             "an agent type is a class with reset(context, seed) and act(observation, context)")
+    return cls
+
+
 def make_agent(spec: str, name: str | None = None, **params: Any):
-    """Build the agent ``spec`` with ``params``; ``name`` overrides its display name."""
+    """Build the agent ``spec`` with ``params``; ``name`` overrides its display name.
+
+    ``spec`` is a built-in type, an entry point, an import path ``module:Class`` — or an
+    agent config (a shipped config's name such as ``coverage_20m``, or a YAML path), whose
+    params ``params`` override (docs/adding_a_planner.md lists every form)."""
+    if isinstance(spec, str) and _names_a_config(spec):
+        from ipp_gym.agents.config import load_agent_config
+
+        cfg = load_agent_config(spec)
+        return make_agent(cfg.type, name=name or cfg.name, **{**cfg.params, **params})
     cls = resolve_agent_class(spec)
     model = getattr(cls, "Params", None)
     if model is not None:

@@ -150,6 +150,13 @@ class ScenarioRef(StrictModel):
             return self.label
         return Path(self.name).stem if _looks_like_path(self.name) else self.name
 
+    @model_validator(mode="after")
+    def _key_is_a_safe_name(self) -> "ScenarioRef":
+        problem = configio.name_problem(self.key)
+        if problem:
+            raise ValueError(f"the scenario's results name {self.key!r} {problem}; give it a label")
+        return self
+
 
 #: every claim kind: the ones that compare an agent with others (``than``) first
 PAIRED_KINDS = ("better", "lower_std", "faster", "equivalent", "lower_band_std")

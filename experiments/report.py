@@ -41,6 +41,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import io
+import hashlib
 import json
 import math
 import os
@@ -85,6 +86,8 @@ class Results:
     trials: dict[tuple[str, str], list[TrialData]]       # (scenario, agent) -> complete trials
     errored: list[tuple[str, str, int, str]] = field(default_factory=list)  # scenario, agent, seed, error
     missing: list[tuple[str, str, int]] = field(default_factory=list)
+    #: trials whose curve file does not match its sidecar (hash or row count): scenario, agent, seed, why
+    corrupt: list[tuple[str, str, int, str]] = field(default_factory=list)
 
     @property
     def expected(self) -> int:
@@ -96,7 +99,7 @@ class Results:
 
     @property
     def partial(self) -> bool:
-        return bool(self.errored or self.missing)
+        return bool(self.errored or self.missing or self.corrupt)
 
     def groups(self) -> list[tuple[str, str]]:
         return [(s.key, a) for s in self.experiment.scenarios for a in self.experiment.agent_labels()]
@@ -134,9 +137,31 @@ def load_results(folder: str | os.PathLike[str]) -> Results:
             if not csv.is_file():
                 res.missing.append((scen, agent, int(seed)))
                 continue
+            why = _curve_problem(csv, m)
+            if why:
+                res.corrupt.append((scen, agent, int(seed), why))
+                continue
             curve = {k: np.asarray(v, dtype=float) for k, v in read_curve(csv).items()}
             res.trials[(scen, agent)].append(TrialData(scen, agent, int(seed), curve, m))
     return res
+
+
+def _curve_problem(csv: Path, meta: dict) -> str | None:
+    """Why the curve file ``csv`` is not the one its sidecar ``meta`` recorded, or None: its
+    SHA-256 (``curve_sha256``) and its number of decisions (``rows``), as the harness wrote
+    them (a sidecar without them, from before they were written, is taken as it is)."""
+    rows = meta.get("rows")
+    if rows is not None:
+        try:
+            n = sum(1 for line in csv.read_text().splitlines()[1:] if line)
+        except (OSError, UnicodeDecodeError) as exc:
+            return f"{csv.name} cannot be read: {exc}"
+        if n != int(rows):
+            return f"{csv.name} has {n} rows, its sidecar says {rows}"
+    want = meta.get("curve_sha256")
+    if want is not None and hashlib.sha256(csv.read_bytes()).hexdigest() != want:
+        return f"{csv.name} does not match its sidecar's curve_sha256 (changed after the run)"
+    return None
 
 
 # --------------------------------------------------------------------------- curves
@@ -404,6 +429,8 @@ def _test(claim: Claim, metric: str, a: np.ndarray, b: np.ndarray) -> tuple[str,
         test = "one-sided Mann–Whitney U"
         if len(a) < 1 or len(b) < 1:
             return test, None, None, "no trials"
+        if len(a) < 2 or len(b) < 2:  # scipy's exact tie-aware test refuses one observation a side
+            return test, None, None, f"not testable (n = {len(a)} vs {len(b)}): needs at least 2 trials a side"
         alt = "less" if lower else "greater"
         arrangements = math.comb(len(a) + len(b), len(a))
         if np.unique(np.concatenate([a, b])).size < len(a) + len(b) and arrangements <= _EXACT_PERMUTATIONS:
@@ -571,6 +598,8 @@ def _test_faster(claim: Claim, ratios: np.ndarray) -> tuple[str, float | None, f
     test = f"one-sided Wilcoxon signed-rank of the per-seed ratios against {claim.ratio:g}"
     if ratios.size < 1:
         return test, None, None, "no seeds in common"
+    if ratios.size < 2:
+        return test, None, None, f"not testable (n = {ratios.size}): needs at least 2 paired seeds"
     capped = np.minimum(ratios, 10.0)  # never reached: a ratio above any that counts
     finite = ratios[np.isfinite(ratios)]
     detail = (f"per-seed ratio median {np.median(capped):.3g}"
@@ -645,45 +674,59 @@ def claim_lines(res: Results) -> list[ClaimResult]:
     scenario and agent for a claim about one agent)."""
     out = []
     for claim in res.experiment.claims:
-        metric = res.experiment.metric_for(claim)
-        for ga, gb in _resolve_groups(res, claim):
-            if gb is None:
-                out.append(_single_claim(res, claim, metric, ga))
-                continue
-            if claim.kind == "lower_band_std":
-                out.append(_band_claim(res, claim, metric, ga, gb))
-                continue
-            if claim.kind == "faster":
-                lower = (claim.direction or ("lower" if lower_is_better(metric) else "higher")) == "lower"
-                ratios = np.array(list(reach_ratios(res.trials.get(ga, []), res.trials.get(gb, []), metric,
-                                                    lower).values()))
-                test, stat, p, detail = _test_faster(claim, ratios)
-                mc = mean_curve_ratio(res, ga, gb, metric, lower)
-                detail = f"mean-curve ratio {mc:.3g}; " + detail
-                status = _status(p, claim.alpha)
-                out.append(ClaimResult(claim, ga, gb, metric, status, test, p, stat, (len(ratios), len(ratios)),
-                                       detail))
-                continue
-            at = claim.at_or_default
-            vals = []
-            for g in (ga, gb):
-                budget = res.budgets.get(g[0], 1.0)
-                vals.append(np.array([trial_value(tr, metric, at, budget) for tr in res.trials.get(g, [])]))
-            a, b = vals
-            a, b = a[np.isfinite(a)], b[np.isfinite(b)]
-            values: dict[str, float] = {}
-            if claim.kind == "equivalent":
-                test, stat, p, detail, values = _test_equivalent(claim, a, b)
-            else:
-                test, stat, p, detail = _test(claim, metric, a, b)
+        try:
+            out.extend(_claim_results(res, claim))
+        except (ValueError, ArithmeticError, IndexError) as exc:  # a claim that cannot be tested on these trials
+            metric = res.experiment.metric_for(claim)
+            for ga, gb in _resolve_groups(res, claim):
+                n = tuple(len(res.trials.get(g, [])) for g in (ga, gb) if g is not None)
+                out.append(ClaimResult(claim, ga, gb, metric, "cannot test", "–", None, None, n,
+                                       f"not testable on these trials ({type(exc).__name__}: {exc})"))
+    return out
+
+
+def _claim_results(res: Results, claim: Claim) -> list[ClaimResult]:
+    """One claim tested on ``res`` (see :func:`claim_lines`)."""
+    out = []
+    metric = res.experiment.metric_for(claim)
+    for ga, gb in _resolve_groups(res, claim):
+        if gb is None:
+            out.append(_single_claim(res, claim, metric, ga))
+            continue
+        if claim.kind == "lower_band_std":
+            out.append(_band_claim(res, claim, metric, ga, gb))
+            continue
+        if claim.kind == "faster":
+            lower = (claim.direction or ("lower" if lower_is_better(metric) else "higher")) == "lower"
+            ratios = np.array(list(reach_ratios(res.trials.get(ga, []), res.trials.get(gb, []), metric,
+                                                lower).values()))
+            test, stat, p, detail = _test_faster(claim, ratios)
+            mc = mean_curve_ratio(res, ga, gb, metric, lower)
+            detail = f"mean-curve ratio {mc:.3g}; " + detail
             status = _status(p, claim.alpha)
-            if status == "cannot test":
-                p = None
-            if p is not None and claim.alpha != 0.05:
-                detail += f"; alpha {claim.alpha:g}"
-            window = window_bounds(at, res.budgets.get(ga[0], 1.0))
-            out.append(ClaimResult(claim, ga, gb, metric, status, test, p, stat, (len(a), len(b)), detail,
-                                   window, values))
+            out.append(ClaimResult(claim, ga, gb, metric, status, test, p, stat, (len(ratios), len(ratios)),
+                                   detail))
+            continue
+        at = claim.at_or_default
+        vals = []
+        for g in (ga, gb):
+            budget = res.budgets.get(g[0], 1.0)
+            vals.append(np.array([trial_value(tr, metric, at, budget) for tr in res.trials.get(g, [])]))
+        a, b = vals
+        a, b = a[np.isfinite(a)], b[np.isfinite(b)]
+        values: dict[str, float] = {}
+        if claim.kind == "equivalent":
+            test, stat, p, detail, values = _test_equivalent(claim, a, b)
+        else:
+            test, stat, p, detail = _test(claim, metric, a, b)
+        status = _status(p, claim.alpha)
+        if status == "cannot test":
+            p = None
+        if p is not None and claim.alpha != 0.05:
+            detail += f"; alpha {claim.alpha:g}"
+        window = window_bounds(at, res.budgets.get(ga[0], 1.0))
+        out.append(ClaimResult(claim, ga, gb, metric, status, test, p, stat, (len(a), len(b)), detail,
+                               window, values))
     return out
 
 
@@ -1052,8 +1095,9 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
         md += [exp.description, ""]
     status = f"{res.complete} of {res.expected} trials complete"
     if res.partial:
-        status = (f"**Partial results**: {status}; {len(res.errored)} errored, {len(res.missing)} missing "
-                  "(the table and the tests use the complete ones).")
+        status = (f"**Partial results**: {status}; {len(res.errored)} errored, {len(res.missing)} missing"
+                  + (f", {len(res.corrupt)} corrupt" if res.corrupt else "")
+                  + " (the table and the tests use the complete ones).")
     md += [status, ""]
     for p in plots:
         if p.suffix == ".png":
@@ -1079,6 +1123,9 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
         md += ["## Claims", ""] + [f"- {c}" for c in claim_text] + [""]
     if res.errored:
         md += ["## Errored trials", ""] + [f"- {s}/{a}/seed {seed}: {err}" for s, a, seed, err in res.errored] + [""]
+    if res.corrupt:
+        md += (["## Corrupt trials", "", "Left out of every table, plot and test; `ipp-gym run` re-runs them.", ""]
+               + [f"- {s}/{a}/seed {seed}: {why}" for s, a, seed, why in res.corrupt] + [""])
     if res.missing:
         shown = res.missing[:20]
         md += ["## Missing trials", ""] + [f"- {s}/{a}/seed {seed}" for s, a, seed in shown]
@@ -1090,7 +1137,7 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     atomic_write(report, text.encode())
     summary = {"experiment": exp.name, "complete": res.complete, "expected": res.expected, "tidy_table": tidy.name,
                "errored": [list(e) for e in res.errored], "missing": [list(m) for m in res.missing],
-               "rows": rows, "search_facts": fact_rows,
+               "corrupt": [list(c) for c in res.corrupt], "rows": rows, "search_facts": fact_rows,
                "claims": [{"line": line, "status": c.status, "p": c.p, "test": c.test, "n": list(c.n),
                            "subject": list(c.subject), "other": list(c.other) if c.other else None,
                            "metric": c.metric, "kind": c.claim.kind,
@@ -1100,4 +1147,4 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     return {"markdown": text, "table": table, "facts": facts, "claims": claim_text, "claim_results": claims,
             "plots": plots,
             "report": report, "partial": res.partial, "complete": res.complete, "expected": res.expected,
-            "errored": res.errored, "missing": res.missing, "tidy": tidy}
+            "errored": res.errored, "missing": res.missing, "corrupt": res.corrupt, "tidy": tidy}

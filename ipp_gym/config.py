@@ -740,6 +740,14 @@ class ScenarioConfig(StrictModel):
             return (lo[0] >= fx[0] - _EPS_M and hi[0] <= fx[1] + _EPS_M
                     and lo[1] >= fy[0] - _EPS_M and hi[1] <= fy[1] + _EPS_M)
 
+        # the flyable box (the env's action volume) is the field less the UAV's radius and a
+        # 0.1 m wall margin on every side (ipp_gym.flight.WALL_MARGIN_M): it must not be empty
+        side = min(fx[1] - fx[0], fy[1] - fy[0])
+        if 2 * (fl.uav_radius_m + 0.1) >= side:
+            errors.append((("flight", "uav_radius_m"),
+                           f"a UAV of radius {fmt(fl.uav_radius_m)} m does not fit in the {where} "
+                           f"(its diameter plus the 0.1 m wall margins must be below the field's "
+                           f"shorter side, {fmt(side)} m)", fl.uav_radius_m))
         start = fl.start_m
         if not fld.contains_xy(start[0], start[1]):
             errors.append((("flight", "start_m"),
@@ -777,6 +785,13 @@ class ScenarioConfig(StrictModel):
                 errors.append((("targets", i),
                                f"target extends outside the {where} "
                                f"(extent {fmt(lo)} to {fmt(hi)})", t.model_dump()))
+            for j, obs in enumerate(self.obstacles):  # a person under a roof is never seen: the env dropped it
+                olo, ohi = obs.xy_extent_m()
+                if obs.opaque and all(olo[k] <= lo[k] + _EPS_M and hi[k] <= ohi[k] + _EPS_M for k in (0, 1)):
+                    errors.append((("targets", i),
+                                   f"target (extent {fmt(lo)} to {fmt(hi)}) lies wholly under obstacles.{j} "
+                                   f"({obs.type}, xy extent {fmt(olo)} to {fmt(ohi)}): no camera can see it, "
+                                   "and the env would leave it out of the truth", t.model_dump()))
 
         groups = self.random_obstacle_groups()
         for i, ro in enumerate(groups):

@@ -118,6 +118,30 @@ class StrictModel(BaseModel):
 
 
 
+#: the longest name that becomes a results path component (an agent's name, a scenario label)
+MAX_NAME_LENGTH = 64
+_NAME_CHARS = frozenset("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-")
+
+
+def name_problem(text: str) -> str | None:
+    """Why ``text`` cannot name a results folder, or None: names become path components
+    (``results/<experiment>/<scenario>/<agent>/``), so they are safe slugs — letters, digits,
+    ``_ . -``, not starting with ``.`` or ``-``, no ``..``, at most :data:`MAX_NAME_LENGTH`
+    characters (a 300-character name made ``run`` fail with ``OSError``; ``../../x``
+    wrote outside ``--results``)."""
+    if not isinstance(text, str) or not text:
+        return "must be a non-empty string"
+    if len(text) > MAX_NAME_LENGTH:
+        return f"must be at most {MAX_NAME_LENGTH} characters (it names a results folder), got {len(text)}"
+    bad = sorted(set(text) - _NAME_CHARS)
+    if bad:
+        return (f"may hold only letters, digits, '_', '.' and '-' (it names a results folder), "
+                f"got {''.join(bad)!r}")
+    if text[0] in ".-" or ".." in text:
+        return "may not start with '.' or '-' or contain '..' (it names a results folder)"
+    return None
+
+
 def raise_errors(errors: list[tuple[tuple[str | int, ...], str, Any]]) -> None:
     """Raise a ValidationError carrying several (loc, message, input) problems.
 

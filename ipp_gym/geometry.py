@@ -39,7 +39,15 @@ def _vec(values, n: int, name: str) -> np.ndarray:
         raise ValueError(f"{name} must have {n} components, got {np.shape(values)}")
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite, got {arr.tolist()}")
-    return arr
+    return _readonly(arr)
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    """``arr`` as a read-only copy: an obstacle is a value, and what a planner receives of
+    the world (``PlanningContext.world``) must not change the env's when written to."""
+    out = np.array(arr, dtype=float, copy=True)
+    out.setflags(write=False)
+    return out
 
 
 def range_problem(value: tuple[float, float]) -> str | None:

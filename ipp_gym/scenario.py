@@ -139,6 +139,8 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
             if cells.size:
                 truth[cells] = 1.0
                 target_cells.append(cells)
+    for arr in (truth, obstacle_mask, start):  # an episode's facts: read only (planners get views of them)
+        arr.setflags(write=False)
     return Instance(
         config=cfg,
         world=world,

@@ -23,7 +23,7 @@ from typing import Sequence
 import numpy as np
 
 from ipp_gym.configio import NonNegativeFloat, PositiveFloat, check
-from ipp_gym.geometry import Bounds, Box, Cylinder, Obstacle, Sphere, as_points
+from ipp_gym.geometry import Bounds, Box, Cylinder, Obstacle, Sphere, _readonly, as_points
 
 __all__ = ["World", "random_boxes"]
 
@@ -346,7 +346,7 @@ def _opaque_bounds(obstacles, margin: float) -> tuple[np.ndarray, np.ndarray]:
         z0, z1 = ob.z_extent()
         lo.append([x0 - margin, y0 - margin, z0 - margin])
         hi.append([x1 + margin, y1 + margin, z1 + margin])
-    return np.array(lo, dtype=float).reshape(-1, 3), np.array(hi, dtype=float).reshape(-1, 3)
+    return _readonly(np.reshape(lo, (-1, 3))), _readonly(np.reshape(hi, (-1, 3)))
 
 
 #: at most this many rays left for the sphere trace are traced one by one in Python floats
@@ -473,7 +473,7 @@ def _pack_boxes(obstacles, opaque_only: bool):
     boxes = [ob for ob in obstacles if isinstance(ob, Box) and (ob.opaque or not opaque_only)]
     if not boxes:
         return None
-    return np.stack([b.center_m for b in boxes]), np.stack([b.size_m / 2 for b in boxes])
+    return _readonly(np.stack([b.center_m for b in boxes])), _readonly(np.stack([b.size_m / 2 for b in boxes]))
 
 
 def _segment_hits(ob: Obstacle, a: np.ndarray, b: np.ndarray) -> np.ndarray:

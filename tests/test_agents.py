@@ -148,3 +148,19 @@ def test_adaptive_ipp_beats_coverage_and_random_over_10_seeds():
     means = {k: float(np.mean(v)) for k, v in finals.items()}
     print("final RSE means:", means)
     assert means["ipp"] < means["coverage"] and means["ipp"] < means["random"]
+
+
+def test_make_agent_takes_every_documented_form(tmp_path):
+    """Issue 27: docs/adding_a_planner.md lists a shipped config's name and a YAML path as
+    agent names, but ``make_agent("coverage_20m")`` and ``make_agent("x.yaml")`` failed."""
+    from ipp_gym.agents.registry import make_agent
+
+    a = make_agent("coverage_20m")
+    assert a.name == "coverage_20m" and a.params.altitude_m == 20
+    assert make_agent("coverage_20m", altitude_m=12.0).params.altitude_m == 12.0  # params override the config's
+    path = tmp_path / "mine.yaml"
+    path.write_text("kind: agent\nname: mine\ntype: coverage\nparams: {altitude_m: 7.5}\n")
+    b = make_agent(str(path))
+    assert b.name == "mine" and b.params.altitude_m == 7.5
+    plain = make_agent("coverage")  # a type name stays the type, with its defaults
+    assert plain.name == "coverage" and plain.params.altitude_m == 10.0

@@ -418,3 +418,66 @@ def test_every_error_is_printed(tmp_path):
     errors = validate_file(path)
     assert sorted(e.split(":")[0] for e in errors) == [
         "flight.budget_s", "flight.control_points", "flight.speed_mps", "sensor.frequency_hz"]
+
+
+@pytest.mark.parametrize("bad", ["../../../../ESCAPED_agent", "a/b", "x" * 300, "..", ".hidden", "-x", "a b",
+                                 "tab\there", "semi;colon"])
+def test_agent_and_scenario_names_are_safe_slugs(tmp_path, bad):
+    """Issue 27: names become results paths; ``../../x`` wrote outside ``--results``, ``a/b``
+    nested, a 300-character name crashed ``run`` with ``OSError``. validate names the field."""
+    import json as _json
+
+    from ipp_gym.configio import ConfigError
+    from ipp_gym.experiments.config import load_experiment
+
+    path = tmp_path / "e.yaml"
+    path.write_text("kind: experiment\nname: e\nscenarios: [people_one_side]\nagents: [random, "
+                    f"{{name: {_json.dumps(bad)}, type: random}}]\ntrials: 1\nbudget_s: 5\n")
+    with pytest.raises(ConfigError, match=r"agents\.1\.name"):
+        load_experiment(path)
+    path.write_text("kind: experiment\nname: e\nscenarios: [{name: people_one_side, label: "
+                    f"{_json.dumps(bad)}}}]\nagents: [random]\ntrials: 1\nbudget_s: 5\n")
+    with pytest.raises(ConfigError, match="results name"):
+        load_experiment(path)
+    assert not (tmp_path.parent / "ESCAPED_agent").exists()
+
+
+def test_an_agent_type_must_name_an_agent_class_and_nothing_is_called(tmp_path):
+    """Issue 27: ``type: "subprocess:call"`` with shell params validated and ran the command
+    before the interface was checked. A type now resolves only to a class with ``reset`` and
+    ``act``; anything else is refused at validation, before it is called."""
+    from ipp_gym.agents.config import AgentConfig
+    from ipp_gym.agents.registry import AGENT_TYPES, AgentSpecError, make_agent, resolve_agent_class
+    from ipp_gym.configio import ConfigError
+
+    marker = tmp_path / "RAN"
+    for spec, params in (("subprocess:call", {"args": f"touch {marker}", "shell": True}),
+                         ("os:system", {"command": f"touch {marker}"}),
+                         ("subprocess:Popen", {"args": f"touch {marker}", "shell": True}),
+                         ("collections:OrderedDict", {})):
+        with pytest.raises((ConfigError, ValidationError), match="not a class|has no"):
+            AgentConfig(name="x", type=spec, params=params)
+        with pytest.raises(AgentSpecError, match="not a class|has no"):
+            make_agent(spec, **params)
+    assert not marker.exists()
+    for spec in AGENT_TYPES:  # every built-in still resolves
+        assert callable(resolve_agent_class(spec).act)
+
+
+def test_a_uav_larger_than_the_field_is_refused():
+    """Issue 27: ``uav_radius_m: 40`` in a 30 m field validated and ran."""
+    with pytest.raises(ValueError, match=r"uav_radius_m.*does not fit"):
+        with_overrides(load_scenario("people_one_side"), {"flight": {"uav_radius_m": 40}})
+    with_overrides(load_scenario("people_one_side"), {"flight": {"uav_radius_m": 1.0}})  # a large one still fits
+
+
+def test_a_target_wholly_under_a_building_is_refused():
+    """Issue 27: a target under a building was dropped silently (``targets_total`` 1 of the 2
+    given). validate now names it; one partly under a building keeps its visible cells."""
+    base = load_scenario("people_one_side")
+    box = {"type": "box", "center_m": [-8.0, -8.0, 5.0], "size_m": [4.0, 4.0, 10.0]}
+    under = {"center_m": [-8.0, -8.0], "size_m": [1.5, 2.25]}
+    with pytest.raises(ValueError, match=r"targets\.\d+.*wholly under obstacles\.\d+"):
+        with_overrides(base, {"obstacles": [box], "targets": [under, {"center_m": [8.0, 8.0], "size_m": [1.5, 2.25]}]})
+    partly = {"center_m": [-6.0, -8.0], "size_m": [1.5, 2.25]}
+    with_overrides(base, {"obstacles": [box], "targets": [partly]})

@@ -309,3 +309,24 @@ def test_env_path_is_every_steps_flown_path_in_order_drawn_or_not():
             lazy = pickle.loads(pickle.dumps(lazy))
     np.testing.assert_array_equal(lazy.path, np.concatenate(steps))
     np.testing.assert_array_equal(lazy.path, eager.path)
+
+
+def test_complex_actions_and_non_mapping_reset_options_are_clear_errors():
+    """Issue 27: complex actions were accepted with numpy's ComplexWarning (the imaginary part
+    dropped) and non-mapping reset options raised raw errors from deep inside."""
+    import warnings
+
+    env = gym.make("ipp_gym/Search-v1")
+    env.reset(seed=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for bad in (np.zeros(6, complex), [0.5j] * 6):
+            with pytest.raises(ValueError, match="must be real"):
+                env.unwrapped.step(bad)
+        with pytest.raises(ValueError, match="numeric array"):
+            env.unwrapped.step(["0.1"] * 6)
+    for bad in ([1, 2], "flight", 5):
+        with pytest.raises(ValueError, match="reset options must be a mapping"):
+            env.reset(options=bad)
+    env.reset(seed=0, options={})  # an empty mapping is fine
+    assert np.isfinite(env.unwrapped.step(np.zeros(6, np.float32))[1])

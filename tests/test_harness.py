@@ -311,3 +311,19 @@ def test_experiment_env_options_reach_every_trial(tmp_path):
                        ("env: {min_leg_m: 1.0}\nn_uavs: [2]\n", "env.min_leg_m: a team's env does not take")):
         with pytest.raises(ConfigError, match=msg):
             load_experiment(_tiny(tmp_path, name="bad", extra=extra))
+
+
+def test_result_files_follow_the_umask(tmp_path):
+    """Issue 27: result files were written 0600 whatever the umask (mkstemp's mode), so a
+    shared results folder could not be read by a colleague."""
+    from ipp_gym.experiments.harness import atomic_write
+
+    old = os.umask(0o022)
+    try:
+        atomic_write(tmp_path / "a.json", b"{}")
+        assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o644
+        os.umask(0o077)
+        atomic_write(tmp_path / "b.json", b"{}")
+        assert (tmp_path / "b.json").stat().st_mode & 0o777 == 0o600
+    finally:
+        os.umask(old)

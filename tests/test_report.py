@@ -176,6 +176,53 @@ def test_claim_without_trials_cannot_be_tested(tmp_path):
     assert c.status == "cannot test" and c.n == (2, 0)
 
 
+def test_claims_with_one_trial_a_side_are_not_testable_and_the_report_is_written(tmp_path):
+    """Issue 27: one trial a side with tied values crashed ``run`` and ``report`` inside
+    scipy's permutation test (no report.md), also after a partial sweep. Now every claim kind
+    says "not testable" and the report is written."""
+    claims = [{"better": "A", "than": "B", "metric": "targets_found", "at": "final"},
+              {"better": "A", "than": "B", "metric": "rse", "at": "auc"},
+              {"faster": "A", "than": "B", "metric": "rse"},
+              {"equivalent": "A", "to": "B", "metric": "rse", "margin": 1.0},
+              {"lower_std": "A", "than": "B"}, {"lower_band_std": "A", "than": "B"}]
+    exp = _experiment(claims, trials=1, metrics=("rse", "targets_found"))
+    folder = _write(tmp_path, exp, {(S, "A"): [2.0], (S, "B"): [2.0]})  # ties everywhere
+    rep = write_report(folder)
+    assert (folder / "report" / "report.md").is_file()
+    lines = claim_lines(load_results(folder))
+    assert [c.status for c in lines] == ["cannot test"] * len(claims)
+    assert "not testable (n = 1 vs 1)" in lines[0].detail and "not testable (n = 1)" in lines[2].detail
+    assert rep["markdown"].count("CANNOT TEST") == len(claims)
+    # the same after a partial sweep: one side has a trial, the other only an error
+    exp2 = _experiment(claims[:1], trials=2, metrics=("rse", "targets_found"))
+    folder2 = _write(tmp_path / "partial", exp2, {(S, "A"): [2.0, 2.0], (S, "B"): [2.0, 2.0]},
+                     skip={("A", 1)}, error={("B", 0)})
+    rep2 = write_report(folder2)
+    assert rep2["partial"] and "not testable (n = 1 vs 1)" in rep2["markdown"]
+
+
+def test_report_leaves_out_curves_that_do_not_match_their_sidecar(tmp_path):
+    """Issue 27: a curve CSV cut short after the run still counted as complete and moved the
+    final RSE. The report checks each curve against its sidecar's hash and row count: a cut
+    or edited curve is listed as corrupt, counted in the header, and left out of every statistic."""
+    exp = _experiment([{"better": "A", "than": "B"}], trials=3)
+    folder = _write(tmp_path, exp, {(S, "A"): [1.0, 1.0, 1.0], (S, "B"): [5.0, 5.0, 5.0]})
+    assert write_report(folder)["complete"] == 6
+    cut = folder / S / "A" / "seed_0000.csv"
+    cut.write_text("\n".join(cut.read_text().splitlines()[:2]) + "\n")  # header + one decision
+    edited = folder / S / "B" / "seed_0001.csv"
+    edited.write_text(edited.read_text().replace("5.0", "0.5"))
+    rep = write_report(folder)
+    assert rep["complete"] == 4 and rep["partial"]
+    assert {(a, seed) for _, a, seed, _ in rep["corrupt"]} == {("A", 0), ("B", 1)}
+    md = rep["markdown"]
+    assert "2 corrupt" in md and "## Corrupt trials" in md and "has 1 rows, its sidecar says 3" in md
+    assert "does not match its sidecar's curve_sha256" in md
+    assert "| A | 2/3 |" in md and "| B | 2/3 |" in md
+    summary = json.loads((folder / "report" / "summary.json").read_text())
+    assert len(summary["corrupt"]) == 2 and summary["complete"] == 4
+
+
 def test_search_facts_prior_shot_heights_and_blind_shots(tmp_path):
     """The report's "does the flight search?" table: trials ending below the prior (the
     curve's first value), shot-height quartiles over every shot, the share at or above the

@@ -244,6 +244,11 @@ def config_with_options(base: ScenarioConfig, options: dict | None) -> ScenarioC
     base, ``options["overrides"]`` and any top-level scenario section (``flight``, ``map``,
     ...) are deep-merged onto it and validated. Other keys are not the env's: they are
     ignored with a warning naming them (Gymnasium and PettingZoo leave options to the env)."""
+    if options is None:
+        return base
+    if not isinstance(options, dict):
+        raise ValueError(f"reset options must be a mapping (e.g. {{'overrides': {{...}}}}) or None, "
+                         f"got {type(options).__name__}: {options!r}"[:300])
     if not options:
         return base
     opts = dict(options)
@@ -268,7 +273,13 @@ def config_with_options(base: ScenarioConfig, options: dict | None) -> ScenarioC
 
 def validate_action(action, shape: tuple, who: str = "action") -> tuple[np.ndarray, bool]:
     """The action clipped to [-1, 1] and whether it had to be; ValueError (naming ``who``)
-    for a non-numeric, wrongly shaped, NaN or infinite action."""
+    for a non-numeric (strings, complex numbers), wrongly shaped, NaN or infinite action."""
+    raw = np.asarray(action) if not isinstance(action, np.ndarray) else action
+    if raw.dtype.kind not in "biuf":  # bool, ints, floats: complex or objects would be cast with a warning
+        if raw.dtype.kind == "c":
+            raise ValueError(f"{who} must be real, got a complex array {action!r}")
+        if raw.dtype.kind != "O":
+            raise ValueError(f"{who} must be a numeric array of shape {shape}, got {action!r}")
     try:
         a = np.asarray(action, dtype=float)
     except (TypeError, ValueError) as exc:

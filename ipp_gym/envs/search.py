@@ -82,10 +82,6 @@ class WaypointMapping:
     frame: str = "absolute"
     origin: np.ndarray | None = None
 
-    def __post_init__(self) -> None:
-        if self.frame not in ACTION_FRAMES:
-            raise ValueError(f"action frame must be one of {list(ACTION_FRAMES)}, got {self.frame!r}")
-
     @classmethod
     def for_world(cls, world: World, frame: str = "absolute") -> "WaypointMapping":
         """The mapping of ``world``: its field less the UAV radius and ``WALL_MARGIN_M`` in x
@@ -96,9 +92,20 @@ class WaypointMapping:
         high = np.array([b.x_max - m, b.y_max - m, world.max_height_m - BAND_MARGIN_M])
         return cls(low, high, frame)
 
+    def __post_init__(self) -> None:
+        if self.frame not in ACTION_FRAMES:
+            raise ValueError(f"action frame must be one of {list(ACTION_FRAMES)}, got {self.frame!r}")
+        # read-only copies: a planner holding the context's mapping cannot move the env's box
+        for name in ("low", "high", "origin"):
+            value = getattr(self, name)
+            if value is not None:
+                arr = np.array(value, dtype=float, copy=True).reshape(3)
+                arr.setflags(write=False)
+                object.__setattr__(self, name, arr)
+
     def at(self, position: np.ndarray) -> "WaypointMapping":
         """This mapping with its origin (a relative frame's first reference) at ``position`` [m]."""
-        return WaypointMapping(self.low, self.high, self.frame, np.asarray(position, dtype=float).reshape(3).copy())
+        return WaypointMapping(self.low, self.high, self.frame, position)
 
     def _origin(self) -> np.ndarray:
         if self.origin is None:
