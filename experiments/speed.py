@@ -38,6 +38,10 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   ``ipp_gym/SearchSafeProcedural-v0`` (GP, a new world per seed), whose random episodes
   last the whole budget (the thesis ids' end within two steps, so their figures above are
   mostly resets), with ``cartpole_steps_per_s_rl`` measured in the same group;
+  ``env_steps_per_s_search_v1_random`` — the same for ``SearchSafeProcedural-v1`` (the id to
+  learn on since issue 26's point 5), whose random episodes end at their first contact,
+  within one to three steps: its figure is mostly resets (a reset pins the GP prior under
+  the episode's new buildings, ~20 ms of a float64 rank-k downdate), reported without a target;
   ``env_steps_per_s_gp_random_v0`` — the same for ``SearchSafe-v0`` (float64, the
   training records' id); ``env_pickle_mb`` — the pickled size of a SearchSafe-v1 env
   mid-episode (``_before_reset`` too; ``_v0`` for SearchSafe-v0); ``render_fps_rgb_array``
@@ -400,8 +404,10 @@ def bench_env_rl() -> dict:
         "cartpole_steps_per_s_rl": _steps_per_s(lambda: gym.make("CartPole-v1"), seconds=2.0),
         "env_steps_per_s_gp_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafe-v2"), seconds=6.0),
         "env_steps_per_s_og_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeOG-v1"), seconds=4.0),
-        "env_steps_per_s_search_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeProcedural-v0"),
+        "env_steps_per_s_search_random": _steps_per_s(lambda: _make_quietly("ipp_gym/SearchSafeProcedural-v0"),
                                                       seconds=6.0),
+        "env_steps_per_s_search_v1_random": _steps_per_s(lambda: gym.make("ipp_gym/SearchSafeProcedural-v1"),
+                                                         seconds=6.0),
         "env_steps_per_s_gp_random_v0": _steps_per_s(lambda: _make_quietly("ipp_gym/SearchSafe-v0"), seconds=6.0),
     }
     out.update(_gp_update_bound())

@@ -12,7 +12,7 @@ is a training seed, :data:`ipp_gym.TRAIN_SEED_START` on):
   :data:`SELECTION_SEEDS` (chosen there, measured here);
 * ``blind_lawnmower`` — the same lawnmower at :data:`BLIND_HEIGHT_M`, above the detector's
   saturation height h_sat = 20 m (Fig. 3.13): it sees nothing;
-* ``ppo`` — a saved SB3 policy, if one is given (``--ppo ID=PATH``).
+* ``ppo``, ``sac`` — saved SB3 policies, if given (``--ppo ID=PATH``, ``--sac ID=PATH``).
 
 It prints (and with ``--markdown PATH`` writes) one table per id: return, people found, false
 alarms, RSE and contacts, mean ± std over the seeds; ``--json PATH`` writes every episode.
@@ -167,9 +167,10 @@ def best_coverage_height(env_id: str, seeds=SELECTION_SEEDS, heights=COVERAGE_HE
     return max(means, key=lambda h: (means[h], -h)), means
 
 
-def yardstick(env_ids=LEARNABLE_IDS, seeds=None, ppo: dict | None = None, progress: bool = True) -> dict:
+def yardstick(env_ids=LEARNABLE_IDS, seeds=None, ppo: dict | None = None, progress: bool = True,
+              sac: dict | None = None) -> dict:
     """Every yardstick policy on every id: ``{env_id: {"coverage_height_m", "selection", "policies":
-    {name: [episode dicts]}}}``."""
+    {name: [episode dicts]}}}``; ``ppo``/``sac`` map an id to a saved policy to fly beside them."""
     seeds = tuple(ipp_gym.TEST_SEEDS[:10] if seeds is None else seeds)
     out = {}
     for env_id in env_ids:
@@ -178,6 +179,8 @@ def yardstick(env_ids=LEARNABLE_IDS, seeds=None, ppo: dict | None = None, progre
                 f"coverage_{h:g}m": lambda: policy("coverage", h), "blind_lawnmower": lambda: policy("blind_lawnmower")}
         if ppo and env_id in ppo:
             runs["ppo"] = lambda: policy("ppo", ppo_path=ppo[env_id])
+        if sac and env_id in sac:
+            runs["sac"] = lambda: policy("sac", ppo_path=sac[env_id])
         res = {}
         for name, make in runs.items():
             res[name] = [e.as_dict() for e in evaluate(env_id, make, seeds)]
@@ -217,6 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ids", nargs="*", default=list(LEARNABLE_IDS), help="env ids (default: every learnable id)")
     ap.add_argument("--seeds", type=int, default=10, help="how many held-out seeds (from ipp_gym.TEST_SEEDS)")
     ap.add_argument("--ppo", action="append", default=[], metavar="ID=PATH", help="a saved SB3 PPO policy for an id")
+    ap.add_argument("--sac", action="append", default=[], metavar="ID=PATH", help="a saved SB3 SAC policy for an id")
     ap.add_argument("--json", type=Path, help="write every episode here")
     ap.add_argument("--markdown", type=Path, help="write the tables here")
     ap.add_argument("--train", choices=["ppo", "sac"], help="instead: train this SB3 algorithm with its defaults "
@@ -231,18 +235,19 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.seeds < 2:
         ap.error("--seeds must be at least 2 (a std needs two)")
-    ppo = {}
-    for item in args.ppo:
-        if "=" not in item:
-            ap.error(f"--ppo takes ID=PATH, got {item!r}")
-        k, v = item.split("=", 1)
-        if not Path(v).is_file():
-            ap.error(f"--ppo {k}: no file {v}")
-        ppo[k] = v
+    saved: dict[str, dict] = {"ppo": {}, "sac": {}}
+    for algo in saved:
+        for item in getattr(args, algo):
+            if "=" not in item:
+                ap.error(f"--{algo} takes ID=PATH, got {item!r}")
+            k, v = item.split("=", 1)
+            if not Path(v).is_file():
+                ap.error(f"--{algo} {k}: no file {v}")
+            saved[algo][k] = v
     unknown = [i for i in args.ids if i not in ipp_gym.ENV_IDS]
     if unknown:
         ap.error(f"unknown env ids {unknown}; learnable ones: {list(LEARNABLE_IDS)}")
-    result = yardstick(args.ids, ipp_gym.TEST_SEEDS[:args.seeds], ppo)
+    result = yardstick(args.ids, ipp_gym.TEST_SEEDS[:args.seeds], saved["ppo"], sac=saved["sac"])
     text = markdown(result)
     print(text)
     if args.markdown:

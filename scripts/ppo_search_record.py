@@ -1,4 +1,4 @@
-"""Ship a default-SB3 policy of a search id with its record (issue 26, point 5).
+"""Ship a default-SB3 policy (PPO or SAC) of a search id with its record (issue 26, points 5-6).
 
     python scripts/ppo_search_record.py --run out/ppo_search --yardstick out/yardstick.json \
         --env-id ipp_gym/SearchSafeProcedural-v0 --name ppo_search_procedural
@@ -26,10 +26,10 @@ from scipy.stats import mannwhitneyu
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def summary(result: dict, env_id: str) -> dict:
+def summary(result: dict, env_id: str, algo: str = "ppo") -> dict:
     pol = result[env_id]["policies"]
-    if "ppo" not in pol:
-        raise SystemExit(f"the yardstick JSON has no ppo episodes for {env_id}: run it with --ppo {env_id}=PATH")
+    if algo not in pol:
+        raise SystemExit(f"the yardstick JSON has no {algo} episodes for {env_id}: run it with --{algo} {env_id}=PATH")
     stats = {}
     for name, eps in pol.items():
         f = np.array([e["found"] for e in eps], dtype=float)
@@ -37,18 +37,18 @@ def summary(result: dict, env_id: str) -> dict:
         stats[name] = {"found_mean": float(f.mean()), "found_std": float(f.std(ddof=1)), "return_mean": float(r.mean()),
                        "return_std": float(r.std(ddof=1)), "rse_mean": float(np.mean([e["rse"] for e in eps])),
                        "contacts_mean": float(np.mean([e["collisions"] for e in eps]))}
-    ppo = [e["found"] for e in pol["ppo"]]
+    ppo = [e["found"] for e in pol[algo]]
     tests = {}
     for other in ("uniform_random", "hover"):
         u = mannwhitneyu(ppo, [e["found"] for e in pol[other]], alternative="greater")
-        tests[f"ppo finds more people than {other}"] = {"test": "one-sided Mann-Whitney U", "U": float(u.statistic),
+        tests[f"{algo} finds more people than {other}"] = {"test": "one-sided Mann-Whitney U", "U": float(u.statistic),
                                                          "p": float(u.pvalue), "holds": bool(u.pvalue < 0.05)}
     by_return = sorted(stats, key=lambda k: -stats[k]["return_mean"])
     by_found = sorted(stats, key=lambda k: -stats[k]["found_mean"])
     return {"seeds": result[env_id]["seeds"], "coverage_height_m": result[env_id]["coverage_height_m"],
             "policies": stats, "tests": tests,
             "order_by_return": by_return, "order_by_found": by_found,
-            "ppo_rank_by_return": by_return.index("ppo") + 1, "ppo_rank_by_found": by_found.index("ppo") + 1}
+            f"{algo}_rank_by_return": by_return.index(algo) + 1, f"{algo}_rank_by_found": by_found.index(algo) + 1}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     record.update(file=dest.name, sha256=hashlib.sha256(dest.read_bytes()).hexdigest(),
                   command=(f"python -m ipp_gym.experiments.yardstick --train {record['algo']} --ids {args.env_id} "
                            f"--steps {record['total_timesteps']} --out {args.run.name}"),
-                  evaluation=summary(json.loads(args.yardstick.read_text()), args.env_id))
+                  evaluation=summary(json.loads(args.yardstick.read_text()), args.env_id, record["algo"]))
     (ROOT / "models" / f"{args.name}.json").write_text(json.dumps(record, indent=1) + "\n")
     print(json.dumps(record["evaluation"], indent=1))
     return 0
