@@ -762,16 +762,25 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
     sizes = {label: n for label, _, n in exp.teams()}
     lines = ["| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
     rows = []
+    priors = _prior_values(res)
+    flagged = False
     for g in res.groups():
         trs = res.trials[g]
         budget = res.budgets[g[0]]
+        if g[1] == exp.agent_labels()[0]:  # the scenario's "prior" row first: the map of not flying at all
+            lines.append(_prior_row(res, g[0], priors, multi, len(head)))
         cells = ([g[0]] if multi else []) + [g[1], f"{len(trs)}/{n_seeds}"]
         row: dict[str, Any] = {"scenario": g[0], "agent": g[1], "trials": len(trs), "expected": n_seeds}
         for m in exp.metrics:
             final = [tr.curve[m][-1] for tr in trs]
             auc = [step_integral(tr.curve["t_s"], tr.curve[m], budget) for tr in trs]
             bs = band_std(trs, m, 0.0, budget)
-            cells += [_pm(final), _pm(auc), f"{bs:.4g}" if math.isfinite(bs) else "–"]
+            prior = priors.get((g[0], m))
+            worse = _no_better(final, prior, m)
+            flagged |= worse
+            cells += [_pm(final) + (" ⚠" if worse else ""), _pm(auc), f"{bs:.4g}" if math.isfinite(bs) else "–"]
+            row[f"prior_{m}"] = prior
+            row[f"no_better_than_prior_{m}"] = worse
             row[f"final_{m}"] = final
             row[f"auc_{m}"] = auc
             row[f"band_std_{m}"] = bs if math.isfinite(bs) else None
@@ -792,7 +801,45 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
             cells.append(f"{sum(clipped)} in {sum(c > 0 for c in clipped)}/{len(trs)} trials")
         rows.append(row)
         lines.append("| " + " | ".join(cells) + " |")
+    if flagged:
+        lines += ["", "⚠ the agent's mean final value is no better than the prior's, the map of not flying at all "
+                  "(the *prior* row: each trial's first decision, before any look)."]
     return "\n".join(lines), rows
+
+
+def _prior_values(res: Results) -> dict[tuple[str, str], float]:
+    """Per (scenario, metric): the mean over every complete trial of the scenario of the
+    metric before any look (the curve's first row): what an agent that never flies ends at."""
+    out = {}
+    for s in res.experiment.scenarios:
+        trs = [tr for (scen, _), group in res.trials.items() if scen == s.key for tr in group]
+        for m in res.experiment.metrics:
+            vals = np.array([tr.curve[m][0] for tr in trs if m in tr.curve and len(tr.curve[m])], dtype=float)
+            vals = vals[np.isfinite(vals)]
+            if vals.size:
+                out[(s.key, m)] = float(vals.mean())
+    return out
+
+
+def _no_better(final: list, prior: float | None, metric: str) -> bool:
+    """Whether the mean of ``final`` is no better than ``prior`` on ``metric`` (by its direction)."""
+    v = np.asarray(final, dtype=float)
+    v = v[np.isfinite(v)]
+    if prior is None or v.size == 0:
+        return False
+    return bool(v.mean() >= prior) if lower_is_better(metric) else bool(v.mean() <= prior)
+
+
+def _prior_row(res: Results, scenario: str, priors: dict, multi: bool, width: int) -> str:
+    """The table's *prior* row of ``scenario``: each metric's value before any look, its AUC
+    over the budget (held constant), the rest blank."""
+    budget = res.budgets.get(scenario, 1.0)
+    cells = ([scenario] if multi else []) + ["*prior* (no flight)", "–"]
+    for m in res.experiment.metrics:
+        p = priors.get((scenario, m))
+        cells += ([f"{p:.4g}", f"{p * budget:.4g}", "–"] if p is not None else ["–", "–", "–"])
+    cells += ["–"] * (width - len(cells))
+    return "| " + " | ".join(cells) + " |"
 
 
 #: the per-trial columns of :func:`tidy_rows`, before the curve's own

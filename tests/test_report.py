@@ -223,6 +223,26 @@ def test_report_leaves_out_curves_that_do_not_match_their_sidecar(tmp_path):
     assert len(summary["corrupt"]) == 2 and summary["complete"] == 4
 
 
+def test_every_table_has_a_prior_row_and_flags_agents_no_better_than_it(tmp_path):
+    """Issue 27, point 6: a planner that lands at once scored the prior's RSE and beat the
+    thesis planner, and no report said so. The table's *prior* row is each metric before any
+    look; an agent whose mean final value is no better is flagged."""
+    exp = _experiment([], trials=3, metrics=("rse", "targets_found"))
+    folder = _write(tmp_path, exp, {(S, "A"): [3.0, 3.5, 4.0], (S, "B"): [6.0, 6.5, 6.0]},
+                    found={(S, "A"): [40.0] * 3, (S, "B"): [None] * 3})
+    rep = write_report(folder)
+    lines = rep["table"].splitlines()
+    prior = next(line for line in lines if line.startswith("| *prior* (no flight)"))
+    assert prior.startswith("| *prior* (no flight) | – | 6 | 600 |")  # start 6.0, held over the 100 s budget
+    row_a = next(line for line in lines if line.startswith("| A |"))
+    row_b = next(line for line in lines if line.startswith("| B |"))
+    assert "⚠" not in row_a and row_b.count("⚠") == 2  # B: RSE no lower than the prior, and its 3 people were there from the start
+    assert "no better than the prior's" in rep["table"]
+    rows = {r["agent"]: r for r in json.loads((folder / "report" / "summary.json").read_text())["rows"]}
+    assert rows["B"]["no_better_than_prior_rse"] and not rows["A"]["no_better_than_prior_rse"]
+    assert rows["A"]["prior_rse"] == 6.0
+
+
 def test_search_facts_prior_shot_heights_and_blind_shots(tmp_path):
     """The report's "does the flight search?" table: trials ending below the prior (the
     curve's first value), shot-height quartiles over every shot, the share at or above the
