@@ -29,7 +29,7 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError, ValidationInfo, field_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ipp_gym.resources import configs_root
@@ -112,9 +112,42 @@ class ConfigError(ValueError):
 
 class StrictModel(BaseModel):
     """Base of every config model (scenario, agent, experiment, and third-party kinds):
-    unknown keys are errors, instances are immutable, NaN and inf are rejected."""
+    unknown keys are errors, instances are immutable, NaN and inf are rejected, and a number
+    is a number: a boolean or a string where a number (or a vector of numbers) belongs is an
+    error (pydantic would read ``budget_s: true`` as 1 s and ``"30"`` as 30)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _numbers_are_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        field = cls.model_fields.get(info.field_name) if info.field_name else None
+        if field is None:
+            return value
+        kind = _numeric_kind(field.annotation)
+        if kind == "number" and isinstance(value, (bool, str)):
+            raise PydanticCustomError("strict_number", "must be a number, not a boolean or a string", {})
+        if kind == "vector" and isinstance(value, (list, tuple)) and any(isinstance(v, (bool, str)) for v in value):
+            raise PydanticCustomError("strict_number", "must be numbers, not booleans or strings", {})
+        return value
+
+
+def _numeric_kind(tp: Any) -> str | None:
+    """``"number"`` for an int/float annotation (through Annotated and Optional), ``"vector"``
+    for a tuple or list of them, else None."""
+    origin = typing.get_origin(tp)
+    if origin is Annotated:
+        return _numeric_kind(typing.get_args(tp)[0])
+    if tp in (int, float):
+        return "number"
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        kinds = {_numeric_kind(a) for a in typing.get_args(tp) if a is not type(None)}
+        return kinds.pop() if len(kinds) == 1 else None
+    if origin in (tuple, list):
+        args = [a for a in typing.get_args(tp) if a is not Ellipsis]
+        if args and all(_numeric_kind(a) == "number" for a in args):
+            return "vector"
+    return None
 
 
 

@@ -481,3 +481,15 @@ def test_a_target_wholly_under_a_building_is_refused():
         with_overrides(base, {"obstacles": [box], "targets": [under, {"center_m": [8.0, 8.0], "size_m": [1.5, 2.25]}]})
     partly = {"center_m": [-6.0, -8.0], "size_m": [1.5, 2.25]}
     with_overrides(base, {"obstacles": [box], "targets": [partly]})
+
+
+@pytest.mark.parametrize("override, field", [({"flight": {"budget_s": True}}, "flight.budget_s"),
+                                             ({"flight": {"budget_s": "30"}}, "flight.budget_s"),
+                                             ({"flight": {"start_m": [0, "1", 5]}}, "flight.start_m"),
+                                             ({"sensor": {"frequency_hz": False}}, "sensor.frequency_hz")])
+def test_numbers_are_numbers(override, field):
+    """Issue 27: ``budget_s: true`` meant 1 s and numeric strings passed as numbers."""
+    with pytest.raises(ValueError, match=rf"{field}: must be (a number|numbers), not"):
+        with_overrides(load_scenario("people_one_side"), override)
+    cfg = with_overrides(load_scenario("people_one_side"), {"flight": {"budget_s": 30}})  # an int is a number
+    assert cfg.flight.budget_s == 30.0
