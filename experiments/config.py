@@ -54,7 +54,7 @@ import os
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, Field, ValidationInfo, field_validator, model_validator
+from pydantic import AfterValidator, Field, ValidationError, ValidationInfo, field_validator, model_validator
 
 from ipp_gym.agents.config import AgentConfig, load_agent_config, resolve_agent_ref
 from ipp_gym.agents.registry import resolve_agent_class
@@ -525,6 +525,20 @@ class ExperimentConfig(StrictModel):
                     errors.append((("claims", i, field), problem, ref))
             if c.scenario is not None and c.scenario not in labels:
                 errors.append((("claims", i, "scenario"), f"unknown scenario {c.scenario!r} (known: {', '.join(labels)})", c.scenario))
+        if not errors and self.quick is not None:
+            # what --quick runs is checked now, not at run time (``quick: {n_uavs: [2, 2]}`` passed)
+            try:
+                self.quick_variant()
+            except (ValidationError, ConfigError, ValueError) as exc:
+                if isinstance(exc, ConfigError):
+                    lines = list(exc.errors)
+                elif isinstance(exc, ValidationError):
+                    lines = [".".join(str(p) for p in e["loc"]) + (": " if e["loc"] else "") + e["msg"]
+                             for e in exc.errors()]
+                else:
+                    lines = [str(exc)]
+                for line in lines:
+                    errors.append((("quick",), f"the quick variant is invalid: {line.strip()}", self.quick.model_dump()))
         raise_errors(errors)
         return self
 

@@ -493,3 +493,17 @@ def test_numbers_are_numbers(override, field):
         with_overrides(load_scenario("people_one_side"), override)
     cfg = with_overrides(load_scenario("people_one_side"), {"flight": {"budget_s": 30}})  # an int is a number
     assert cfg.flight.budget_s == 30.0
+
+
+def test_the_quick_variant_is_validated_with_the_experiment(tmp_path):
+    """Issue 27: ``quick: {n_uavs: [2, 2]}`` passed validate and failed at run time."""
+    from ipp_gym.configio import ConfigError
+    from ipp_gym.experiments.config import load_experiment
+
+    path = tmp_path / "q.yaml"
+    path.write_text("kind: experiment\nname: q\nscenarios: [people_one_side]\nagents: [random]\ntrials: 2\n"
+                    "budget_s: 5\nquick: {n_uavs: [2, 2]}\n")
+    with pytest.raises(ConfigError, match=r"quick: the quick variant is invalid: n_uavs\.1: repeats a team size"):
+        load_experiment(path)
+    path.write_text(path.read_text().replace("[2, 2]", "[2]"))
+    assert load_experiment(path).quick_variant().n_uavs == (2,)
