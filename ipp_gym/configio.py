@@ -373,6 +373,48 @@ _UniqueKeyLoader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG,
                                  _construct_mapping)
 
 
+#: the most values a config's YAML may expand to, aliases followed: shipped configs hold a few
+#: hundred; a 395-byte alias bomb ("billion laughs") expands to billions and took 71 s and
+#: 3.5 GB to validate before this bound (issue 27)
+MAX_YAML_VALUES = 100_000
+
+
+class _YamlTooLarge(ValueError):
+    pass
+
+
+def _load_bounded(text: str) -> Any:
+    """``text`` as YAML (duplicate keys refused), after checking on the composed node graph,
+    without expanding it, that its aliases expand to at most :data:`MAX_YAML_VALUES` values."""
+    loader = _UniqueKeyLoader(text)
+    try:
+        node = loader.get_single_node()
+        if node is None:
+            return None
+        sizes: dict[int, int] = {}
+
+        def size(n) -> int:  # values under n with aliases followed, memoised per node (no expansion)
+            key = id(n)
+            if key not in sizes:
+                sizes[key] = 0  # a cycle counts once
+                if isinstance(n, yaml.SequenceNode):
+                    total = 1 + sum(size(c) for c in n.value)
+                elif isinstance(n, yaml.MappingNode):
+                    total = 1 + sum(size(k) + size(v) for k, v in n.value)
+                else:
+                    total = 1
+                sizes[key] = total
+            return sizes[key]
+
+        n_values = size(node)
+        if n_values > MAX_YAML_VALUES:
+            raise _YamlTooLarge(f"the YAML expands to {n_values:,} values with its aliases followed, more than "
+                                f"{MAX_YAML_VALUES:,}: a config holds a few hundred (an alias bomb?)")
+        return loader.construct_document(node)
+    finally:
+        loader.dispose()
+
+
 def _read_yaml(path: Path) -> tuple[Any, list[str]]:
     if not path.exists():
         return None, [f"file not found: {path}"]
@@ -383,12 +425,16 @@ def _read_yaml(path: Path) -> tuple[Any, list[str]]:
     except (OSError, UnicodeDecodeError) as exc:
         return None, [f"cannot read {path}: {exc}"]
     try:
-        data = yaml.load(text, Loader=_UniqueKeyLoader)  # noqa: S506 (a SafeLoader subclass)
+        data = _load_bounded(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc)
         return None, [f"YAML parse error{where}: {problem}"]
+    except _YamlTooLarge as exc:
+        return None, [str(exc)]
+    except RecursionError:
+        return None, ["the YAML is nested too deeply (a config is a few levels of mappings and lists)"]
     if data is None:
         return None, ["the file is empty: expected a mapping at the top level"]
     if not isinstance(data, dict):

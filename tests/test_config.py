@@ -507,3 +507,19 @@ def test_the_quick_variant_is_validated_with_the_experiment(tmp_path):
         load_experiment(path)
     path.write_text(path.read_text().replace("[2, 2]", "[2]"))
     assert load_experiment(path).quick_variant().n_uavs == (2,)
+
+
+def test_an_alias_bomb_and_deep_nesting_are_refused_at_load(tmp_path):
+    """Issue 27: a 395-byte YAML alias bomb made ``validate`` take 71 s and 3.5 GB; a
+    5,000-deep flow sequence gave an internal error without a field path."""
+    lines = ["kind: scenario", "name: bomb", 'a: &a ["lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol", "lol"]']
+    for prev, cur in zip("abcdefgh", "bcdefghi"):
+        lines.append(f"{cur}: &{cur} [" + ", ".join([f"*{prev}"] * 9) + "]")
+    bomb = tmp_path / "bomb.yaml"
+    bomb.write_text("\n".join(lines) + "\n")
+    assert len(bomb.read_bytes()) < 600
+    problems = validate_file(bomb)  # refused on the node graph, before anything is expanded
+    assert problems and "490,329,068 values with its aliases followed" in problems[0] and "alias bomb" in problems[0]
+    deep = tmp_path / "deep.yaml"
+    deep.write_text("kind: scenario\nname: deep\nx: " + "[" * 5000 + "]" * 5000 + "\n")
+    assert "nested too deeply" in validate_file(deep)[0]
