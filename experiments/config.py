@@ -385,7 +385,7 @@ class QuickConfig(StrictModel):
 
     trials: int | None = Field(None, ge=1)
     budget_s: float | None = Field(None, gt=0)
-    seeds: tuple[int, ...] | None = None
+    seeds: tuple[Annotated[int, Field(ge=0)], ...] | None = None
     n_uavs: tuple[int, ...] | None = None
 
 
@@ -401,7 +401,8 @@ class ExperimentConfig(StrictModel):
     agents: tuple[AgentConfig, ...] = Field(min_length=1)
     trials: int = Field(ge=1, description="trials per scenario and agent (default with seeds: as many as they are)")
     seed: int = Field(0, ge=0, description="base seed: the seeds are seed, seed+1, ..., seed+trials-1")
-    seeds: tuple[int, ...] | None = Field(None, description="explicit seeds (trials, if given, must count them)")
+    seeds: tuple[Annotated[int, Field(ge=0)], ...] | None = Field(
+        None, description="explicit seeds, each >= 0 (numpy's seeding; trials, if given, must count them)")
     budget_s: float | None = Field(None, gt=0, description="flight-time budget of every scenario")
     metrics: tuple[MetricName, ...] = Field(("rse",), min_length=1)
     claims: tuple[Claim, ...] = ()

@@ -523,3 +523,16 @@ def test_an_alias_bomb_and_deep_nesting_are_refused_at_load(tmp_path):
     deep = tmp_path / "deep.yaml"
     deep.write_text("kind: scenario\nname: deep\nx: " + "[" * 5000 + "]" * 5000 + "\n")
     assert "nested too deeply" in validate_file(deep)[0]
+
+
+def test_negative_seeds_are_refused_at_validate(tmp_path):
+    """Issue 27: negative seeds passed validate and failed at run time (numpy's seeding)."""
+    from ipp_gym.configio import ConfigError
+    from ipp_gym.experiments.config import load_experiment
+
+    path = tmp_path / "s.yaml"
+    for block in ("seeds: [3, -1]\n", "trials: 2\nquick: {seeds: [-2]}\n"):
+        path.write_text("kind: experiment\nname: s\nscenarios: [people_one_side]\nagents: [random]\n"
+                        "budget_s: 5\n" + block)
+        with pytest.raises(ConfigError, match=r"seeds\.\d+: must be >= 0"):
+            load_experiment(path)
