@@ -218,6 +218,10 @@ class SB3Params(_Model):
     def _algo_matches(self) -> "SB3Params":
         if self.ALGO and self.train is not None and self.train.algo != self.ALGO:
             raise ValueError(f"train.algo is {self.train.algo!r} but this agent type trains {self.ALGO!r}")
+        # a config that only acts must name a policy that exists (one that trains writes it)
+        if self.checkpoint and self.train is None and not resolve_path(self.checkpoint).is_file():
+            raise ValueError(f"checkpoint {self.checkpoint!r} not found (looked at {resolve_path(self.checkpoint)}; "
+                             "a relative path is tried against the working directory, then the shipped models/)")
         return self
 
 

@@ -536,3 +536,18 @@ def test_negative_seeds_are_refused_at_validate(tmp_path):
                         "budget_s: 5\n" + block)
         with pytest.raises(ConfigError, match=r"seeds\.\d+: must be >= 0"):
             load_experiment(path)
+
+
+def test_an_acting_policy_config_must_name_a_file_that_exists(tmp_path):
+    """Issue 27: checkpoint paths that do not exist passed validate and failed at run time.
+    A config that trains (a ``train`` block) may name the file it will write."""
+    from ipp_gym.config import validate_file
+
+    path = tmp_path / "p.yaml"
+    path.write_text("kind: agent\nname: p\ntype: ppo\nparams: {checkpoint: models/nope.zip}\n")
+    (problem,) = validate_file(path)
+    assert "checkpoint 'models/nope.zip' not found" in problem
+    path.write_text("kind: agent\nname: p\ntype: ppo\nparams:\n  checkpoint: out/mine.zip\n"
+                    "  train: {env_id: ipp_gym/SearchSafeProcedural-v1, total_timesteps: 64}\n")
+    assert validate_file(path) == []
+    assert validate_file("ppo_search_v0") == []  # a shipped one is found from anywhere
