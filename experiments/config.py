@@ -407,6 +407,9 @@ class ExperimentConfig(StrictModel):
     metrics: tuple[MetricName, ...] = Field(("rse",), min_length=1)
     claims: tuple[Claim, ...] = ()
     quick: QuickConfig | None = None
+    trial_timeout_s: float | None = Field(None, gt=0, le=7 * 24 * 3600,
+                                          description="wall time one trial may take [s] before it is killed and "
+                                                      "recorded as timed out (None: no limit; --trial-timeout)")
     n_uavs: tuple[int, ...] = Field((1,), min_length=1, description="team sizes: every agent flies as a team of each")
     start_spacing_m: float = Field(3.0, gt=0, le=50, description="(teams) distance between the UAVs' starts [m]")
     time_axis: Literal["flight", "run"] = Field(

@@ -47,11 +47,11 @@ orphans writing behind a re-run.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import contextlib
 import hashlib
 import json
 import multiprocessing as mp
+from multiprocessing import connection as mp_connection
 import numbers
 import os
 import platform
@@ -486,45 +486,134 @@ def _worker_init(parent_pid: int) -> None:
         os._exit(1)
 
 
-def _iter_local(todo: list[Trial], workers: int) -> Iterator[tuple[Trial, dict]]:
-    """Results as trials finish, on ``workers`` spawned processes (at most workers+1 queued)."""
+class _Worker:
+    """One spawned worker process and the pipe it takes trials on (one trial at a time)."""
+
+    def __init__(self, ctx, limits: "TrialLimits") -> None:
+        self.conn, child = ctx.Pipe()
+        self.proc = ctx.Process(target=_worker_loop, args=(child, os.getpid(), limits.memory_gb), daemon=True)
+        self.proc.start()
+        child.close()
+        self.trial: Trial | None = None
+        self.started = 0.0
+
+    def give(self, trial: Trial) -> None:
+        self.trial, self.started = trial, time.monotonic()
+        self.conn.send(trial.payload())
+
+    def stop(self, kill: bool = False) -> None:
+        with contextlib.suppress(Exception):
+            if kill:
+                self.proc.kill()
+            else:
+                self.conn.send(None)
+        with contextlib.suppress(Exception):
+            self.proc.join(timeout=None if kill else 5)
+            if self.proc.is_alive():
+                self.proc.kill()
+                self.proc.join()
+        with contextlib.suppress(Exception):
+            self.conn.close()
+
+
+def _worker_loop(conn, parent_pid: int, memory_gb: float | None) -> None:
+    """A worker: trials in, results out, until told to stop (None) or the parent goes."""
+    _worker_init(parent_pid)
+    if memory_gb:
+        import resource
+
+        limit = int(memory_gb * 2**30)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
+    while True:
+        try:
+            payload = conn.recv()
+        except (EOFError, OSError):
+            return
+        if payload is None:
+            return
+        conn.send(run_trial(payload))
+
+
+@dataclass(frozen=True)
+class TrialLimits:
+    """What one trial may take: wall time [s] (``--trial-timeout``, the experiment's
+    ``trial_timeout_s``) and address space [GiB] (``--trial-memory-gb``); None: unbounded."""
+
+    timeout_s: float | None = None
+    memory_gb: float | None = None
+
+
+def _died(proc) -> str:
+    code = proc.exitcode
+    if code is not None and code < 0:
+        import signal as _signal
+
+        with contextlib.suppress(ValueError):
+            return f"killed by {_signal.Signals(-code).name}"
+    return f"exit code {code}"
+
+
+def _iter_local(todo: list[Trial], workers: int, limits: TrialLimits | None = None) -> Iterator[tuple[Trial, dict]]:
+    """Results as trials finish, on ``workers`` spawned processes, one trial each at a time.
+
+    Isolation: a worker that dies (a signal, ``os._exit``, the OOM killer) takes only the
+    trial it held with it — that trial is recorded as failed with how the process ended,
+    a fresh worker takes its slot, and every other trial runs on. A trial past
+    ``limits.timeout_s`` has its worker killed and is recorded as timed out. A worker whose
+    trial failed in any way is replaced too, so nothing a failing planner left in its
+    process (memory it holds, threads, module state) reaches the next trial."""
+    limits = limits or TrialLimits()
     ctx = mp.get_context("spawn")
     pending = list(reversed(todo))
     with single_threaded_workers():
-        pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                                      initargs=(os.getpid(),))
-        running: dict[cf.Future, Trial] = {}
+        pool = [_Worker(ctx, limits) for _ in range(workers)]
         try:
-            while pending or running:
-                while pending and len(running) < workers + 1:
-                    t = pending.pop()
-                    running[pool.submit(run_trial, t.payload())] = t
-                done, _ = cf.wait(running, return_when=cf.FIRST_COMPLETED)
-                broken = False
-                for fut in done:
-                    t = running.pop(fut)
-                    try:
-                        yield t, fut.result()
-                    except cf.process.BrokenProcessPool as exc:
-                        broken = True
-                        yield t, {"status": "error", "error": f"worker process died: {exc}",
-                                  "traceback": traceback.format_exc()}
-                if broken:  # the in-flight trials are lost with the pool; start a new one
-                    for fut, t in list(running.items()):
-                        pending.append(t)
-                    running.clear()
-                    pool.shutdown(wait=False, cancel_futures=True)
-                    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_worker_init,
-                                                  initargs=(os.getpid(),))
+            while pending or any(w.trial is not None for w in pool):
+                for w in pool:
+                    if w.trial is None and pending:
+                        w.give(pending.pop())
+                busy = [w for w in pool if w.trial is not None]
+                wait_s = 1.0
+                if limits.timeout_s:
+                    now = time.monotonic()
+                    wait_s = max(0.01, min([wait_s] + [w.started + limits.timeout_s - now for w in busy]))
+                ready = set(mp_connection.wait([w.conn for w in busy] + [w.proc.sentinel for w in busy], timeout=wait_s))
+                for i, w in enumerate(pool):
+                    if w.trial is None:
+                        continue
+                    t = w.trial
+                    if w.conn in ready:
+                        try:
+                            result = w.conn.recv()
+                        except (EOFError, OSError):
+                            result = None
+                        if result is not None:
+                            w.trial = None
+                            if result.get("status") != "ok":  # whatever the trial left behind (memory it
+                                w.stop()                        # could not free, threads, state) goes with it
+                                pool[i] = _Worker(ctx, limits)
+                            yield t, result
+                            continue
+                    if w.proc.sentinel in ready or not w.proc.is_alive():
+                        w.proc.join(timeout=5)
+                        why = _died(w.proc)
+                        w.stop(kill=True)
+                        pool[i] = _Worker(ctx, limits)
+                        yield t, {"status": "error", "error": f"worker process died ({why}) while running this trial; "
+                                  "the other trials ran on in fresh workers", "traceback": None}
+                        continue
+                    if limits.timeout_s and time.monotonic() - w.started > limits.timeout_s:
+                        w.stop(kill=True)
+                        pool[i] = _Worker(ctx, limits)
+                        yield t, {"status": "error", "error": f"timed out: the trial ran past the per-trial limit of "
+                                  f"{limits.timeout_s:g} s (--trial-timeout / trial_timeout_s) and was killed",
+                                  "traceback": None}
         except BaseException:  # interrupted (or the consumer stopped): end the workers now
-            procs = list((getattr(pool, "_processes", None) or {}).values())
-            pool.shutdown(wait=False, cancel_futures=True)
-            for proc in procs:
-                with contextlib.suppress(Exception):
-                    if proc.is_alive():
-                        proc.kill()
+            for w in pool:
+                w.stop(kill=True)
             raise
-        pool.shutdown(wait=True)
+        for w in pool:
+            w.stop()
 
 
 def _iter_ray(todo: list[Trial], workers: int, address: str | None) -> Iterator[tuple[Trial, dict]]:
@@ -585,7 +674,8 @@ class RunSummary:
 
 def run_experiment(exp: ExperimentConfig, results: str | os.PathLike[str] = "results", *, workers: int | None = None,
                    backend: str = "local", address: str | None = None, progress: bool = True,
-                   log=None, force: bool = False) -> RunSummary:
+                   log=None, force: bool = False, trial_timeout_s: float | None = None,
+                   trial_memory_gb: float | None = None) -> RunSummary:
     """Run every trial of ``exp`` not already complete under ``results/<exp.name>/``.
 
     Args:
@@ -597,6 +687,11 @@ def run_experiment(exp: ExperimentConfig, results: str | os.PathLike[str] = "res
         progress: show a progress bar (tqdm, on stderr).
         log: where to print one-line notes (default: stderr).
         force: run every trial again, complete or not.
+        trial_timeout_s: the wall time one trial may take [s] before its worker is killed and
+            the trial recorded as timed out (default: the experiment's ``trial_timeout_s``;
+            None: no limit). Local backend only.
+        trial_memory_gb: the address space one worker may take [GiB] (RLIMIT_AS; a trial
+            past it fails with MemoryError, or its worker dies: its own failure). Local only.
     """
     say = log or (lambda msg: print(msg, file=sys.stderr, flush=True))
     folder = Path(results) / exp.name
@@ -631,7 +726,9 @@ def run_experiment(exp: ExperimentConfig, results: str | os.PathLike[str] = "res
                    dynamic_ncols=True, smoothing=0.1)
     try:
         if todo:
-            it = _iter_local(todo, workers) if backend == "local" else _iter_ray(todo, workers, address)
+            limits = TrialLimits(trial_timeout_s if trial_timeout_s is not None else exp.trial_timeout_s,
+                                 trial_memory_gb)
+            it = _iter_local(todo, workers, limits) if backend == "local" else _iter_ray(todo, workers, address)
             for trial, result in it:
                 _write_trial(folder, trial, result, extra)
                 summary.ran += 1

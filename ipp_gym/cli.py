@@ -8,6 +8,7 @@ the working directory first on ``sys.path`` (an agent ``type: best_of_n:BestOfN`
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -54,6 +55,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from ipp_gym.experiments.harness import run_experiment
     from ipp_gym.config import ConfigError
 
+    for flag, value in (("--trial-timeout", args.trial_timeout), ("--trial-memory-gb", args.trial_memory_gb)):
+        if value is not None and not (math.isfinite(value) and value > 0):
+            print(f"ipp-gym run: {flag} must be a positive number (got {value})", file=sys.stderr)
+            return 2
     if args.workers is not None and args.workers < 1:
         print(f"ipp-gym run: --workers must be >= 1 (got {args.workers})", file=sys.stderr)
         return 2
@@ -80,7 +85,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
           f"{' at ' + args.address if args.address else ''}", flush=True)
     try:
         summary = run_experiment(exp, args.results, workers=args.workers, backend=backend, address=args.address,
-                                 progress=not args.no_progress, force=args.force)
+                                 progress=not args.no_progress, force=args.force,
+                                 trial_timeout_s=args.trial_timeout, trial_memory_gb=args.trial_memory_gb)
     except RuntimeError as exc:
         print(f"ipp-gym run: {exc}", file=sys.stderr)
         return 2
@@ -233,6 +239,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-report", action="store_true", help="skip the plots and table at the end")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="run every trial again, complete ones included")
+    p.add_argument("--trial-timeout", type=float, default=None, metavar="S",
+                   help="kill a trial that runs longer than S seconds and record it as timed out "
+                        "(default: the experiment's trial_timeout_s, else no limit; local backend)")
+    p.add_argument("--trial-memory-gb", type=float, default=None, metavar="GB",
+                   help="the address space one worker may take (RLIMIT_AS): a trial past it fails alone")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("report", help="plots, table and claim tests of one experiment's results folder")
