@@ -303,9 +303,139 @@ def load_model(algo: str, path: str | os.PathLike[str], torch_threads: int | Non
     if torch_threads:
         torch.set_num_threads(int(torch_threads))
     cls = {"ppo": PPO, "sac": SAC, "a2c": A2C, "td3": TD3}[algo]
-    custom = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0}
+    check_shipped_model(path)
     with _legacy_module_names():
+        custom = safe_custom_objects(path)
         return cls.load(str(path), device="cpu", custom_objects=custom)
+
+
+#: what acting never needs of a checkpoint's serialized entries, replaced without reading
+#: them: schedules (SB3 cloudpickles them as code), the last rollout's observations and
+#: episode buffers (training state)
+_NOT_NEEDED = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0,
+               "clip_range_vf": None, "_last_obs": None, "_last_original_obs": None, "_last_episode_starts": None,
+               "ep_info_buffer": None, "ep_success_buffer": None}
+#: functions a policy file's pickles may call (numpy's array, scalar and generator rebuilders)
+_SAFE_FUNCTIONS = {("numpy._core.numeric", "_frombuffer"), ("numpy.core.numeric", "_frombuffer"),
+                   ("numpy._core.multiarray", "scalar"), ("numpy.core.multiarray", "scalar"),
+                   ("numpy._core.multiarray", "_reconstruct"), ("numpy.core.multiarray", "_reconstruct"),
+                   ("numpy.random._pickle", "__generator_ctor"), ("numpy.random._pickle", "__bit_generator_ctor"),
+                   ("numpy.random._pickle", "__randomstate_ctor"),
+                   ("numpy.random.bit_generator", "__pyx_unpickle_SeedSequence"), ("copyreg", "_reconstructor")}
+_SAFE_BUILTINS = {"dict", "list", "tuple", "set", "frozenset", "int", "float", "bool", "str", "bytes", "complex",
+                  "slice", "object"}
+
+
+class UnsafeModelFile(ValueError):
+    """A checkpoint that holds something a policy file has no reason to hold, or a shipped one
+    whose bytes are not the ones its record hashes."""
+
+
+def _allowed_global(module: str, name: str):
+    """The object ``module.name`` if a policy file may reference it, else None: numpy's
+    rebuilders, plain builtins, and *classes* of spaces, torch modules and optimisers,
+    SB3's policies, buffers and type aliases, and ipp-gym's policy networks. No function
+    outside that list, nothing of os, subprocess, builtins.eval/exec, cloudpickle's code
+    rebuilders."""
+    import importlib
+
+    if (module, name) in _SAFE_FUNCTIONS:
+        return getattr(importlib.import_module(module), name)
+    if module == "builtins":
+        return getattr(__import__("builtins"), name) if name in _SAFE_BUILTINS else None
+    if module == "agents.rl_policy":  # the shipped checkpoints' old name of ipp_gym.agents.rl_policy
+        module = "ipp_gym.agents.rl_policy"
+    roots = ("numpy", "gymnasium.spaces", "torch.nn", "torch.optim", "stable_baselines3", "collections",
+             "ipp_gym.agents.rl_policy", "agents.rl_policy")
+    if not any(module == r or module.startswith(r + ".") for r in roots):
+        return None
+    try:
+        obj = getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError):
+        return None
+    if not isinstance(obj, type):
+        return None
+    if module.startswith("stable_baselines3"):  # its policies, buffers and type aliases, not its loggers
+        from stable_baselines3.common.buffers import BaseBuffer
+        import enum
+        import torch
+
+        ok = issubclass(obj, (torch.nn.Module, BaseBuffer, enum.Enum)) or (issubclass(obj, tuple)
+                                                                          and hasattr(obj, "_fields"))
+        return obj if ok else None
+    return obj
+
+
+def _restricted_loads(data: bytes, where: str):
+    import io
+    import pickle
+
+    class _Unpickler(pickle.Unpickler):
+        def find_class(self, module, name):
+            obj = _allowed_global(module, name)
+            if obj is None:
+                raise UnsafeModelFile(f"{where} references {module}.{name}, which a policy file has no reason "
+                                      "to hold: refused, nothing of it was run (model files are data, see "
+                                      "models/README.md)")
+            return obj
+
+    return _Unpickler(io.BytesIO(data)).load()
+
+
+def safe_custom_objects(path: str | os.PathLike[str]) -> dict:
+    """Every serialized entry of the SB3 checkpoint ``path``, for ``custom_objects``, so that
+    SB3's own loader unpickles nothing: entries acting does not need are replaced
+    (:data:`_NOT_NEEDED`), the rest (spaces, the policy class and its kwargs, buffer classes)
+    are read with an unpickler that resolves only :func:`_allowed_global`'s names. The
+    weights are tensors, read by SB3 with torch's ``weights_only``. Raises
+    :class:`UnsafeModelFile` naming the file and the entry."""
+    import base64
+    import json
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data").decode())
+    except (zipfile.BadZipFile, KeyError, ValueError, OSError) as exc:
+        raise UnsafeModelFile(f"{path} is not an SB3 checkpoint (a zip with a JSON 'data' entry): {exc}") from exc
+    out = dict(_NOT_NEEDED)
+    for key, item in data.items():
+        if key in out or not (isinstance(item, dict) and ":serialized:" in item):
+            continue
+        try:
+            raw = base64.b64decode(str(item[":serialized:"]).encode())
+        except ValueError as exc:
+            raise UnsafeModelFile(f"{path}: entry {key!r} is not base64: {exc}") from exc
+        try:
+            out[key] = _restricted_loads(raw, f"{path}: entry {key!r}")
+        except UnsafeModelFile:
+            raise
+        except Exception as exc:  # a malformed pickle is refused, not half-read
+            raise UnsafeModelFile(f"{path}: entry {key!r} cannot be read safely: {type(exc).__name__}: {exc}") from exc
+    return out
+
+
+def check_shipped_model(path: str | os.PathLike[str]) -> None:
+    """A shipped policy (a file of the package's ``models/``) must be the bytes its record
+    (``models/<name>.json``, ``sha256``) hashes; raises :class:`UnsafeModelFile` naming the
+    file otherwise. A user's own file is not checked here (it is read as data, above)."""
+    import hashlib
+    import json
+
+    from ipp_gym.resources import models_root
+
+    p = Path(path).resolve()
+    root = Path(str(models_root())).resolve()
+    if root not in p.parents:
+        return
+    record = p.with_suffix(".json")
+    want = json.loads(record.read_text()).get("sha256") if record.is_file() else None
+    if want is None:
+        raise UnsafeModelFile(f"{p} is in the shipped models/ but has no record with its sha256 ({record.name})")
+    got = hashlib.sha256(p.read_bytes()).hexdigest()
+    if got != want:
+        raise UnsafeModelFile(f"{p} is not the shipped file: its sha256 {got[:16]}… differs from the "
+                              f"{want[:16]}… of {record.name}; refused")
 
 
 @contextlib.contextmanager

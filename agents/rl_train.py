@@ -364,8 +364,11 @@ def measure_train_steps_per_s(n_workers: int, steps: int = 128, env_id: str = "i
     try:
         path = resolve_path(policy) if policy else None
         if path is not None and path.is_file():
+            from ipp_gym.agents.rl import check_shipped_model, safe_custom_objects
+
+            check_shipped_model(path)  # a model file is data: nothing of it is unpickled
             model = PPO.load(str(path), env=venv, device="cpu", n_steps=n_steps, batch_size=ts.batch_size, n_epochs=1,
-                             tensorboard_log=None, custom_objects={"learning_rate": 0.0, "lr_schedule": lambda _: 0.0,
+                             tensorboard_log=None, custom_objects={**safe_custom_objects(path),
                                                                    "clip_range": lambda _: 0.2})
         else:
             model = build_model(ts, venv, None, 0)
