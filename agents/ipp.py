@@ -47,10 +47,12 @@ class IPPParams(BaseModel):
 
     optimizer: Literal["cmaes", "bo", "none"] = Field("cmaes", description="path optimiser after the greedy search")
     layer_spacing_m: float = Field(6.0, gt=0, description="vertical distance between the greedy search's planes [m]")
-    n_rand: int = Field(16, ge=1, description="candidate viewpoints per greedy step (the code's lattice has 16)")
+    n_rand: int = Field(16, ge=1, le=10_000, description="candidate viewpoints per greedy step (the code's lattice "
+                                                         "has 16; at most 10,000: each is scored)")
     sigma0_m: float = Field(4.0, gt=0, description="CMA-ES initial step size [m]")
-    popsize: int = Field(10, ge=2, description="CMA-ES offspring per generation")
-    max_evals: int = Field(15, ge=1, description="objective evaluations of the optimiser per search")
+    popsize: int = Field(10, ge=2, le=1000, description="CMA-ES offspring per generation (at most 1,000)")
+    max_evals: int = Field(15, ge=1, le=100_000, description="objective evaluations of the optimiser per search "
+                                                              "(at most 100,000: each flies the plan's model)")
     bo_init_points: int = Field(5, ge=0, description="BO: random points before the GP-guided ones")
     bo_kappa: float = Field(2.576, ge=0, description="BO: UCB exploration of the optimiser's own GP")
     max_retries: int = Field(3, ge=0, description="searches repeated while the best plan collides (Alg. 3)")

@@ -383,8 +383,8 @@ class Claim(StrictModel):
 class QuickConfig(StrictModel):
     """What ``--quick`` changes."""
 
-    trials: int | None = Field(None, ge=1)
-    budget_s: float | None = Field(None, gt=0)
+    trials: int | None = Field(None, ge=1, le=100_000)
+    budget_s: float | None = Field(None, gt=0, le=86_400)
     seeds: tuple[Annotated[int, Field(ge=0)], ...] | None = None
     n_uavs: tuple[int, ...] | None = None
 
@@ -399,11 +399,13 @@ class ExperimentConfig(StrictModel):
     scenarios: tuple[ScenarioRef, ...] = Field(min_length=1)
     overrides: dict[str, Any] = Field(default_factory=dict, description="merged onto every scenario")
     agents: tuple[AgentConfig, ...] = Field(min_length=1)
-    trials: int = Field(ge=1, description="trials per scenario and agent (default with seeds: as many as they are)")
+    trials: int = Field(ge=1, le=100_000, description="trials per scenario and agent (default with seeds: as many "
+                                                       "as they are; at most 100,000: every trial is planned up front)")
     seed: int = Field(0, ge=0, description="base seed: the seeds are seed, seed+1, ..., seed+trials-1")
     seeds: tuple[Annotated[int, Field(ge=0)], ...] | None = Field(
         None, description="explicit seeds, each >= 0 (numpy's seeding; trials, if given, must count them)")
-    budget_s: float | None = Field(None, gt=0, description="flight-time budget of every scenario")
+    budget_s: float | None = Field(None, gt=0, le=86_400,
+                                   description="flight-time budget of every scenario (at most a day, as flight.budget_s)")
     metrics: tuple[MetricName, ...] = Field(("rse",), min_length=1)
     claims: tuple[Claim, ...] = ()
     quick: QuickConfig | None = None

@@ -189,12 +189,15 @@ class FlightConfig(StrictModel):
     )
     uav_radius_m: PositiveFloat = Field(0.5, description="radius of the sphere enclosing the UAV")
     start_m: Vec3 = Field((-10.0, 0.0, 13.0), description="start position (x, y, z)")
-    speed_mps: float = Field(5.0, gt=0, description="reference speed of the trajectory")
-    accel_mps2: float = Field(3.0, gt=0, description="reference acceleration")
+    speed_mps: float = Field(5.0, gt=0, le=50, description="reference speed of the trajectory (at most 50 m/s: "
+                                                        "a multirotor's top speed is about 20)")
+    accel_mps2: float = Field(3.0, gt=0, le=50, description="reference acceleration (at most 50 m/s², ~5 g)")
     control_points: int = Field(
         3, ge=2, description="control poses per plan: the current pose plus N-1 new ones"
     )
-    budget_s: float = Field(150.0, gt=0, description="flight-time budget")
+    budget_s: float = Field(150.0, gt=0, le=86_400, description="flight-time budget (at most a day: a battery "
+                                                                "lasts under an hour, and an episode runs for as "
+                                                                "long as its budget)")
 
     @model_validator(mode="after")
     def _heights(self) -> FlightConfig:
@@ -588,6 +591,12 @@ class LocalGPParams(StrictModel):
         return self
 
 
+#: the most memory a scenario's dense GP map may need (its covariance, the update's copy and
+#: P² of a planning call): 8 GiB, a third of these machines' 24 GiB (a ±150 m field at
+#: 0.75 m validated and then failed allocating 381 GiB, issue 27)
+DENSE_GP_MAX_BYTES = 8 * 2**30
+
+
 class MapConfig(StrictModel):
     """The belief map over the field."""
 
@@ -740,6 +749,16 @@ class ScenarioConfig(StrictModel):
             return (lo[0] >= fx[0] - _EPS_M and hi[0] <= fx[1] + _EPS_M
                     and lo[1] >= fy[0] - _EPS_M and hi[1] <= fy[1] + _EPS_M)
 
+        if self.map.type == "gp":  # the dense GP holds an n x n covariance (and P² when a planner scores a plan)
+            n = fld.nx * fld.ny
+            itemsize = 4 if getattr(self.map.gp, "dtype", "float64") == "float32" else 8
+            need = 2 * n * n * itemsize + n * n * 8
+            if need > DENSE_GP_MAX_BYTES:
+                errors.append((("map", "type"),
+                               f"a dense GP over {n:,} cells ({fld.nx} x {fld.ny}) needs about {need / 2**30:,.0f} GiB "
+                               f"(the covariance, its update and P²), more than {DENSE_GP_MAX_BYTES / 2**30:g} GiB: use "
+                               "map: {type: local_gp} (the same GP on local windows, any field size) or coarser cells",
+                               self.map.type))
         # the flyable box (the env's action volume) is the field less the UAV's radius and a
         # 0.1 m wall margin on every side (ipp_gym.flight.WALL_MARGIN_M): it must not be empty
         side = min(fx[1] - fx[0], fy[1] - fy[0])

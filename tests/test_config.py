@@ -551,3 +551,34 @@ def test_an_acting_policy_config_must_name_a_file_that_exists(tmp_path):
                     "  train: {env_id: ipp_gym/SearchSafeProcedural-v1, total_timesteps: 64}\n")
     assert validate_file(path) == []
     assert validate_file("ppo_search_v0") == []  # a shipped one is found from anywhere
+
+
+@pytest.mark.parametrize("override, message", [
+    ({"field": {"x_m": [-150, 150], "y_m": [-150, 150]}}, r"map\.type: a dense GP over 160,000 cells .* use map: \{type: local_gp\}"),
+    ({"flight": {"budget_s": 2**63}}, r"flight\.budget_s: must be <= 86400"),
+    ({"flight": {"speed_mps": 1e9}}, r"flight\.speed_mps: must be <= 50"),
+])
+def test_values_that_never_end_or_never_fit_are_refused(override, message):
+    """Issue 27: ``budget_s: 2**63`` ran forever; a ±150 m field with the dense GP validated,
+    then failed allocating 381 GiB."""
+    with pytest.raises(ValueError, match=message):
+        with_overrides(load_scenario("people_one_side"), override)
+    # the same field is fine on the scalable map
+    with_overrides(load_scenario("people_one_side"), {"field": {"x_m": [-150, 150], "y_m": [-150, 150]},
+                                                     "map": {"type": "local_gp"}})
+
+
+def test_experiment_bounds(tmp_path):
+    """``trials: 10**9`` died with MemoryError planning the trials; IPP populations are bounded."""
+    from ipp_gym.configio import ConfigError
+    from ipp_gym.experiments.config import load_experiment
+
+    path = tmp_path / "b.yaml"
+    path.write_text("kind: experiment\nname: b\nscenarios: [people_one_side]\nagents: [random]\n"
+                    f"trials: {10**9}\nbudget_s: 5\n")
+    with pytest.raises(ConfigError, match=r"trials: must be <= 100000"):
+        load_experiment(path)
+    path.write_text("kind: experiment\nname: b\nscenarios: [people_one_side]\n"
+                    "agents: [{config: ipp, name: big, params: {popsize: 100000}}]\ntrials: 1\nbudget_s: 5\n")
+    with pytest.raises(ConfigError, match=r"agents\.0\.params\.popsize: .*less than or equal to 1000"):
+        load_experiment(path)
