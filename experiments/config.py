@@ -105,7 +105,7 @@ def _resolve_path(text: str, base_dir: Path | None) -> str:
     if not _looks_like_path(text) or base_dir is None:
         return text
     p = Path(text)
-    if not p.is_absolute() and (base_dir / p).exists():
+    if not p.is_absolute() and configio.path_exists(base_dir / p):
         return str((base_dir / p).resolve())
     return text
 

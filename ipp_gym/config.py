@@ -118,6 +118,7 @@ Range2 = tuple[float, float]
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
 from ipp_gym.configio import FovAngle, NonNegativeFloat, PositiveFloat, PositiveVec2, PositiveVec3, Probability  # noqa: E402
+from ipp_gym.configio import path_exists as _path_exists  # noqa: E402
 
 
 def _check_range(value: Range2, what: str) -> Range2:
@@ -711,8 +712,8 @@ class ScenarioConfig(StrictModel):
         path = (base / v.expanduser()).resolve()
         if path.suffix.lower() not in (".npy", ".csv"):
             raise ValueError(f"must be a .npy or .csv file (got {str(v)!r})")
-        if not path.is_file():
-            raise ValueError(f"file not found: {path}")
+        if not _path_exists(path, file=True):
+            raise ValueError(f"file not found: {str(path)[:300]}")
         return path
 
     @property

@@ -55,6 +55,7 @@ __all__ = [
     "dump_yaml",
     "expand_dotted",
     "find_config",
+    "path_exists",
     "fmt",
     "format_validation_error",
     "list_configs",
@@ -173,6 +174,17 @@ def name_problem(text: str) -> str | None:
     if text[0] in ".-" or ".." in text:
         return "may not start with '.' or '-' or contain '..' (it names a results folder)"
     return None
+
+
+def path_exists(path: str | os.PathLike[str], file: bool = False) -> bool:
+    """Whether ``path`` exists (is a file, with ``file``); False, not an exception, for a
+    name no file system could hold (too long, a NUL byte): a config names things, and a
+    5,000-character name is a problem to report, not an OSError."""
+    try:
+        p = Path(path)
+        return p.is_file() if file else p.exists()
+    except (OSError, ValueError):
+        return False
 
 
 def raise_errors(errors: list[tuple[tuple[str | int, ...], str, Any]]) -> None:
@@ -416,9 +428,9 @@ def _load_bounded(text: str) -> Any:
 
 
 def _read_yaml(path: Path) -> tuple[Any, list[str]]:
-    if not path.exists():
-        return None, [f"file not found: {path}"]
-    if not path.is_file():
+    if not path_exists(path):
+        return None, [f"file not found: {str(path)[:300]}"]
+    if not path_exists(path, file=True):
         return None, [f"not a file: {path}"]
     try:
         text = path.read_text(encoding="utf-8")
@@ -491,7 +503,7 @@ def resolve_config_name(name_or_path: str | os.PathLike[str]) -> Path:
     does not exist, or a name no kind has, comes back as the path it names (the caller
     reports it missing); a name two kinds share is a ConfigError naming both."""
     p = Path(name_or_path)
-    if p.exists() or _looks_like_path(name_or_path):
+    if path_exists(p) or _looks_like_path(name_or_path):
         return p
     hits = []
     for kind in KIND_FOLDERS:
@@ -557,7 +569,7 @@ def find_config(kind: str, name_or_path: str | os.PathLike[str]) -> Path:
     text = str(name_or_path)
     folder = configs_root() / KIND_FOLDERS[kind]
     for ext in (".yaml", ".yml"):
-        if (folder / f"{text}{ext}").is_file():
+        if path_exists(folder / f"{text}{ext}", file=True):
             return folder / f"{text}{ext}"
     names = list_configs(kind)
     label = {"agent": "agent config"}.get(kind, kind)
