@@ -85,7 +85,10 @@ class Registry(Generic[T]):
         return self._items.items()
 
     def __contains__(self, name: object) -> bool:
-        return name in self._items
+        try:
+            return name in self._items
+        except TypeError:  # an unhashable name (a config's ``type: {x: box}``) names nothing
+            return False
 
     def __iter__(self) -> Iterator[str]:
         return iter(self._items)

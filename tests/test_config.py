@@ -582,3 +582,12 @@ def test_experiment_bounds(tmp_path):
                     "agents: [{config: ipp, name: big, params: {popsize: 100000}}]\ntrials: 1\nbudget_s: 5\n")
     with pytest.raises(ConfigError, match=r"agents\.0\.params\.popsize: .*less than or equal to 1000"):
         load_experiment(path)
+
+
+@pytest.mark.parametrize("obstacles", ["[{type: {x: box}}]", "[{type: [1]}]"])
+def test_an_unhashable_type_is_a_field_error_not_an_internal_one(tmp_path, obstacles):
+    """Issue 27: ``obstacles: [{type: {x: box}}]`` was rejected with an internal error and no field path."""
+    path = tmp_path / "m.yaml"
+    path.write_text(f"kind: scenario\nname: m\nobstacles: {obstacles}\n")
+    (problem,) = validate_file(path)
+    assert problem.startswith("obstacles.0: unknown obstacle type") and "unexpected" not in problem
