@@ -41,20 +41,26 @@ class AgentConfig(BaseModel):
 
     @model_validator(mode="after")
     def _check_params(self) -> "AgentConfig":
+        """Every problem at once: the name, the type, the params (a file's whole list, not its first)."""
+        errors: list = []
         problem = configio.name_problem(self.name)
         if problem:
-            configio.raise_errors([(("name",), problem, self.name)])
-
+            errors.append((("name",), problem, self.name))
         try:
             cls = resolve_agent_class(self.type)
         except AgentSpecError as exc:
-            configio.raise_errors([(("type",), str(exc), self.type)])
-        model = getattr(cls, "Params", None)
+            errors.append((("type",), str(exc), self.type))
+            cls = None
+        model = getattr(cls, "Params", None) if cls is not None else None
         if model is not None:
             try:
                 model(**self.params)
             except ValidationError as exc:
-                configio.raise_errors([(("params", *err["loc"]), err["msg"], err.get("input")) for err in exc.errors()])
+                errors += [(("params", *err["loc"]), err["msg"], err.get("input")) for err in exc.errors()]
+            except ValueError as exc:
+                errors.append((("params",), str(exc), None))
+        if errors:
+            configio.raise_errors(errors)
         return self
 
     def __hash__(self) -> int:  # params is a dict; hash its repr so configs can key caches

@@ -591,3 +591,11 @@ def test_an_unhashable_type_is_a_field_error_not_an_internal_one(tmp_path, obsta
     path.write_text(f"kind: scenario\nname: m\nobstacles: {obstacles}\n")
     (problem,) = validate_file(path)
     assert problem.startswith("obstacles.0: unknown obstacle type") and "unexpected" not in problem
+
+
+def test_validate_lists_every_problem_of_an_agent_file(tmp_path):
+    """Issue 27: validate showed one problem of a file with several."""
+    path = tmp_path / "a.yaml"
+    path.write_text('kind: agent\nname: "../x"\ntype: coverage\nparams: {altitude_m: -5, passes: 0}\n')
+    problems = validate_file(path)
+    assert [p.split(":")[0] for p in problems] == ["name", "params.altitude_m", "params.passes"], problems
