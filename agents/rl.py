@@ -67,10 +67,15 @@ def resolve_path(path: str | os.PathLike[str]) -> Path:
     """A checkpoint path: absolute as is; relative against the working directory if it
     exists there, else ``models/<file>`` as the shipped policy (package data, so the shipped
     agent configs work from anywhere and from an installed wheel)."""
+    from ipp_gym.configio import path_exists
+
     p = Path(path).expanduser()
-    if p.is_absolute() or p.exists():
+    if p.is_absolute() or path_exists(p):
         return p
-    return shipped_model(p) or p
+    try:
+        return shipped_model(p) or p
+    except (OSError, ValueError):  # a name no file system holds (too long, a NUL): not a shipped model
+        return p
 
 
 class _Model(BaseModel):
@@ -219,8 +224,10 @@ class SB3Params(_Model):
         if self.ALGO and self.train is not None and self.train.algo != self.ALGO:
             raise ValueError(f"train.algo is {self.train.algo!r} but this agent type trains {self.ALGO!r}")
         # a config that only acts must name a policy that exists (one that trains writes it)
-        if self.checkpoint and self.train is None and not resolve_path(self.checkpoint).is_file():
-            raise ValueError(f"checkpoint {self.checkpoint!r} not found (looked at {resolve_path(self.checkpoint)}; "
+        from ipp_gym.configio import path_exists
+
+        if self.checkpoint and self.train is None and not path_exists(resolve_path(self.checkpoint), file=True):
+            raise ValueError(f"checkpoint {self.checkpoint[:200]!r} not found (looked at {str(resolve_path(self.checkpoint))[:200]}; "
                              "a relative path is tried against the working directory, then the shipped models/)")
         return self
 

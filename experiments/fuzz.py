@@ -174,7 +174,7 @@ def _use(path: Path) -> None:
         from ipp_gym.envs import SearchEnv
 
         cfg = load_scenario(path)
-        if cfg.field.nx * cfg.field.ny > 40_000:  # a big field builds, but flying it is the speed suite's job
+        if cfg.field.nx * cfg.field.ny > 6_400:  # 4x the thesis's field: bigger ones are the speed suite's job
             return
         env = SearchEnv(cfg, n_waypoints=1, contact="stop")
         env.reset(seed=0)
@@ -357,6 +357,8 @@ def run(cases: int = 200, seed: int = 0, progress: bool = False) -> FuzzReport:
             report.outcomes[f"{kind}: {outcome}"] += 1
             if outcome == "finding":
                 report.findings.append({"case": i, "kind": str(kind), "what": what, "detail": detail})
+                if progress:
+                    print(f"FINDING case {i} ({kind}): {what}: {detail}", file=sys.stderr, flush=True)
             if progress and (i + 1) % 100 == 0:
                 print(f"{i + 1}/{cases} cases, {len(report.findings)} findings", file=sys.stderr, flush=True)
     env.close()

@@ -599,3 +599,12 @@ def test_validate_lists_every_problem_of_an_agent_file(tmp_path):
     path.write_text('kind: agent\nname: "../x"\ntype: coverage\nparams: {altitude_m: -5, passes: 0}\n')
     problems = validate_file(path)
     assert [p.split(":")[0] for p in problems] == ["name", "params.altitude_m", "params.passes"], problems
+
+
+def test_a_checkpoint_name_too_long_for_the_file_system_is_a_field_error(tmp_path):
+    """Found by the fuzzer (issue 27): a 5,000-character checkpoint path raised OSError
+    (ENAMETOOLONG) from inside validate."""
+    path = tmp_path / "p.yaml"
+    path.write_text(f"kind: agent\nname: p\ntype: sac\nparams: {{checkpoint: {'x' * 5000}}}\n")
+    (problem,) = validate_file(path)
+    assert problem.startswith("params:") and "not found" in problem and "unexpected" not in problem
