@@ -216,8 +216,10 @@ class HeightWeight(StrictModel):
     :func:`uniform_field_argmax`). The released centre of 18 m is the agent config
     ``ipp_released_weight``."""
 
-    center_m: float = Field(10.0, description="the weight's centre [m]: h_opt of Fig. 3.13 (eq. 5.8)")
-    width_m: float = Field(7.0, gt=0, description="the weight's width [m]: sigma_1 (Fig. 5.9, the released code)")
+    center_m: float = Field(10.0, ge=-1000, le=1000, description="the weight's centre [m]: h_opt of Fig. 3.13 (eq. 5.8)")
+    width_m: float = Field(7.0, ge=0.1, le=1000, description="the weight's width [m]: sigma_1 (Fig. 5.9, the released "
+                                                          "code); at least 0.1 m (narrower is a spike the "
+                                                          "heights cannot resolve, and overflows)")
 
 
 class Objective(StrictModel):

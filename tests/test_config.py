@@ -608,3 +608,10 @@ def test_a_checkpoint_name_too_long_for_the_file_system_is_a_field_error(tmp_pat
     path.write_text(f"kind: agent\nname: p\ntype: sac\nparams: {{checkpoint: {'x' * 5000}}}\n")
     (problem,) = validate_file(path)
     assert problem.startswith("params:") and "not found" in problem and "unexpected" not in problem
+
+
+def test_a_height_weight_too_narrow_to_compute_is_refused():
+    """Found by the fuzzer (issue 27): ``height_weight.width_m: 1e-300`` validated, then the
+    objective overflowed (OverflowError) in the first plan."""
+    with pytest.raises(ValueError, match=r"objective\.height_weight\.width_m"):
+        with_overrides(load_scenario("people_one_side"), {"objective": {"height_weight": {"width_m": 1e-300}}})
