@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 import textwrap
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -342,10 +343,10 @@ def test_the_chapter_2_policies_are_shipped_recorded_and_fly_an_unseen_world(con
 
 
 def test_the_default_ppo_search_policy_is_shipped_with_its_record():
-    """Issue 26, point 5: SB3's default PPO, 200k steps on the procedural search id, is
+    """Issue 26, point 5: SB3's default PPO, 200k steps on the procedural search ids, is
     shipped with its record: the file its record hashes, the command that made it, the
-    held-out evaluation the README quotes; it flies a held-out world through the agent
-    config ``ppo_search`` (the env's own action)."""
+    held-out evaluation the README quotes; each flies a held-out world through its agent
+    config (``ppo_search``: v1, the env's own relative action; ``ppo_search_v0``: v0)."""
     pytest.importorskip("stable_baselines3")
     import hashlib
 
@@ -355,19 +356,28 @@ def test_the_default_ppo_search_policy_is_shipped_with_its_record():
     from ipp_gym.agents.rollout import run_episode
 
     root = Path(__file__).resolve().parents[1]
-    path = root / "models" / "ppo_search_procedural.zip"
-    meta = json.loads(path.with_suffix(".json").read_text())
-    assert meta["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
-    assert meta["command"].startswith("python -m ipp_gym.experiments.yardstick --train ppo")
-    assert meta["total_timesteps"] == 200_000 and meta["hyperparameters"] == "SB3 defaults"
-    ev = meta["evaluation"]
-    assert ev["seeds"] == list(range(10)) and set(ev["tests"]) == {"ppo finds more people than uniform_random",
-                                                                  "ppo finds more people than hover"}
-    assert "ppo_search_procedural.zip" in (root / "models" / "README.md").read_text()
-    agent = agent_from_config(load_agent_config("ppo_search"))
-    assert agent.action_settings["action"] == "native"
-    res = run_episode(gym.make("ipp_gym/SearchSafeProcedural-v0"), agent, seed=0)
-    assert res["terminated"] and res["steps"] < 200
+    for stem, env_id, config, frame in (("ppo_search_procedural_v1", "ipp_gym/SearchSafeProcedural-v1", "ppo_search",
+                                         "relative"),
+                                        ("ppo_search_procedural", "ipp_gym/SearchSafeProcedural-v0", "ppo_search_v0",
+                                         "absolute")):
+        path = root / "models" / f"{stem}.zip"
+        meta = json.loads(path.with_suffix(".json").read_text())
+        assert meta["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+        assert meta["command"].startswith(f"python -m ipp_gym.experiments.yardstick --train ppo --ids {env_id}")
+        assert meta["total_timesteps"] == 200_000 and meta["hyperparameters"] == "SB3 defaults"
+        ev = meta["evaluation"]
+        assert ev["seeds"] == list(range(10)) and set(ev["tests"]) == {"ppo finds more people than uniform_random",
+                                                                      "ppo finds more people than hover"}
+        assert f"{stem}.zip" in (root / "models" / "README.md").read_text()
+        agent = agent_from_config(load_agent_config(config))
+        assert agent.action_settings["action"] == "native"
+        assert agent.action_settings.get("frame", "absolute") == frame
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # v0 is out of date, on purpose
+            res = run_episode(gym.make(env_id), agent, seed=0)
+        assert res["terminated"] and res["steps"] < 200
+    v1 = json.loads((root / "models" / "ppo_search_procedural_v1.json").read_text())["evaluation"]
+    assert all(t["holds"] for t in v1["tests"].values()) and v1["ppo_rank_by_return"] == v1["ppo_rank_by_found"]
 
 
 def test_a_policy_flies_the_same_waypoints_in_either_action_frame():
