@@ -135,12 +135,14 @@ field faster than both other planners".
 with A = 0.05, B = 0.2). The detector split does not apply (continuous readings).
 
 Issue 25 does not touch this figure: the rendering camera is not the simulated detector,
-and the variance objective has no height weighting. A 40 s episode of each agent on seed 0
-gives bit-identical curves before (8660ed8) and after (3ffb36d) the change, so the full run
-of 300 flights was not repeated; its figures, from the previous page (frozen install of
-79766d7): final RSE 0.631 ± 0.069 (ipp), 3.36 ± 0.95 (coverage at 10 m), 2.04 ± 1.3
-(random); final trace 8.17 ± 0.51, 66.6, 76.2 ± 70; all four claims supported (p ≤ 1.3e-34).
-The quick variant below was re-run for the per-agent facts (shot heights).
+and the variance objective has no height weighting (a 40 s episode of each agent on seed 0
+gave bit-identical curves before, 8660ed8, and after, 3ffb36d). Re-run for issue 25 at the
+thesis's count anyway (100 flights per planner, 300 in all, frozen install of 3ffb36d, one
+worker sharing the cores with a training run): final RSE 0.631 ± 0.069 (ipp), 3.36 ± 0.95
+(coverage at 10 m), 2.04 ± 1.26 (random); final trace 8.17 ± 0.51, 66.6, 76.2 ± 70.1; all
+four claims supported (p ≤ 1.3e-34) — the figures of the previous page's run (79766d7) to
+the digits it printed, as the bit-identity check predicted. Every planner ends below the
+prior in every flight and finds almost all twelve blobs (ipp all twelve in 100/100).
 """),
     ("ch7_lab", "Chapter 7 — the lab flight", """
 **Thesis** (l. 1940–2060): one real flight, 150 s, OG map with 7.1–7.2; "The UAV took
@@ -165,16 +167,18 @@ hope in IPP frameworks [53–55], they are far from being applied in a real-time
 perception problems. Therefore, policy learning is not the most suitable solution for target
 search using UAV." The thesis tests no learned policy.
 
-**Here** (issue 26): every agent flies the learnable id `SearchSafeProcedural-v0`'s env (a
-contact cuts the leg, the search reward of docs/rewards.md, a spent budget terminates, legs
-of at least 1 m) on 25 worlds none of them has seen (seeds 0–24; the buildings, low and
-tall, and the seven people drawn per seed; training seeds are ≥ 100000): the thesis planner
-(`ipp`, CMA-ES with UCB acquisition), coverage at 10 m (the thesis's) and at 12.5 m (the
-height the yardstick chose on training seeds), random sampling, and PPO with stable-baselines3's default hyperparameters
-after 200k steps (`ppo_search`, models/README.md). The GP covariance is float64 here (the
-id's float32 moves the reward by about 1e-5). Run from a frozen install of 1308f36 (the
-YAML as it is now). SAC is not in it yet. Metrics: people found
-(the map's mean over a person's cells at 0.5 or more), RSE.
+**Here** (issue 26): every agent flies the learnable id `SearchSafeProcedural-v1`'s env (a
+contact ends the episode, the search reward of docs/rewards.md, a spent budget terminates,
+legs of at least 1 m, an action's x, y a move from the UAV) on 25 worlds none of them has
+seen (seeds 0–24; the buildings, low and tall, and the seven people drawn per seed; training
+seeds are ≥ 100000): the thesis planner (`ipp`, CMA-ES with UCB acquisition), coverage at
+10 m (the thesis's) and at 12.5 m (the height the yardstick chose on training seeds),
+random sampling, PPO with stable-baselines3's default hyperparameters after 200k steps
+(`ppo_search`), and SAC with SB3's defaults after the 10k steps this 2-core machine allowed
+in the session (`sac_search`: SB3's SAC takes a gradient step through two CNNs per env step,
+~5–8 steps/s here; models/README.md). The GP covariance is float64 here (the id's float32
+moves the reward by about 1e-5). Run from the working tree at the commits the results'
+sidecars name. Metrics: people found (the map's mean over a person's cells at 0.5 or more), RSE.
 """),
 ]
 
