@@ -179,6 +179,12 @@ in the session (`sac_search`: SB3's SAC takes a gradient step through two CNNs p
 ~5–8 steps/s here; models/README.md). The GP covariance is float64 here (the id's float32
 moves the reward by about 1e-5). Run from the working tree at the commits the results'
 sidecars name. Metrics: people found (the map's mean over a person's cells at 0.5 or more), RSE.
+The harness's `random` is the random-sampling baseline (straight legs to random reachable
+points, each checked against the flight model), not the yardstick's uniform random actions:
+it finds 1.2 of 7, where uniform random actions find 0.1 on this id. Against it, neither
+learned policy finds more people; the thesis planner finds more than both (p ≤ 7e-9), and
+the lawnmower at 10 or 12.5 m finds the most (4.9). SAC's 10k steps are 1/20 of PPO's: it
+flies high (median shot at 23 m, 65 % of its shots blind) and finds 0.2.
 """),
 ]
 
