@@ -317,11 +317,11 @@ def load_model(algo: str, path: str | os.PathLike[str], torch_threads: int | Non
 
 
 #: what acting never needs of a checkpoint's serialized entries, replaced without reading
-#: them: schedules (SB3 cloudpickles them as code), the last rollout's observations and
-#: episode buffers (training state)
+#: them: schedules (SB3 cloudpickles them as code), the last rollout's observations,
+#: episode buffers and the off-policy algorithms' exploration noise (training state)
 _NOT_NEEDED = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0, "clip_range": lambda _: 0.0,
                "clip_range_vf": None, "_last_obs": None, "_last_original_obs": None, "_last_episode_starts": None,
-               "ep_info_buffer": None, "ep_success_buffer": None}
+               "ep_info_buffer": None, "ep_success_buffer": None, "action_noise": None}
 #: functions a policy file's pickles may call (numpy's array, scalar and generator rebuilders)
 _SAFE_FUNCTIONS = {("numpy._core.numeric", "_frombuffer"), ("numpy.core.numeric", "_frombuffer"),
                    ("numpy._core.multiarray", "scalar"), ("numpy.core.multiarray", "scalar"),

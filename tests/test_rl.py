@@ -281,9 +281,10 @@ def test_extractor_sees_channels_first_belief_in_0_1():
 
 def test_missing_checkpoint_is_a_clear_error(tmp_path):
     pytest.importorskip("stable_baselines3")
-    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.agents.registry import AgentSpecError, make_agent
 
-    with pytest.raises(FileNotFoundError, match="not found"):
+    # refused while the params are checked (issue 27: at validate, not at run time)
+    with pytest.raises(AgentSpecError, match=r"checkpoint '.*nope\.zip' not found"):
         make_agent("ppo", checkpoint=str(tmp_path / "nope.zip"))
     with pytest.raises(ValueError, match="needs params.checkpoint"):
         make_agent("sac")
