@@ -89,9 +89,9 @@ def _names_a_config(spec: str) -> bool:
         return False
     if spec.endswith((".yaml", ".yml")):
         return True
-    from ipp_gym.agents.config import list_agent_configs
+    from ipp_gym import configio
 
-    return spec in list_agent_configs()
+    return spec in configio.list_configs("agent")
 
 
 def _check_agent_class(spec: str, cls: Any):
@@ -114,9 +114,9 @@ def make_agent(spec: str, name: str | None = None, **params: Any):
     agent config (a shipped config's name such as ``coverage_20m``, or a YAML path), whose
     params ``params`` override (docs/adding_a_planner.md lists every form)."""
     if isinstance(spec, str) and _names_a_config(spec):
-        from ipp_gym.agents.config import load_agent_config
+        from ipp_gym import configio
 
-        cfg = load_agent_config(spec)
+        cfg = configio.load_named("agent", spec)  # the agent config kind (registered by entry point)
         return make_agent(cfg.type, name=name or cfg.name, **{**cfg.params, **params})
     cls = resolve_agent_class(spec)
     model = getattr(cls, "Params", None)

@@ -1,8 +1,8 @@
 """A seeded fuzzer over what users hand ipp-gym: configs, actions, reset options, CLI arguments.
 
-``python -m ipp_gym.experiments.fuzz --cases 5000`` (from a checkout also ``python -m
-experiments.fuzz``) runs the slow mode; the test suite runs 200 cases
-(``tests/test_fuzz.py``). Every case must end in one of two ways:
+``ipp-gym fuzz --cases 5000`` runs the slow mode (``python -m ipp_gym.experiments.fuzz`` runs
+it without the CLI cases: the CLI sits above this layer and hands itself in); the test suite
+runs 200 cases (``tests/test_fuzz.py``). Every case must end in one of two ways:
 
 * **refused cleanly**: ``validate_file`` returns its problems (it never raises), an env
   raises ``ValueError`` (``ConfigError`` is one) naming what is wrong, the CLI exits with 2
@@ -288,9 +288,7 @@ _CLI_WORDS = ["validate", "report", "run", "list", "train", "--quick", "--worker
               "--bogus", "", "people_one_side", "--out", "..", "\x00", "--ray", "--address"]
 
 
-def _cli_case(rng) -> tuple[str, str, str | None]:
-    from ipp_gym.cli import main as cli_main
-
+def _cli_case(rng, cli_main: Callable) -> tuple[str, str, str | None]:
     n = int(rng.integers(1, 5))
     argv = [_CLI_WORDS[int(rng.integers(len(_CLI_WORDS)))] for _ in range(n)]
     if argv[0] == "run" and not any(w.startswith("--") or w in ("-1", "0", "nan", "inf") for w in argv[1:]) \
@@ -327,9 +325,11 @@ def _with_limit(fn: Callable[[], tuple], limit_s: int) -> tuple:
         signal.signal(signal.SIGALRM, old)
 
 
-def run(cases: int = 200, seed: int = 0, progress: bool = False) -> FuzzReport:
+def run(cases: int = 200, seed: int = 0, progress: bool = False, cli_main: Callable | None = None) -> FuzzReport:
     """``cases`` fuzz cases from ``seed``: 60 % config mutants, then actions, reset options
-    and CLI arguments (20, 10 and 10 %)."""
+    and CLI arguments (20, 10 and 10 %). ``cli_main`` is the command line's ``main`` (the
+    harness layer sits below the CLI, so the CLI hands itself in: ``ipp-gym fuzz``); without
+    it the CLI cases are skipped and counted as such."""
     import gymnasium as gym
 
     import ipp_gym  # noqa: F401  (registers the ids)
@@ -348,8 +348,10 @@ def run(cases: int = 200, seed: int = 0, progress: bool = False) -> FuzzReport:
                 fn = lambda: _action_case(rng, env)  # noqa: E731
             elif kind == "reset":
                 fn = lambda: _reset_case(rng, env)  # noqa: E731
+            elif cli_main is not None:
+                fn = lambda: _cli_case(rng, cli_main)  # noqa: E731
             else:
-                fn = lambda: _cli_case(rng)  # noqa: E731
+                fn = lambda: ("cli", "skipped (no cli_main given)", None)  # noqa: E731
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 what, outcome, detail = _with_limit(fn, CASE_LIMIT_S)
@@ -365,15 +367,16 @@ def run(cases: int = 200, seed: int = 0, progress: bool = False) -> FuzzReport:
     return report
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+def main(argv: list[str] | None = None, cli_main: Callable | None = None) -> int:
+    """The fuzzer's command line (``ipp-gym fuzz`` hands in its own ``main`` for the CLI cases)."""
+    ap = argparse.ArgumentParser(prog="ipp-gym fuzz", description=__doc__.split("\n")[0])
     ap.add_argument("--cases", type=int, default=5000, help="how many cases (the test suite runs 200)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", type=Path, help="write the counts and findings here")
     args = ap.parse_args(argv)
     if args.cases < 1:
         ap.error("--cases must be >= 1")
-    rep = run(args.cases, args.seed, progress=True)
+    rep = run(args.cases, args.seed, progress=True, cli_main=cli_main)
     print(json.dumps({k: v for k, v in rep.as_dict().items() if k != "findings"}, indent=1))
     for f in rep.findings[:50]:
         print(f"FINDING case {f['case']} ({f['kind']}): {f['what']}: {f['detail']}")

@@ -50,6 +50,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 MAIN_JOB = ("fig6_11", True)
 
 
+def _cmd_fuzz(args: argparse.Namespace) -> int:
+    from ipp_gym.experiments.fuzz import main as fuzz_main
+
+    return fuzz_main(list(args.rest), cli_main=main)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from ipp_gym.experiments.config import load_experiment
     from ipp_gym.experiments.harness import run_experiment
@@ -246,6 +252,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the address space one worker may take (RLIMIT_AS): a trial past it fails alone")
     p.set_defaults(func=_cmd_run)
 
+    p = sub.add_parser("fuzz", help="fuzz configs, actions, reset options and CLI arguments (issue 27)",
+                       add_help=False)
+    p.add_argument("rest", nargs=argparse.REMAINDER, help="--cases N --seed S --json PATH")
+    p.set_defaults(func=_cmd_fuzz)
+
     p = sub.add_parser("report", help="plots, table and claim tests of one experiment's results folder")
     p.add_argument("results", help="a results folder (results/<experiment>) or an experiment name")
     p.add_argument("--out", default=None, help="output folder (default: RESULTS/report)")
@@ -274,6 +285,9 @@ def _import_from_cwd() -> None:
 def main(argv: list[str] | None = None) -> int:
     _import_from_cwd()
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["fuzz"]:  # the fuzzer parses its own options (--cases, --seed, --json)
+        return _cmd_fuzz(argparse.Namespace(rest=argv[1:]))
     args = parser.parse_args(argv)
     return int(args.func(args) or 0)
 

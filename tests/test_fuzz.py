@@ -1,6 +1,5 @@
 """Issue 27, point 7: the fuzzer over configs, actions, reset options and CLI arguments runs
-200 cases in every CI run (``python -m ipp_gym.experiments.fuzz --cases 5000`` is the slow
-mode): 0 tracebacks, 0 hangs, 0 configs accepted and then crashed."""
+200 cases in every CI run (``ipp-gym fuzz --cases 5000`` is the slow mode): 0 tracebacks, 0 hangs, 0 configs accepted and then crashed."""
 
 from __future__ import annotations
 
@@ -10,7 +9,9 @@ from ipp_gym.experiments import fuzz
 
 
 def test_two_hundred_fuzz_cases_find_nothing():
-    rep = fuzz.run(cases=200, seed=0)
+    from ipp_gym.cli import main as cli_main
+
+    rep = fuzz.run(cases=200, seed=0, cli_main=cli_main)
     assert sum(rep.cases.values()) == 200
     assert set(rep.cases) == {"config", "action", "reset", "cli"}
     # not vacuous: configs are refused and accepted (and then used), actions both too

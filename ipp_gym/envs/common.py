@@ -19,7 +19,7 @@ from ipp_gym.envs.fusion import fuse_plain, fuse_shots, fuse_team_shots  # noqa:
 
 __all__ = ["ScenarioSource", "config_with_options", "validate_action", "fuse_shots", "fuse_team_shots",
            "belief_image", "normalise_pose", "EnvOptions", "CONTACT_MODES", "CONTACT_RULES", "ContactRule",
-           "REWARD_KINDS", "BUDGET_ENDS", "OBSERVATION_KINDS",
+           "REWARD_KINDS", "BUDGET_ENDS", "OBSERVATION_KINDS", "ACTION_FRAMES",
            "fuse_plain", "flat_observation", "Rendering"]
 
 #: what a contact does: ``terminate`` (the thesis: the episode ends at the contact, with the
@@ -51,6 +51,12 @@ class ContactRule:
 #: :data:`CONTACT_MODES`' rules, by name
 CONTACT_RULES = {"terminate": ContactRule(terminates=True, hovers=False),
                  "stop": ContactRule(terminates=False, hovers=True)}
+#: how an action's x and y are read (the env option ``action_frame``): ``absolute`` — a
+#: point of the field, ``low + (a + 1) / 2 · (high − low)``; ``relative`` — a displacement
+#: from the previous waypoint (the UAV for the first), ``a · (high − low)``, the result
+#: clipped to ``low``/``high``, so every reachable point is one action away from anywhere.
+#: z is absolute in both (the flight height is the detector's trade-off, not a move).
+ACTION_FRAMES = ("absolute", "relative")
 #: the observation: ``dict`` (belief image, pose, budget, ...) or ``box`` (one flat float32
 #: vector in [-1, 1]: the image / 255 then the rest, for MLP policies and MARL wrappers).
 OBSERVATION_KINDS = ("dict", "box")
@@ -78,7 +84,7 @@ class EnvOptions:
             (:meth:`~ipp_gym.envs.search.WaypointMapping.with_min_leg`), so a policy pointing
             where it already is cannot spin through steps of a tenth of a second.
         action_frame: how an action's x and y are read, one of
-            :data:`ipp_gym.envs.search.ACTION_FRAMES`: ``absolute`` (default: a point of the
+            :data:`ACTION_FRAMES`: ``absolute`` (default: a point of the
             field) or ``relative`` (a displacement from the UAV, scaled so that every point of
             the field is one action away; ``SearchSafeProcedural-v1``). z is absolute in both.
         observation: one of :data:`OBSERVATION_KINDS` (default ``dict``).
@@ -122,8 +128,6 @@ class EnvOptions:
     action_frame: str = "absolute"
 
     def __post_init__(self) -> None:
-        from ipp_gym.envs.search import ACTION_FRAMES
-
         for name, allowed in (("contact", CONTACT_MODES), ("observation", OBSERVATION_KINDS),
                               ("budget_end", BUDGET_ENDS), ("action_frame", ACTION_FRAMES)):
             if getattr(self, name) not in allowed:

@@ -21,6 +21,7 @@ from ipp_gym._numpy import clip
 from ipp_gym.config import ScenarioConfig
 from ipp_gym.envs.rewards import StepOutcome
 from ipp_gym.envs.common import (  # noqa: F401  (the helpers' old home: re-exported)
+    ACTION_FRAMES,
     EnvOptions,
     Rendering,
     ScenarioSource,
@@ -55,12 +56,6 @@ from ipp_gym.world import World
 __all__ = ["SearchEnv", "PlanningContext", "WaypointMapping", "ACTION_FRAMES"]
 
 
-#: how an action's x and y are read (the env option ``action_frame``): ``absolute`` — a
-#: point of the field, ``low + (a + 1) / 2 · (high − low)``; ``relative`` — a displacement
-#: from the previous waypoint (the UAV for the first), ``a · (high − low)``, the result
-#: clipped to ``low``/``high``, so every reachable point is one action away from anywhere.
-#: z is absolute in both (the flight height is the detector's trade-off, not a move).
-ACTION_FRAMES = ("absolute", "relative")
 
 
 @dataclass(frozen=True)
