@@ -150,16 +150,17 @@ def _curve_problem(csv: Path, meta: dict) -> str | None:
     """Why the curve file ``csv`` is not the one its sidecar ``meta`` recorded, or None: its
     SHA-256 (``curve_sha256``) and its number of decisions (``rows``), as the harness wrote
     them (a sidecar without them, from before they were written, is taken as it is)."""
+    try:
+        data = csv.read_bytes()  # read once: the row count and the hash come from the same bytes
+    except OSError as exc:
+        return f"{csv.name} cannot be read: {exc}"
     rows = meta.get("rows")
     if rows is not None:
-        try:
-            n = sum(1 for line in csv.read_text().splitlines()[1:] if line)
-        except (OSError, UnicodeDecodeError) as exc:
-            return f"{csv.name} cannot be read: {exc}"
+        n = sum(1 for line in data.splitlines()[1:] if line.strip())
         if n != int(rows):
             return f"{csv.name} has {n} rows, its sidecar says {rows}"
     want = meta.get("curve_sha256")
-    if want is not None and hashlib.sha256(csv.read_bytes()).hexdigest() != want:
+    if want is not None and hashlib.sha256(data).hexdigest() != want:
         return f"{csv.name} does not match its sidecar's curve_sha256 (changed after the run)"
     return None
 
