@@ -34,6 +34,7 @@ from typing import Any, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from ipp_gym.agents.safety import shield_action
 from ipp_gym.agents.base import BaseAgent, straight_leg_action
 from ipp_gym.objectives import Objective
 
@@ -104,8 +105,12 @@ class IPPPlanner(BaseAgent):
         if context is None:
             raise ValueError("the IPP planner needs the env's planning context (env.unwrapped.planning_context())")
         waypoints, info = self.plan(context)
+        action = context.mapping.to_action(waypoints)
+        # the plan was checked in metres; the env flies the float32 action's waypoints (a leg
+        # under its min_leg_m stretched): should those touch, the shield's nearest safe leg
+        action, info["shielded"] = shield_action(context, action)
         self.last_plan_info = info
-        return context.mapping.to_action(waypoints)
+        return action
 
     # ------------------------------------------------------------------ planning
     def plan(self, context) -> tuple[np.ndarray, dict]:

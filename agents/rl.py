@@ -38,6 +38,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ipp_gym.agents.safety import shield_action
 from ipp_gym.agents.rl_env import leg_action
 from ipp_gym.resources import shipped_model
 
@@ -208,6 +209,9 @@ class SB3Params(_Model):
     checkpoint: str | None = Field(None, description="the policy to load (.zip of model.save), for acting")
     deterministic: bool = Field(True, description="act with the policy's mean (true) or sample it")
     torch_threads: int = Field(1, ge=1, le=64, description="torch threads when acting")
+    shield: bool = Field(False, description="check each action as the env will fly it and replace an unsafe one by "
+                                            "the nearest safe leg (ipp_gym.agents.safety.shield_action); false: the "
+                                            "policy as trained")
     train: TrainSettings | None = Field(None, description="what `ipp-gym train` does with this config")
 
     @model_validator(mode="before")
@@ -268,14 +272,23 @@ class SB3Agent:
         self._act_dim = int(np.prod(self.model.action_space.shape))
         # how the policy's action becomes the env's, saved in the checkpoint by training
         self.action_settings = dict(getattr(self.model, "ipp_gym_action", None) or {"action": "waypoint", "min_leg_m": 0.0})
+        self.n_shielded = 0
 
     def reset(self, context: Any, seed: int | None = None) -> None:
+        self.n_shielded = 0  # actions the shield replaced this episode
         if not self.params.deterministic and seed is not None:
             import torch
 
             torch.manual_seed(int(seed))
 
     def act(self, observation: Any, context: Any) -> np.ndarray:
+        action = self._policy_action(observation, context)
+        if self.params.shield and context is not None:
+            action, hit = shield_action(context, action)
+            self.n_shielded += int(hit)
+        return action
+
+    def _policy_action(self, observation: Any, context: Any) -> np.ndarray:
         action, _ = self.model.predict(observation, deterministic=self.params.deterministic)
         action = np.asarray(action, dtype=np.float32).reshape(-1)
         if context is None:

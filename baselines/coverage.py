@@ -109,7 +109,8 @@ from pydantic import BaseModel, ConfigDict, Field
 from scipy.sparse.csgraph import shortest_path
 
 from ipp_gym.agents.base import BaseAgent
-from ipp_gym.baselines.random_sampling import checked_leg, hover_action
+from ipp_gym.agents.safety import safe_hover_action
+from ipp_gym.baselines.random_sampling import checked_leg
 from ipp_gym.geometry import Box, Cylinder, Sphere
 
 __all__ = ["CoveragePlanner", "inflated_polygons"]
@@ -693,7 +694,7 @@ class CoveragePlanner(BaseAgent):
 
     def act(self, observation: Any, context: Any) -> np.ndarray:
         if len(self.waypoints) < 2:
-            return hover_action(context)
+            return safe_hover_action(context)
         # the planned leg; a settling hover first if the UAV is not at rest; should a leg
         # ever fail as flown, the next route point that is safe
         horizon = len(self._order) + 2 * len(self._cycle) + 1
@@ -711,15 +712,15 @@ class CoveragePlanner(BaseAgent):
                 return action
             if settle:
                 self.n_settles += 1
-                return hover_action(context)
+                return safe_hover_action(context)
             if getattr(context, "teammates", ()) and context.world.points_visible_from(
                     context.position, np.asarray(target, dtype=float)[None])[0]:
                 # clear of the world but not of a teammate's flight: wait for it to pass
                 self.n_unsafe += 1
-                return hover_action(context)
+                return safe_hover_action(context)
             self.n_unsafe += 1
             self._k += 1
-        return hover_action(context)
+        return safe_hover_action(context)
 
 
 def _track_pieces(plane: _Plane, x: float, y_a: float, y_b: float, y_lo: float, y_hi: float,

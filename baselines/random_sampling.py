@@ -25,6 +25,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
 from ipp_gym.agents.base import BaseAgent, straight_leg_action
+from ipp_gym.agents.safety import safe_hover_action, waypoints_flown
 
 __all__ = ["RandomSampling", "checked_leg", "hover_action", "at_rest", "LEG_DEVIATION_TOL_M"]
 
@@ -100,7 +101,7 @@ class RandomSampling(BaseAgent):
                 return action
 
         self.n_hovers += 1
-        return hover_action(context)
+        return safe_hover_action(context)
 
     def _first_reachable(self, context, pts: np.ndarray) -> np.ndarray | None:
         """The action to the first point of ``pts`` that is safe as flown (or a settling
@@ -115,7 +116,7 @@ class RandomSampling(BaseAgent):
             if settle:
                 self._pending = pts[i]
                 self.n_settles += 1
-                return hover_action(context)
+                return safe_hover_action(context)
         return None
 
 
@@ -152,7 +153,7 @@ def checked_leg(context, target: np.ndarray) -> tuple[np.ndarray | None, bool]:
         after a hover (the UAV is not at rest); ``(None, False)`` otherwise.
     """
     action = np.clip(straight_leg_action(context, target), -1.0, 1.0)
-    wps = context.mapping.to_waypoints(action)
+    wps = waypoints_flown(context, action)
     start = np.asarray(context.position, dtype=float)
     end = wps[-1]
     if not context.world.points_visible_from(start, end[None, :])[0]:

@@ -417,6 +417,9 @@ class ExperimentConfig(StrictModel):
     time_axis: Literal["flight", "run"] = Field(
         "flight", description="flight: curves and budget count flight time; run: run time, the UAV hovering (camera "
                               "on) while it plans, as the released code logs its curves (machine-dependent)")
+    audit: bool = Field(False, description="audit every leg for contacts and band exits independently of the env "
+                                           "(ipp_gym.envs.audit.SafetyAudit) and record the counts in each trial's "
+                                           "sidecar (single UAVs)")
     env: dict[str, Any] = Field(
         default_factory=dict,
         description="env options every trial's env takes (ipp_gym.envs.common.EnvOptions: contact, contact_hover_s, "
@@ -503,6 +506,8 @@ class ExperimentConfig(StrictModel):
             if single and any(int(n) != 1 for n in self.n_uavs):
                 errors.append((("env", single[0]), "a team's env does not take this option (n_uavs: [1] only)",
                                self.env[single[0]]))
+        if self.audit and any(int(n) != 1 for n in self.n_uavs):
+            errors.append((("audit",), "the safety audit flies single UAVs only (n_uavs: [1])", self.audit))
         if self.time_axis == "run" and any(int(n) != 1 for n in self.n_uavs):
             errors.append((("time_axis",), "run time is supported for single UAVs only (n_uavs: [1])", self.time_axis))
         names = [a.name for a in self.agents]

@@ -74,6 +74,7 @@ from ipp_gym.agents.rollout import EpisodeFailed, run_episode
 from ipp_gym.agents.team import TeamAgent, run_team_episode
 from ipp_gym.config import ScenarioConfig
 from ipp_gym.envs import SearchEnv
+from ipp_gym.envs.audit import SafetyAudit
 from ipp_gym.envs.multi import MultiSearchEnv
 
 from ipp_gym.experiments.config import ExperimentConfig
@@ -136,6 +137,7 @@ class Trial:
     time_axis: str = "flight"
     code: dict = field(default_factory=dict, repr=False, compare=False)
     env_options: dict = field(default_factory=dict, repr=False, compare=False)
+    audit: bool = False
 
     @property
     def code_key(self) -> str:
@@ -160,6 +162,8 @@ class Trial:
             data.update(time_axis=self.time_axis)
         if self.env_options:  # a thesis-env trial's fingerprint is what it was before env options
             data.update(env=self.env_options)
+        if self.audit:  # an audited trial's sidecar holds the audit: an unaudited record does not stand for it
+            data.update(audit=True)
         blob = json.dumps(data, sort_keys=True)
         return hashlib.sha256(blob.encode()).hexdigest()
 
@@ -167,7 +171,7 @@ class Trial:
         return {"experiment": self.experiment, "scenario": self.scenario, "agent": self.agent, "seed": self.seed,
                 "scenario_config": self.scenario_config, "agent_config": self.agent_config,
                 "n_waypoints": self.n_waypoints, "n_uavs": self.n_uavs, "start_spacing_m": self.start_spacing_m,
-                "time_axis": self.time_axis, "env_options": dict(self.env_options)}
+                "time_axis": self.time_axis, "env_options": dict(self.env_options), "audit": self.audit}
 
     def __str__(self) -> str:
         return f"{self.scenario}/{self.agent}/seed {self.seed}"
@@ -204,7 +208,7 @@ def plan_trials(exp: ExperimentConfig) -> list[Trial]:
             codes[a.name] = code_record(a.type, dict(a.params))
         agents.append((label, a.model_dump(mode="json"), n, codes[a.name]))
     return [Trial(exp.name, label, name, int(seed), scfg, acfg, nwp, n, float(exp.start_spacing_m), exp.time_axis,
-                  code, dict(exp.env))
+                  code, dict(exp.env), bool(exp.audit))
             for seed in exp.trial_seeds() for (label, scfg, nwp) in scen for (name, acfg, n, code) in agents]
 
 
@@ -226,6 +230,7 @@ def run_trial(payload: dict) -> dict:
     """Fly one trial (in a worker); never raises: an exception becomes ``status: error``."""
     t0 = time.perf_counter()
     out: dict[str, Any] = {"status": "error", "host": platform.node(), "pid": os.getpid()}
+    audit = None
     install_from_env()  # the command line's working directory, when a finder serves it
     try:
         cfg = ScenarioConfig.model_validate(payload["scenario_config"], context={"base_dir": Path.cwd()})
@@ -233,10 +238,12 @@ def run_trial(payload: dict) -> dict:
         n_uavs = int(payload.get("n_uavs", 1))
         if n_uavs == 1:
             env = SearchEnv(cfg, n_waypoints=payload["n_waypoints"], trace_info=True, **payload.get("env_options", {}))
+            if payload.get("audit"):
+                env = audit = SafetyAudit(env)
             agent = make_agent(acfg["type"], name=acfg["name"], **acfg.get("params", {}))
             with threadpool_limits(limits=1):
                 res = run_episode(env, agent, seed=int(payload["seed"]), time_axis=payload.get("time_axis", "flight"))
-            out["shot_heights_m"] = [round(float(z), 4) for z in env.shot_poses[:, 2]]
+            out["shot_heights_m"] = [round(float(z), 4) for z in env.unwrapped.shot_poses[:, 2]]
         else:
             env = MultiSearchEnv(cfg, n_uavs=n_uavs, n_waypoints=payload["n_waypoints"],
                                  start_spacing_m=float(payload.get("start_spacing_m", 3.0)), trace_info=True,
@@ -260,6 +267,8 @@ def run_trial(payload: dict) -> dict:
                        traceback="".join(traceback.format_exception(type(cause), cause, cause.__traceback__)))
         else:
             out.update(error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
+    if audit is not None:  # what the audit saw, up to a failure too
+        out["audit"] = audit.summary()
     out["wall_s"] = time.perf_counter() - t0
     out["versions"] = _versions()
     return out
@@ -440,6 +449,8 @@ def _write_trial(folder: Path, trial: Trial, result: dict, extra: dict) -> None:
             with contextlib.suppress(FileNotFoundError):
                 partial.unlink()
         meta.update(error=result.get("error"), traceback=result.get("traceback"))
+    if "audit" in result:  # the independent contact and band-exit counts (experiment key audit)
+        meta["audit"] = result["audit"]
     meta.update(wall_s=result.get("wall_s"), host=result.get("host"), pid=result.get("pid"),
                 finished_at=datetime.now(timezone.utc).isoformat(timespec="seconds"),
                 versions={**(result.get("versions") or {}), **extra.get("versions", {})},

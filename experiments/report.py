@@ -58,7 +58,7 @@ from ipp_gym.metrics import METRICS, lower_is_better
 
 __all__ = ["Results", "TrialData", "load_results", "step_values", "step_integral", "trial_value", "window_bounds",
            "window_mean", "band_grid", "band_matrix", "band_std", "band_std_permutation", "claim_lines", "ClaimResult",
-           "write_report", "summary_table", "search_facts", "plot_shot_heights", "save_plot", "tidy_rows", "write_tidy_table",
+           "write_report", "summary_table", "search_facts", "safety_table", "plot_shot_heights", "save_plot", "tidy_rows", "write_tidy_table",
            "TIDY_TRIAL_COLUMNS"]
 
 GRID_POINTS = 601
@@ -1118,6 +1118,59 @@ def separation_lines(res: Results) -> list[str]:
     return lines + [""]
 
 
+def safety_table(res: Results) -> tuple[list[str], list[dict]]:
+    """For audited experiments (``audit: true``): per (scenario, agent), the flights, the legs
+    audited, the audit's contacts and band exits (:class:`ipp_gym.envs.audit.SafetyAudit`), the
+    env's own contact count, and the closest any flight came to an obstacle, the ground or a
+    wall (less the UAV radius) and to the band's edges; a total row and a verdict line. From
+    each complete trial's sidecar ``audit``; empty when no trial has one."""
+    groups = [(g, [tr.meta["audit"] for tr in res.trials[g] if isinstance(tr.meta.get("audit"), dict)])
+              for g in res.groups()]
+    groups = [(g, a) for g, a in groups if a]
+    if not groups:
+        return [], []
+    multi = len(res.experiment.scenarios) > 1
+    head = (["scenario"] if multi else []) + ["agent", "flights", "legs", "contacts (audit)", "band exits (audit)",
+                                              "contacts (env)", "flights touching", "min clearance [m]",
+                                              "median flight's min clearance [m]", "min band margin [m]"]
+    lines = ["## Safety audit", "",
+             "Every leg each agent commanded, re-checked independently of the env: the plan cut at the budget, "
+             "sampled every 0.01 s against the world's signed distance (obstacles, danger zones, the ground, the "
+             "walls) and the flight band. Clearance is the distance less the UAV radius (negative: a contact).", "",
+             "| " + " | ".join(head) + " |", "|" + "|".join("---" for _ in head) + "|"]
+    rows = []
+    for g, audits in groups:
+        contacts = sum(int(a["contacts"]) for a in audits)
+        exits = sum(int(a["band_exits"]) for a in audits)
+        env_contacts = sum(int(a.get("env_contacts", 0)) for a in audits)
+        touching = sum(1 for a in audits if a["contacts"] or a["band_exits"])
+        clear = np.array([float(a["min_clearance_m"]) for a in audits])
+        band = np.array([float(a["min_band_margin_m"]) for a in audits])
+        legs = sum(int(a["legs"]) for a in audits)
+        row = {"scenario": g[0], "agent": g[1], "flights": len(audits), "legs": legs, "contacts": contacts,
+               "band_exits": exits, "env_contacts": env_contacts, "flights_touching": touching,
+               "min_clearance_m": float(clear.min()), "median_min_clearance_m": float(np.median(clear)),
+               "min_band_margin_m": float(band.min())}
+        rows.append(row)
+        cells = ([g[0]] if multi else []) + [g[1], str(len(audits)), str(legs), str(contacts), str(exits),
+                                             str(env_contacts), str(touching), f"{clear.min():.3f}",
+                                             f"{np.median(clear):.3f}", f"{band.min():.3f}"]
+        lines.append("| " + " | ".join(cells) + " |")
+    tot = {k: sum(r[k] for r in rows) for k in ("flights", "legs", "contacts", "band_exits", "env_contacts",
+                                                "flights_touching")}
+    cells = ([""] if multi else []) + ["**all**"] + [str(tot[k]) for k in ("flights", "legs", "contacts", "band_exits",
+                                                                          "env_contacts", "flights_touching")] + [
+        f"{min(r['min_clearance_m'] for r in rows):.3f}", "–", f"{min(r['min_band_margin_m'] for r in rows):.3f}"]
+    lines.append("| " + " | ".join(cells) + " |")
+    clean = tot["contacts"] == 0 and tot["band_exits"] == 0 and tot["env_contacts"] == 0
+    verdict = ("**0 contacts and 0 band exits**" if clean else
+               f"**{tot['contacts']} contact(s) and {tot['band_exits']} band exit(s)** (the env counted "
+               f"{tot['env_contacts']})")
+    lines += ["", f"{verdict} over {tot['flights']} flights ({tot['legs']} legs)"
+              + (f"; {len(res.errored)} errored trial(s) are not in the table" if res.errored else "") + ".", ""]
+    return lines, rows
+
+
 def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> dict[str, Any]:
     """Plots, ``report.md`` and ``summary.json`` under ``out`` (default ``<folder>/report``).
 
@@ -1165,6 +1218,8 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
            "at or above the detector's saturation height, where it sees nothing; the people found at the end.",
            "", facts, ""]
     md += separation_lines(res)
+    safety, safety_rows = safety_table(res)
+    md += safety
     tidy = write_tidy_table(res, out_dir)
     md += [f"Every trial, decision by decision (one row each, for pandas): `{tidy.name}`.", ""]
     if claim_text:
@@ -1185,7 +1240,7 @@ def write_report(folder: str | os.PathLike[str], out: str | os.PathLike[str] | N
     atomic_write(report, text.encode())
     summary = {"experiment": exp.name, "complete": res.complete, "expected": res.expected, "tidy_table": tidy.name,
                "errored": [list(e) for e in res.errored], "missing": [list(m) for m in res.missing],
-               "corrupt": [list(c) for c in res.corrupt], "rows": rows, "search_facts": fact_rows,
+               "corrupt": [list(c) for c in res.corrupt], "rows": rows, "search_facts": fact_rows, "safety": safety_rows,
                "claims": [{"line": line, "status": c.status, "p": c.p, "test": c.test, "n": list(c.n),
                            "subject": list(c.subject), "other": list(c.other) if c.other else None,
                            "metric": c.metric, "kind": c.claim.kind,

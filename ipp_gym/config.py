@@ -91,7 +91,9 @@ __all__ = [
     "OGParams",
     "ObjectiveConfig",
     "Obstacle",
+    "RandomDangerZones",
     "RandomObstacles",
+    "RandomStart",
     "RandomTargets",
     "ScenarioConfig",
     "SensorConfig",
@@ -358,6 +360,49 @@ class RandomObstacles(StrictModel):
     footprint_m: PositiveVec2 = Field((4.0, 4.0), description="(sx, sy) of each box")
     height_m: PositiveFloat = Field(13.0, description="height of each box; <= the ceiling")
     opaque: bool = True
+
+
+class RandomDangerZones(StrictModel):
+    """Danger zones at random positions drawn from the episode seed (issue 27's safety worlds).
+
+    Thesis 3.3.1: "the danger zone is defined by a central location and a critical radius.
+    The region is assumed to be a high cylindrical obstacle during the path planning, while
+    the region is treated as transparent while mapping" — so each zone is a transparent
+    cylinder standing on the ground, solid for flight, as ``obstacles: [{type: cylinder}]``.
+    Drawing them at random is a reconstruction: the thesis's only danger zone is Fig. 3.4's
+    fixed reactor. The radius is drawn uniformly in [radius_m, max_radius_m], then the axis
+    where the whole disc lies in the field.
+    """
+
+    count: int = Field(ge=0, le=1000, description="number of zones (at most 1,000: each is a term of every "
+                                                  "distance query)")
+    radius_m: PositiveFloat = Field(3.0, description="critical radius, or the smallest drawn")
+    max_radius_m: PositiveFloat | None = Field(None, description="largest radius drawn, or null (all radius_m)")
+    height_m: PositiveFloat | None = Field(None, description="top of each zone; null: the ceiling (a 'high "
+                                                             "cylindrical obstacle' no flight passes over)")
+
+    @model_validator(mode="after")
+    def _radii(self) -> "RandomDangerZones":
+        if self.max_radius_m is not None and self.max_radius_m < self.radius_m:
+            raise_errors([(("max_radius_m",), f"must be >= radius_m ({fmt(self.radius_m)}) "
+                                              f"(got {fmt(self.max_radius_m)})", self.max_radius_m)])
+        return self
+
+    @property
+    def radius_range_m(self) -> tuple[float, float]:
+        return (self.radius_m, self.max_radius_m if self.max_radius_m is not None else self.radius_m)
+
+
+class RandomStart(StrictModel):
+    """The UAV's start drawn per seed instead of ``flight.start_m`` (issue 27's safety worlds;
+    a reconstruction: the thesis starts every flight at one point). x and y are uniform over
+    the field, z uniform over ``height_m`` (default: the flight band); a draw is kept when the
+    UAV there is ``clearance_m`` beyond its radius from every obstacle, danger zones, the
+    ground and the walls (so it may start above a building it can overfly). Drawn after the
+    obstacles and before the targets."""
+
+    clearance_m: NonNegativeFloat = Field(0.5, le=100, description="margin beyond uav_radius_m [m]")
+    height_m: Range2 | None = Field(None, description="[min, max] start height [m]; null: the flight band")
 
 
 # --------------------------------------------------------------------------- targets
@@ -671,6 +716,10 @@ class ScenarioConfig(StrictModel):
     random_obstacles: RandomObstacles | tuple[RandomObstacles, ...] | None = Field(
         None, description="boxes drawn per seed: one group, or a list of groups drawn in order "
                           "(e.g. low buildings the UAV can overfly among tall ones it cannot)")
+    random_danger_zones: RandomDangerZones | None = Field(
+        None, description="transparent solid cylinders drawn per seed, after random_obstacles (thesis 3.3.1)")
+    random_start: RandomStart | None = Field(
+        None, description="draw the start per seed (clear of every obstacle) instead of flight.start_m")
     targets: tuple[Target, ...] = ()
     random_targets: RandomTargets | None = None
     truth_file: Path | None = Field(
@@ -824,6 +873,23 @@ class ScenarioConfig(StrictModel):
                 errors.append(((*at, "footprint_m"),
                                f"does not fit in the field (got {fmt(ro.footprint_m)})",
                                list(ro.footprint_m)))
+
+        rz = self.random_danger_zones
+        if rz is not None:
+            r_hi = rz.radius_range_m[1]
+            if 2 * r_hi > side:
+                errors.append((("random_danger_zones", "max_radius_m" if rz.max_radius_m else "radius_m"),
+                               f"a zone of radius {fmt(r_hi)} m does not fit in the {where}", r_hi))
+            if rz.height_m is not None and rz.height_m > top + _EPS_M:
+                errors.append((("random_danger_zones", "height_m"),
+                               f"must be <= the ceiling {fmt(top)} m (got {fmt(rz.height_m)})", rz.height_m))
+        rs = self.random_start
+        if rs is not None and rs.height_m is not None:
+            lo_z, hi_z = rs.height_m
+            if lo_z > hi_z or lo_z < fl.min_height_m - _EPS_M or hi_z > fl.max_height_m + _EPS_M:
+                errors.append((("random_start", "height_m"),
+                               f"must be an increasing range inside the flight band [{fmt(fl.min_height_m)}, "
+                               f"{fmt(fl.max_height_m)}] m (got {fmt(rs.height_m)})", list(rs.height_m)))
 
         rt = self.random_targets
         if rt is not None:

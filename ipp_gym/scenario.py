@@ -20,7 +20,7 @@ from ipp_gym.maps import MAP_TYPES, BeliefMap
 from ipp_gym.metrics import map_metrics
 import ipp_gym.sim.camera  # noqa: F401  (registers the sensor type "camera"; no pybullet at import)
 from ipp_gym.sensors import SENSOR_TYPES, Sensor
-from ipp_gym.world import World, random_boxes
+from ipp_gym.world import World, random_boxes, random_cylinders, random_start
 
 __all__ = ["Instance", "build", "make_sensor", "rect_cells"]
 
@@ -37,7 +37,7 @@ class Instance:
         target_cells: flat cell indices of each target.
         obstacle_mask: (n,) cells under opaque obstacles (never measured, low prior).
         sensor: camera, noise and classifier models.
-        start_m: (3,) start position [m] (``flight.start_m``).
+        start_m: (3,) start position [m] (``flight.start_m``, or drawn with ``random_start``).
         budget_s: flight-time budget [s].
     """
 
@@ -95,8 +95,9 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
 
     Args:
         scenario: the scenario.
-        seed: an int, a generator, or None (fresh entropy). Only random obstacles and
-            random targets draw from it.
+        seed: an int, a generator, or None (fresh entropy). Only the random sections draw
+            from it, in this order: ``random_obstacles`` (group by group),
+            ``random_danger_zones``, ``random_start``, ``random_targets``.
     """
     cfg = load_scenario(scenario) if isinstance(scenario, str) else scenario
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
@@ -108,18 +109,27 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
 
     fixed_targets = [(np.asarray(t.center_m) - np.asarray(t.size_m) / 2,
                       np.asarray(t.center_m) + np.asarray(t.size_m) / 2) for t in cfg.targets]
+    # with a drawn start, the obstacles need not keep clear of flight.start_m: the start keeps clear of them
+    keep_clear = [] if cfg.random_start is not None else [(start, fl.uav_radius_m + 0.5)]
     for ro in cfg.random_obstacle_groups():  # drawn in order from the one generator
         if ro.count == 0:
             continue
         boxes = random_boxes(
             bounds, ro.count, tuple(ro.footprint_m), ro.height_m, rng,
-            keep_clear=[(start, fl.uav_radius_m + 0.5)],
+            keep_clear=keep_clear,
             keep_uncovered_xy=fixed_targets,
         )
         if not ro.opaque:
             boxes = tuple(Box(b.center_m, b.size_m, opaque=False) for b in boxes)
         obstacles.extend(boxes)
+    rz = cfg.random_danger_zones  # then the danger zones (a scenario without them draws as before)
+    if rz is not None and rz.count > 0:
+        height = rz.height_m if rz.height_m is not None else fl.world_height_m
+        obstacles.extend(random_cylinders(bounds, rz.count, rz.radius_range_m, height, rng, keep_clear=keep_clear))
     world = World(bounds, tuple(obstacles), fl.min_height_m, fl.max_height_m, fl.uav_radius_m)
+    if cfg.random_start is not None:  # then the start, clear of everything drawn so far
+        rs = cfg.random_start
+        start = random_start(world, rng, rs.clearance_m, tuple(rs.height_m) if rs.height_m else None)
     obstacle_mask = world.obstacle_mask(grid.centers)
 
     truth = np.zeros(grid.n)

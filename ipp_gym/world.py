@@ -25,7 +25,7 @@ import numpy as np
 from ipp_gym.configio import NonNegativeFloat, PositiveFloat, check
 from ipp_gym.geometry import Bounds, Box, Cylinder, Obstacle, Sphere, _readonly, as_points
 
-__all__ = ["World", "random_boxes"]
+__all__ = ["World", "random_boxes", "random_cylinders", "random_start"]
 
 _TRACE_EPS = 1e-4  # [m] a ray closer than this to an opaque surface has hit it
 _GROUND_TOL = 1e-2  # [m] a hit this close to the ground is the ground point itself
@@ -620,3 +620,67 @@ def random_boxes(
             continue
         boxes.append(box)
     return tuple(boxes)
+
+
+def random_cylinders(
+    bounds: Bounds,
+    count: int,
+    radius_m: tuple[float, float],
+    height: float,
+    rng: np.random.Generator,
+    keep_clear: Sequence[tuple[np.ndarray, float]] = (),
+    max_tries: int = 10_000,
+) -> tuple[Cylinder, ...]:
+    """Draw ``count`` transparent cylinders standing on the ground: danger zones at random
+    positions (thesis 3.3.1: "a central location and a critical radius", a high cylinder
+    for planning, transparent while mapping).
+
+    Each radius is drawn uniformly in ``radius_m`` = (min, max), then the axis uniformly
+    where the whole disc lies inside the field; a draw is kept when every ``keep_clear``
+    (point, clearance) pair keeps that distance from it. Every draw comes from ``rng`` in
+    that order (radius, x, y).
+
+    Raises:
+        ValueError: a disc does not fit in the field, or ``max_tries`` draws were not enough.
+    """
+    r_lo, r_hi = float(radius_m[0]), float(radius_m[1])
+    if count < 0 or not 0 < r_lo <= r_hi or height <= 0:
+        raise ValueError(f"random_cylinders needs count >= 0, 0 < radius min <= max and a positive height, "
+                         f"got {count}, {radius_m}, {height}")
+    if 2 * r_hi > min(bounds.x_max - bounds.x_min, bounds.y_max - bounds.y_min):
+        raise ValueError(f"a disc of radius {r_hi:g} m does not fit in the field")
+    out: list[Cylinder] = []
+    tries = 0
+    while len(out) < count:
+        tries += 1
+        if tries > max_tries:
+            raise ValueError(f"could not place {count} danger zones of radius {radius_m} in {max_tries} tries; "
+                             "the field is too crowded")
+        r = r_lo + rng.random() * (r_hi - r_lo)
+        cx = rng.uniform(bounds.x_min + r, bounds.x_max - r)
+        cy = rng.uniform(bounds.y_min + r, bounds.y_max - r)
+        cyl = Cylinder(center_m=[cx, cy], radius_m=r, z_min=0.0, z_max=height, opaque=False)
+        if any(cyl.signed_distance(np.asarray(p)[None, :])[0] < c for p, c in keep_clear):
+            continue
+        out.append(cyl)
+    return tuple(out)
+
+
+def random_start(world: World, rng: np.random.Generator, clearance_m: float = 0.5,
+                 height_m: tuple[float, float] | None = None, max_tries: int = 10_000) -> np.ndarray:
+    """A start position drawn uniformly over the field (x, y) and ``height_m`` (z; default
+    the flight band), redrawn until the UAV there keeps ``clearance_m`` beyond its radius
+    from every obstacle (danger zones included), the ground and the walls. Draws x, y, z
+    from ``rng`` in that order.
+
+    Raises:
+        ValueError: no clear position in ``max_tries`` draws.
+    """
+    b = world.bounds
+    lo_z, hi_z = height_m if height_m is not None else (world.min_height_m, world.max_height_m)
+    need = world.uav_radius_m + float(clearance_m)
+    for _ in range(max_tries):
+        p = np.array([rng.uniform(b.x_min, b.x_max), rng.uniform(b.y_min, b.y_max), rng.uniform(lo_z, hi_z)])
+        if float(world.signed_distance(p[None, :])[0]) >= need:
+            return p
+    raise ValueError(f"no start clear of the obstacles by {need:g} m found in {max_tries} draws")

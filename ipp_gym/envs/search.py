@@ -186,6 +186,8 @@ class PlanningContext:
         n_waypoints: waypoints per action; speed_mps, accel_mps2: the plan's references.
         mapping: the action ↔ waypoint map.
         obstacle_mask: cells under buildings (never measured).
+        min_leg_m: the env's shortest leg [m] (its ``min_leg_m`` option): a shorter leg is
+            stretched to it, so :meth:`waypoints_for` is what an action flies.
     """
 
     world: World
@@ -202,6 +204,7 @@ class PlanningContext:
     accel_mps2: float
     mapping: WaypointMapping
     obstacle_mask: np.ndarray
+    min_leg_m: float = 0.0
 
     @property
     def position(self) -> np.ndarray:
@@ -229,6 +232,15 @@ class PlanningContext:
                    world=self.world, sensor=self.sensor, grid=self.grid, obstacle_mask=self.obstacle_mask,
                    phase_s=self.sensor_phase_s, speed_mps=self.speed_mps, accel_mps2=self.accel_mps2,
                    others=self.other_bodies, stop_at_contact=stop_at_contact, band_clearance=band_clearance)
+
+    def waypoints_for(self, action) -> np.ndarray:
+        """The waypoints (K, 3) [m] the env flies for ``action``, exactly as its ``step``
+        makes them: the action clipped into the box, mapped (:attr:`mapping`) and a leg
+        shorter than :attr:`min_leg_m` stretched (:meth:`WaypointMapping.with_min_leg`). Check
+        these, not ``mapping.to_waypoints(action)``, before committing to an action."""
+        a = clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)  # as validate_action
+        wps = self.mapping.to_waypoints(a)
+        return self.mapping.with_min_leg(self.position, wps, self.min_leg_m)
 
     def plan(self, waypoints: np.ndarray) -> Trajectory:
         """The minimum-snap trajectory from the current state through ``waypoints`` (K, 3)
@@ -470,6 +482,7 @@ class SearchEnv(Rendering, gym.Env):
         self._elapsed = 0.0
         self._phase = 0.0
         self._collisions = 0
+        self._last_flight: Flight | None = None
         self._done = False
         self._path = [inst.start_m.copy()]
         self._path_pending: list = []  # (flown trajectory, t_flown) of steps whose path is not drawn yet
@@ -527,6 +540,7 @@ class SearchEnv(Rendering, gym.Env):
         self._state = flight.end_state  # at rest: after a cut plan (contact, budget) or at the plan's end
         self._collisions += int(flight.terminated)
         self._shot_poses.extend(flight.shot_poses)
+        self._last_flight = flight
 
     def _step_path(self, flight: Flight) -> np.ndarray | None:
         """The step's path for the info with ``trace_info`` (appended to the env's path now);
@@ -620,12 +634,20 @@ class SearchEnv(Rendering, gym.Env):
             sensor_phase_s=self._phase, n_waypoints=self.n_waypoints,
             speed_mps=inst.config.flight.speed_mps, accel_mps2=inst.config.flight.accel_mps2,
             mapping=self._mapping.at(self._state.position), obstacle_mask=inst.obstacle_mask,
+            min_leg_m=float(self.options.min_leg_m),
         )
 
     @property
     def instance(self) -> Instance:
         """The episode's world, grid, truth and sensor (read them, don't change them)."""
         return self._instance
+
+    @property
+    def last_flight(self) -> Flight | None:
+        """The last step's :class:`~ipp_gym.flight.Flight` (its full plan, what was flown,
+        the contact), or None before the first step of an episode: what an auditor such as
+        :class:`ipp_gym.envs.audit.SafetyAudit` checks independently of the env's own rule."""
+        return getattr(self, "_last_flight", None)
 
     @property
     def path(self) -> np.ndarray:
