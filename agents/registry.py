@@ -28,6 +28,7 @@ ENTRY_POINT_GROUP = "ipp_gym.agents"
 #: built-in agents, by name -> "module:Class" (imported on first use)
 AGENT_TYPES: dict[str, str] = {
     "ipp": "ipp_gym.agents.ipp:IPPPlanner",
+    "lookahead": "ipp_gym.agents.lookahead:LookaheadPlanner",
     "greedy": "ipp_gym.baselines.greedy:GreedyNBV",
     "coverage": "ipp_gym.baselines.coverage:CoveragePlanner",
     "random": "ipp_gym.baselines.random_sampling:RandomSampling",

@@ -38,6 +38,7 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
+from ipp_gym.agents.base import straight_leg_action
 from ipp_gym.agents.safety import shield_action
 from ipp_gym.agents.rl_env import leg_action
 from ipp_gym.resources import shipped_model
@@ -233,7 +234,25 @@ class SB3Params(_Model):
         if self.checkpoint and self.train is None and not path_exists(resolve_path(self.checkpoint), file=True):
             raise ValueError(f"checkpoint {self.checkpoint[:200]!r} not found (looked at {str(resolve_path(self.checkpoint))[:200]}; "
                              "a relative path is tried against the working directory, then the shipped models/)")
+        if self.checkpoint and self.train is None:
+            _check_model_file(resolve_path(self.checkpoint))
         return self
+
+
+def _check_model_file(path: Path) -> None:
+    """At validation: the checkpoint reads as data (:func:`safe_custom_objects`) and, if
+    shipped, is the bytes its record hashes (:func:`check_shipped_model`); a ValueError
+    naming the file and the entry otherwise. Reading the entries resolves SB3's classes, so
+    without the ``rl`` extra this waits for the load (which needs it anyway)."""
+    import importlib.util
+
+    if importlib.util.find_spec("stable_baselines3") is None:
+        return
+    try:
+        check_shipped_model(path)
+        safe_custom_objects(path)
+    except UnsafeModelFile as exc:
+        raise ValueError(f"unsafe model file: {exc}") from None
 
 
 class SB3Agent:
@@ -298,9 +317,18 @@ class SB3Agent:
             # one target point: the straight leg with the env's waypoints, as in training
             return leg_action(context.position, action, context.mapping.low, context.mapping.high, k,
                               float(self.action_settings.get("min_leg_m", 0.0)))
+        frame = self.action_settings.get("frame", "absolute")
+        if self._act_dim == 3 and k > 1:
+            # a one-waypoint policy in an env that takes k per action (the thesis's 3 control
+            # points): its waypoint, flown as the straight leg through k evenly spaced ones
+            from ipp_gym.envs import WaypointMapping
+
+            m = context.mapping
+            target = WaypointMapping(m.low, m.high, frame, np.asarray(context.position, dtype=float)).to_waypoints(
+                np.clip(action, -1.0, 1.0))[-1]
+            return np.clip(straight_leg_action(context, target), -1.0, 1.0)
         if self._act_dim != 3 * k:
             raise ValueError(f"policy {self.path.name} acts with {self._act_dim // 3} waypoints, the env takes {k}")
-        frame = self.action_settings.get("frame", "absolute")
         if frame != getattr(context.mapping, "frame", "absolute"):
             # trained in another action frame (e.g. SearchSafeProcedural-v1's relative one): the
             # same waypoints, expressed in the frame of the env it flies in now

@@ -76,6 +76,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     if is_calibration(name):
         return _run_calibration(args, name, quick)
+    from ipp_gym.experiments.leaderboard import is_leaderboard
+
+    if is_leaderboard(name):
+        return _run_leaderboard(args, name, quick)
+    if args.agent:
+        print("ipp-gym run: --agent adds a row to a leaderboard; an experiment lists its agents in its YAML",
+              file=sys.stderr)
+        return 2
     try:
         exp = load_experiment(name)
         if quick:
@@ -126,6 +134,36 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"  {trial}: {err}  (traceback in {side})", file=sys.stderr)
         return 1
     return 130 if summary.interrupted else 0
+
+
+def _run_leaderboard(args: argparse.Namespace, name: str, quick: bool) -> int:
+    """``ipp-gym run`` of a ``kind: leaderboard`` config: every entry's experiment, then the board."""
+    from ipp_gym.config import ConfigError
+    from ipp_gym.experiments.leaderboard import entry_experiments, load_leaderboard, run_leaderboard
+
+    try:
+        lb = load_leaderboard(name)
+        if args.agent:
+            lb = lb.with_agents(list(args.agent))
+        plans = entry_experiments(lb, quick)
+    except (ConfigError, ValueError) as exc:
+        print(f"ipp-gym run: {exc}", file=sys.stderr)
+        return 2
+    n = sum(len(exp.agents) * len(exp.trial_seeds()) for _, exp in plans)
+    print(f"{lb.name}{'_quick' if quick else ''}: {len(plans)} entries, {n} trials", flush=True)
+    out = run_leaderboard(lb, args.results, quick=quick, workers=args.workers, progress=not args.no_progress,
+                          force=args.force, trial_timeout_s=args.trial_timeout)
+    print(f"board:   {out['report']}")
+    if out["plot"]:
+        print(f"plot:    {out['plot']}")
+    print()
+    print(out["markdown"])
+    if out["failed"]:
+        print(f"\n{len(out['failed'])} trial(s) failed:", file=sys.stderr)
+        for entry, trial, err in out["failed"]:
+            print(f"  {entry}: {trial}: {err}", file=sys.stderr)
+        return 1
+    return 0
 
 
 def _run_calibration(args: argparse.Namespace, name: str, quick: bool) -> int:
@@ -245,6 +283,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-report", action="store_true", help="skip the plots and table at the end")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--force", action="store_true", help="run every trial again, complete ones included")
+    p.add_argument("--agent", action="append", default=[], metavar="NAME",
+                   help="(leaderboard) add an agent's row to every entry: an entry-point name, an import path "
+                        "'package.module:Class' or an agent YAML; repeatable")
     p.add_argument("--trial-timeout", type=float, default=None, metavar="S",
                    help="kill a trial that runs longer than S seconds and record it as timed out "
                         "(default: the experiment's trial_timeout_s, else no limit; local backend)")

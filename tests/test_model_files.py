@@ -75,8 +75,13 @@ def test_the_harness_refuses_a_tampered_policy_and_nothing_runs(tmp_path):
     out = subprocess.run([sys.executable, "-m", "ipp_gym.cli", "run", "e.yaml", "--results", "res", "--no-progress",
                           "--workers", "1"], cwd=tmp_path, capture_output=True, text=True, timeout=300,
                          env=dict(os.environ, MPLBACKEND="Agg"))
-    assert "1 failed" in out.stdout, out.stdout + out.stderr
+    assert out.returncode != 0, out.stdout + out.stderr   # refused at validation, before any trial
     assert "evil.zip: entry 'policy_class' references posix.system" in out.stdout + out.stderr
+    assert not marker.exists()
+    val = subprocess.run([sys.executable, "-m", "ipp_gym.cli", "validate", "e.yaml"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=300)
+    assert val.returncode != 0 and "unsafe model file" in val.stdout + val.stderr, val.stdout + val.stderr
+    assert "agents.0" in val.stdout + val.stderr or "agents[0]" in val.stdout + val.stderr or "checkpoint" in val.stdout + val.stderr
     assert not marker.exists()
 
 

@@ -1,0 +1,374 @@
+"""The reference planner: a receding-horizon beam search over looks (issue 28).
+
+Design, written down before it was measured
+-------------------------------------------
+The thesis's planner (``ipp``) is myopic in two ways: it optimises the next plan alone
+(CMA-ES over one plan's control points, 15 evaluations), and its score 5.1 divides the
+information of that plan by its duration, which favours short legs. Its camera shoots on
+a clock (every 1/f s, ``sensor.frequency_hz``; 6.7 s at the scenarios' 0.15 Hz), not at the
+waypoints, so what a plan is worth is where the UAV is *at the shot times*. None of the
+anchors (ipp-rl's MCTS, CAtNIPP's attention policy) is obstacle-aware in 3D and aware of the
+detector's height trade-off at once. This planner is built on four choices:
+
+1. **Looks, valued by what the detector can do from there.** A shot from height h covers
+   the camera footprint (half sides h·tan(θ/2)) and, per cell, lowers the GP variance from
+   σ² to σ²r²/(σ² + r²), with r² = the scenario's noise model σ²(h) (3.9): the gain
+   σ⁴/(σ² + r²). The gain is weighted by the detector's *look quality* q(h): for the
+   object-level detector the recall R(h) divided by (1 + the false boxes per picture λ(h))
+   (a look that misses a person, or reports one that is not there, is worth that much
+   less); for a per-cell detector the informedness a(h) − b(h) of its forward rates; 1 for
+   continuous readings. Above the saturation height q = 0: a blind look is worth nothing.
+2. **Confirmation.** A cell the map thinks may hold a person counts ``1 + confirm_weight ·
+   μ`` times (μ the map's mean, clipped to [0, 1]), so the planner goes back to look again
+   at a possible detection, as the thesis's adaptive strategy does with its UCB term.
+3. **Non-myopic, on the sensor's clock.** A beam search (``beam`` paths, ``depth`` legs)
+   over straight legs to a lattice of viewpoints (spacing: the footprint's half side at
+   the search height, at two heights: the one with the most quality-weighted gain per
+   look, and the one of best look quality), each leg flown from rest to rest (the
+   scenarios' plans end at rest), its duration the env's time allocation, its shots at
+   the sensor's times along the rest-to-rest profile, each look's gain counted on the map
+   as the earlier looks of the path leave it (diagonal update). A path is scored by its
+   gain per second, the time floored at one shot period (a leg with no shot gains
+   nothing). Only the first leg is flown; the next decision plans again.
+4. **Safe as flown.** Every leg of the search is swept with the UAV's sphere
+   (``world.points_visible_from``) and kept in the band; the leg that is flown is checked
+   with the env's own flight (:func:`ipp_gym.agents.safety.flies_safely`), the next best
+   path's leg otherwise, then :func:`~ipp_gym.agents.safety.safe_hover_action`.
+
+Each shot pose is valued over its camera footprint rectangle at the pose itself
+(``footprints: rectangle``, the default): the per-cell gain summed with four lookups in an
+integral image per look height, the obstacle mask's cells counting 0, occlusion by
+buildings left out. ``footprints: exact`` values it instead over the exact look
+(:meth:`Sensor.shot`: occlusion and the mask) of the node of a fine look lattice (one grid
+cell apart) it snaps to, computed once per episode when first needed. Both were flown on
+development seeds 1000-1005, disjoint from the leaderboard's 0-24, before the board was
+run: mean RSE AUC rectangle / exact 786 / 792 (people_one_side), 756 / 787
+(people_scattered), 767 / 771 (procedural_search), 1183 / 1176 (random_tall_15); the
+rectangle, better on three of four and cheaper, is the default.
+
+Expected effect (before measuring): against the thesis planner, more looks at the detector's
+best heights (never above h_sat), fewer short legs, people confirmed sooner (earlier "all
+found"); against coverage, looks concentrated where the map is uncertain or a person may be
+instead of a fixed sweep. Planning time: tens of milliseconds per decision on the 40 × 40
+fields, a 7 s leg: far under a tenth of the flight it plans.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from ipp_gym.agents.base import BaseAgent, straight_leg_action
+from ipp_gym.agents.safety import flies_safely, safe_hover_action
+from ipp_gym.trajectory import nfabian_time
+
+__all__ = ["LookaheadPlanner", "look_quality", "look_heights"]
+
+#: the rest-to-rest minimum-snap profile of one straight segment (value, velocity,
+#: acceleration and jerk zero at both ends): s(τ) = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷
+_S_COEF = (35.0, -84.0, 70.0, -20.0)
+
+
+def _profile(tau: np.ndarray) -> np.ndarray:
+    t = np.clip(tau, 0.0, 1.0)
+    t4 = t ** 4
+    return t4 * (_S_COEF[0] + t * (_S_COEF[1] + t * (_S_COEF[2] + t * _S_COEF[3])))
+
+
+def look_quality(sensor: Any, heights: np.ndarray) -> np.ndarray:
+    """q(h) of choice 1 in the module docstring, for the scenario's sensor, at ``heights``."""
+    h = np.asarray(heights, dtype=float)
+    obj = getattr(sensor, "objects", None)
+    if obj is not None:
+        rec = np.array([float(obj.recall(x)) for x in h.ravel()]).reshape(h.shape)
+        fr = np.array([float(obj.false_rate(x)) for x in h.ravel()]).reshape(h.shape)
+        return rec / (1.0 + fr)
+    if getattr(sensor, "measurement", None) == "detections":
+        model = getattr(sensor, "drawing_model", None)
+        if model is not None:
+            q = []
+            for x in h.ravel():
+                a, b = model.forward_rates(x)
+                q.append(max(float(a) - float(b), 0.0))
+            return np.array(q).reshape(h.shape)
+    return np.ones_like(h)
+
+
+def look_heights(sensor: Any, lo: float, hi: float, prior_var: float, step: float = 0.5) -> tuple[float, float]:
+    """``(search height, confirm height)``: over the band [lo, hi] every ``step`` m, the
+    height of the most quality-weighted gain per look on a map at ``prior_var`` (footprint
+    area × q(h) × σ⁴/(σ² + r²(h))) and the height of best look quality q(h)."""
+    hs = np.arange(lo, hi + 1e-9, step)
+    q = look_quality(sensor, hs)
+    r2 = np.asarray(sensor.noise.variance(hs), dtype=float)
+    hx, hy = sensor.camera._tan_half
+    area = (2 * hs * hx) * (2 * hs * hy)
+    per_look = area * q * prior_var ** 2 / (prior_var + r2)
+    if not np.any(per_look > 0):
+        return float(hs[0]), float(hs[0])
+    return float(hs[int(np.argmax(per_look))]), float(hs[int(np.argmax(q))])
+
+
+class LookaheadPlanner(BaseAgent):
+    """The reference planner of issue 28 (see the module docstring)."""
+
+    name = "lookahead"
+
+    class Params(BaseModel):
+        model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+        depth: int = Field(3, ge=1, le=6, description="legs a path looks ahead")
+        beam: int = Field(4, ge=1, le=32, description="paths kept at each depth")
+        confirm_weight: float = Field(4.0, ge=0, le=100,
+                                      description="a cell of mean μ counts 1 + confirm_weight·μ times (choice 2)")
+        max_leg_periods: float = Field(2.0, gt=0, le=10,
+                                       description="the longest leg, in shot periods of flight at the reference speed")
+        max_candidates: int = Field(400, ge=8, le=20000, description="viewpoints tried per expansion (nearest first)")
+        footprints: Literal["exact", "rectangle"] = Field(
+            "rectangle", description="exact: each look's occlusion-aware footprint at the lattice point it snaps to; "
+                                 "rectangle: the camera rectangle at the pose itself, no occlusion")
+        heights_m: tuple[float, ...] | None = Field(
+            None, description="the look heights; null: the search and confirm heights of look_heights()")
+
+    def __init__(self, params: Params | None = None) -> None:
+        super().__init__()
+        self.params = params if params is not None else self.Params()
+        self._lattice = None
+        self.n_fallbacks = 0
+
+    # ------------------------------------------------------------------ setup
+    def reset(self, context: Any, seed: int | None = None) -> None:
+        super().reset(context, seed)
+        self.n_fallbacks = 0
+        self._lattice = None
+        if context is not None:
+            self._setup(context)
+
+    def _setup(self, context: Any) -> None:
+        grid, sensor, world = context.grid, context.sensor, context.world
+        low, high = np.asarray(context.mapping.low, float), np.asarray(context.mapping.high, float)
+        var0 = float(np.max(np.asarray(context.belief.uncertainty, dtype=float)))
+        if self.params.heights_m:
+            heights = sorted({float(np.clip(h, low[2], high[2])) for h in self.params.heights_m})
+        else:
+            heights = sorted(set(look_heights(sensor, low[2], high[2], max(var0, 1e-9))))
+        self._heights = np.array(heights)
+        self._quality = look_quality(sensor, self._heights)
+        self._r2 = np.asarray(sensor.noise.variance(self._heights), dtype=float).reshape(-1)
+        tx, ty = sensor.camera._tan_half
+        self._half = np.stack([self._heights * tx, self._heights * ty], axis=1)   # (H, 2) footprint half sides
+        pts = []
+        for k, h in enumerate(self._heights):
+            step = max(float(min(self._half[k])), grid.resolution)
+            xs = np.arange(low[0], high[0] + 1e-9, step)
+            ys = np.arange(low[1], high[1] + 1e-9, step)
+            gx, gy = np.meshgrid(xs, ys)
+            p = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, h)], axis=1)
+            pts.append(np.concatenate([p, np.full((len(p), 1), k)], axis=1))
+        lattice = np.concatenate(pts)
+        clear = world.is_clear(lattice[:, :3])
+        self._lattice = lattice[clear]
+        self._mask = np.asarray(context.obstacle_mask, dtype=bool)
+        # the looks are valued on a finer lattice than the legs' end points: a shot pose snaps to
+        # the nearest node (a grid cell apart, at its nearest look height), whose exact footprint
+        # is computed once, when first needed
+        self._cells: dict[int, np.ndarray] = {}
+        self._look_step = float(grid.resolution)
+        self._origin = low[:2].copy()
+        self._look_n = (int(np.floor((high[0] - low[0]) / self._look_step)) + 1,
+                        int(np.floor((high[1] - low[1]) / self._look_step)) + 1)
+
+    # ------------------------------------------------------------------ values
+    def _snap(self, poses: np.ndarray) -> np.ndarray:
+        """The look-lattice node of each shot pose: its nearest look height, then the nearest
+        node in x and y (one grid cell apart), as one integer key."""
+        kidx = np.abs(poses[:, 2][:, None] - self._heights[None, :]).argmin(axis=1)
+        nx, ny = self._look_n
+        ix = np.clip(np.rint((poses[:, 0] - self._origin[0]) / self._look_step), 0, nx - 1).astype(int)
+        iy = np.clip(np.rint((poses[:, 1] - self._origin[1]) / self._look_step), 0, ny - 1).astype(int)
+        return (kidx * ny + iy) * nx + ix
+
+    def _node(self, key: int) -> tuple[np.ndarray, int]:
+        nx, ny = self._look_n
+        k, rest = divmod(int(key), nx * ny)
+        iy, ix = divmod(rest, nx)
+        return np.array([self._origin[0] + ix * self._look_step, self._origin[1] + iy * self._look_step,
+                         self._heights[k]]), k
+
+    def _footprints(self, context: Any, keys: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Concatenated cells of the look-lattice nodes ``keys`` (each its exact look,
+        :meth:`Sensor.shot` with the world's occlusion and the obstacle mask, computed once)
+        and the segment start of each."""
+        cells = []
+        for key in keys:
+            key = int(key)
+            if key not in self._cells:
+                pose, _ = self._node(key)
+                self._cells[key] = np.asarray(context.sensor.shot(pose, context.grid, context.world,
+                                                                  context.obstacle_mask).cells, dtype=int)
+            cells.append(self._cells[key])
+        lengths = np.array([len(c) for c in cells], dtype=int)
+        starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]) if len(cells) else np.zeros(0, int)
+        return (np.concatenate(cells) if cells else np.zeros(0, int)), starts
+
+    def _look_values(self, context: Any, var: np.ndarray, weight: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Each shot pose's value (choices 1 and 2) on the map ``var``: the quality-weighted
+        gain summed over the exact footprint of the look-lattice node it snaps to."""
+        if len(poses) == 0:
+            return np.zeros(0)
+        keys = self._snap(poses)
+        uniq, inv = np.unique(keys, return_inverse=True)
+        cells, starts = self._footprints(context, uniq)
+        nx, ny = self._look_n
+        k = uniq // (nx * ny)
+        seg = np.repeat(np.arange(len(uniq)), np.diff(np.append(starts, len(cells))))
+        v = var[cells]
+        r2 = self._r2[k][seg]
+        g = self._quality[k][seg] * weight[cells] * v * v / (v + r2)
+        return np.bincount(seg, weights=g, minlength=len(uniq))[inv]
+
+    def _rect_values(self, context: Any, var: np.ndarray, weight: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """``footprints: rectangle``: each shot pose's value over the camera rectangle at the
+        pose itself (no occlusion; the obstacle mask's cells count 0), four lookups in an
+        integral image of the per-cell gain per look height."""
+        if len(poses) == 0:
+            return np.zeros(0)
+        grid = context.grid
+        kidx = np.abs(poses[:, 2][:, None] - self._heights[None, :]).argmin(axis=1)
+        ii = self._integral(var, weight, grid)
+        ix0, ix1, iy0, iy1 = self._rect(poses, kidx, grid)
+        return ii[kidx, iy1, ix1] - ii[kidx, iy0, ix1] - ii[kidx, iy1, ix0] + ii[kidx, iy0, ix0]
+
+    def _integral(self, var: np.ndarray, weight: np.ndarray, grid) -> np.ndarray:
+        out = []
+        for k in range(len(self._heights)):
+            g = np.where(self._mask, 0.0, self._quality[k] * weight * var * var / (var + self._r2[k]))
+            img = grid.to_image(g)
+            ii = np.zeros((img.shape[0] + 1, img.shape[1] + 1))
+            ii[1:, 1:] = img.cumsum(0).cumsum(1)
+            out.append(ii)
+        return np.stack(out)
+
+    def _rect(self, poses: np.ndarray, kidx: np.ndarray, grid) -> tuple[np.ndarray, ...]:
+        """Cell index ranges [ix0, ix1) x [iy0, iy1) of each pose's footprint rectangle."""
+        r = grid.resolution
+        hx, hy = self._half[kidx, 0], self._half[kidx, 1]
+        ix0 = np.clip(np.ceil((poses[:, 0] - hx - grid.x_min) / r - 0.5), 0, grid.nx).astype(int)
+        ix1 = np.clip(np.floor((poses[:, 0] + hx - grid.x_min) / r - 0.5) + 1, 0, grid.nx).astype(int)
+        iy0 = np.clip(np.ceil((poses[:, 1] - hy - grid.y_min) / r - 0.5), 0, grid.ny).astype(int)
+        iy1 = np.clip(np.floor((poses[:, 1] + hy - grid.y_min) / r - 0.5) + 1, 0, grid.ny).astype(int)
+        return ix0, np.maximum(ix1, ix0), iy0, np.maximum(iy1, iy0)
+
+    def _apply_looks(self, context: Any, var: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """The diagonal variance after looks at ``poses`` (choice 3)."""
+        if len(poses) == 0:
+            return var
+        if self.params.footprints == "rectangle":
+            grid = context.grid
+            img = grid.to_image(var).copy()
+            kidx = np.abs(poses[:, 2][:, None] - self._heights[None, :]).argmin(axis=1)
+            ix0, ix1, iy0, iy1 = self._rect(poses, kidx, grid)
+            for j in range(len(poses)):
+                block = img[iy0[j]:iy1[j], ix0[j]:ix1[j]]
+                img[iy0[j]:iy1[j], ix0[j]:ix1[j]] = block * self._r2[kidx[j]] / (block + self._r2[kidx[j]])
+            return grid.to_flat(img)
+        out = var.copy()
+        nx, ny = self._look_n
+        for key in self._snap(poses):
+            cells, _ = self._footprints(context, np.array([key]))
+            r2 = self._r2[int(key) // (nx * ny)]
+            v = out[cells]
+            out[cells] = v * r2 / (v + r2)
+        return out
+
+    # ------------------------------------------------------------------ legs
+    def _legs(self, context: Any, start: np.ndarray, phase: float, remaining: float):
+        """Candidate legs from ``start``: end points, durations, shot poses (flat, with the
+        index of the leg each belongs to) and the phase after each leg."""
+        p = self.params
+        f = float(context.sensor.frequency_hz)
+        period = 1.0 / f
+        reach = p.max_leg_periods * period * float(context.speed_mps)
+        lat = self._lattice[:, :3]
+        d = np.linalg.norm(lat - start, axis=1)
+        near = np.flatnonzero((d > 0.5) & (d <= reach))
+        if near.size > p.max_candidates:
+            near = near[np.argsort(d[near])[: p.max_candidates]]
+        ends = lat[near]
+        if len(ends):
+            ends = ends[context.world.points_visible_from(start, ends)]
+        if len(ends) == 0:
+            return ends, np.zeros(0), np.zeros((0, 3)), np.zeros(0, int), np.zeros(0)
+        dist = np.linalg.norm(ends - start, axis=1)
+        dur = np.maximum(nfabian_time(dist, context.speed_mps, context.accel_mps2), 0.1)
+        dur = np.minimum(dur, max(remaining, 1e-3))
+        first = period - phase                                  # the next shot, from the leg's start
+        n_shots = np.where(dur >= first, np.floor((dur - first) / period) + 1, 0).astype(int)
+        leg_of = np.repeat(np.arange(len(ends)), n_shots)
+        k_in = np.arange(leg_of.size) - np.repeat(np.cumsum(n_shots) - n_shots, n_shots)
+        t = first + k_in * period
+        s = _profile(t / dur[leg_of])[:, None]
+        shots = start + s * (ends[leg_of] - start)
+        last = np.where(n_shots > 0, first + (n_shots - 1) * period, -phase)
+        next_phase = dur - last
+        return ends, dur, shots, leg_of, next_phase
+
+    # ------------------------------------------------------------------ decide
+    def act(self, observation: Any, context: Any) -> np.ndarray:
+        if context is None:
+            raise ValueError("the lookahead planner needs the env's planning context")
+        if self._lattice is None:
+            self._setup(context)
+        for end in self.plan(context):
+            action = straight_leg_action(context, end)
+            if flies_safely(context, action):
+                return action
+        self.n_fallbacks += 1
+        return safe_hover_action(context)
+
+    def plan(self, context: Any) -> list[np.ndarray]:
+        """The first legs' end points of the best paths, best first (distinct)."""
+        p = self.params
+        grid = context.grid
+        belief = context.belief
+        var0 = np.asarray(belief.uncertainty, dtype=float).copy()
+        weight = 1.0 + p.confirm_weight * np.clip(np.asarray(belief.mean, dtype=float), 0.0, 1.0)
+        period = 1.0 / float(context.sensor.frequency_hz)
+        start = np.asarray(context.position, dtype=float)
+        # a path: (score, gain, time, position, phase, variance, first end)
+        paths = [(0.0, 0.0, 0.0, start, float(context.sensor_phase_s), var0, None)]
+        finished = []
+        for _level in range(p.depth):
+            grown = []
+            for _, gain, time, pos, phase, var, first in paths:
+                remaining = float(context.remaining_s) - time
+                if remaining <= 1e-6:
+                    finished.append((gain / max(time, period), gain, time, pos, phase, var, first))
+                    continue
+                ends, dur, shots, leg_of, nphase = self._legs(context, pos, phase, remaining)
+                if len(ends) == 0:
+                    finished.append((gain / max(time, period), gain, time, pos, phase, var, first))
+                    continue
+                value_of = self._rect_values if p.footprints == "rectangle" else self._look_values
+                vals = np.bincount(leg_of, weights=value_of(context, var, weight, shots), minlength=len(ends))
+                tot_gain = gain + vals
+                tot_time = time + dur
+                score = tot_gain / np.maximum(tot_time, period)
+                best = np.argsort(-score)[: p.beam]
+                for j in best:
+                    new_var = self._apply_looks(context, var, shots[leg_of == j])
+                    grown.append((float(score[j]), float(tot_gain[j]), float(tot_time[j]), ends[j],
+                                  float(nphase[j]), new_var, ends[j] if first is None else first))
+            if not grown:
+                break
+            grown.sort(key=lambda x: -x[0])
+            paths = grown[: p.beam]
+        finished.extend(paths)
+        finished.sort(key=lambda x: -x[0])
+        out: list[np.ndarray] = []
+        for path in finished:
+            first = path[6]
+            if first is not None and not any(np.allclose(first, o) for o in out):
+                out.append(np.asarray(first, dtype=float))
+        return out

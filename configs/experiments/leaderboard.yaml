@@ -1,0 +1,37 @@
+# Issue 28: the leaderboard. A fixed suite of five scenarios x every shipped planner and
+# policy x 25 seeds (10 on large_field), at the thesis's budgets, in one table per metric
+# (rows agents, columns scenarios, ranks) with the prior row, a rank plot and the tests of
+# the reference planner (lookahead) against coverage at its best height and the thesis
+# planner. `ipp-gym run leaderboard` runs (and resumes) it; `--agent NAME` adds a row
+# (docs/adding_a_planner.md, "On the leaderboard").
+kind: leaderboard
+name: leaderboard
+description: "The reference planner, the thesis planner and every baseline and policy on five search scenarios"
+agents:
+  - lookahead             # the reference planner (ipp_gym.agents.lookahead)
+  - ipp                   # the thesis planner, its thesis settings (CMA-ES, 15 evaluations)
+  - ipp_bo                # the thesis planner with Bayesian optimisation
+  - {config: ipp, name: ipp_60evals, params: {max_evals: 60, popsize: 15}}   # the thesis planner, stronger settings (issue 28, point 4)
+  - coverage_best         # the lawnmower at the best height for the scenario's detector
+  - greedy                # the greedy layered search alone (Alg. 5/6)
+  - random                # random sampling (Alg. 7)
+  - ppo                   # PPO, people_one_side (models/ppo_people_one_side.zip)
+  - ppo_search            # PPO, SB3 defaults, SearchSafeProcedural-v1
+  - sac_search            # SAC, SB3 defaults, SearchSafeProcedural-v1
+entries:
+  - {scenario: people_one_side, label: default, trials: 25, budget_s: 150, quick_budget_s: 20}       # Fig. 6.11's world and budget
+  - {scenario: people_scattered, label: scattered, trials: 25, budget_s: 150, quick_budget_s: 20}    # the released world's Scattered Humans
+  - {scenario: random_tall_15, label: random_tall, trials: 25, budget_s: 300, quick_budget_s: 20}    # Figs. 6.3, 6.5: 15 tall obstacles, 7 random people
+  - scenario: procedural_search                                                      # the learnable family (issue 26)
+    label: procedural
+    trials: 25
+    budget_s: 150
+    env: {contact: terminate, reward: search, budget_end: terminated, min_leg_m: 1.0, action_frame: relative}
+    overrides: {flight: {control_points: 2}}
+    quick_budget_s: 20
+  - scenario: large_field                                                            # 300 m x 300 m, local_gp
+    label: large_field
+    trials: 10
+    skip: [ppo, ppo_search, sac_search]   # the policies see a 40 x 40 field; this one is 400 x 400
+    quick_budget_s: 20
+    quick_skip: [coverage_best, ipp_bo, ipp_60evals]   # their set-up on 160,000 cells takes minutes

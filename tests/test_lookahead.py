@@ -1,0 +1,109 @@
+"""The reference planner (issue 28): its look model against closed forms, its shot clock
+against the env's, and its flights (collision-free, deterministic)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ipp_gym.agents.lookahead import LookaheadPlanner, _profile, look_heights, look_quality
+from ipp_gym.agents.registry import make_agent
+from ipp_gym.agents.rollout import run_episode
+from ipp_gym.envs import SearchEnv
+from ipp_gym.scenario import build
+from ipp_gym.trajectory import measurement_times
+
+V1_ENV = dict(contact="terminate", reward="search", budget_end="terminated", min_leg_m=1.0, action_frame="relative")
+
+
+def test_the_rest_to_rest_profile_is_the_septic_smoothstep():
+    tau = np.linspace(0, 1, 1001)
+    s = _profile(tau)
+    assert s[0] == 0 and s[-1] == pytest.approx(1.0)
+    ds = np.gradient(s, tau)
+    assert abs(ds[0]) < 1e-6 and abs(ds[-1]) < 1e-3 and ds.min() >= -1e-9   # at rest at both ends, monotone
+    assert s[500] == pytest.approx(0.5)                                       # symmetric
+
+
+def test_look_quality_is_the_recall_over_one_plus_the_false_boxes_and_zero_when_blind():
+    sensor = build("people_one_side", 0).sensor
+    det = sensor.objects
+    hs = np.array([4.0, 10.0, 15.0, det.h_sat_m, 24.0])
+    q = look_quality(sensor, hs)
+    want = [float(det.recall(h)) / (1 + float(det.false_rate(h))) for h in hs]
+    assert np.allclose(q, want)
+    assert q[3] == 0 and q[4] == 0                                           # from h_sat up it sees nothing
+    search, confirm = look_heights(sensor, 2.05, 25.95, 1.0)
+    assert confirm < search < det.h_sat_m                                     # the sweep height is above the recall peak
+    assert confirm == pytest.approx(det.h_opt_m, abs=1.0)
+
+
+def _planner(scenario="people_one_side", seed=0, **kw):
+    env = SearchEnv(scenario, **kw)
+    env.reset(seed=seed)
+    agent = make_agent("lookahead")
+    ctx = env.planning_context()
+    agent.reset(ctx, seed)
+    return env, agent, ctx
+
+
+def test_a_look_is_valued_as_the_closed_form_over_its_exact_footprint():
+    env, agent, ctx = _planner()
+    var = np.asarray(ctx.belief.uncertainty, dtype=float).copy()
+    rng = np.random.default_rng(1)
+    var *= rng.uniform(0.2, 1.0, var.size)
+    weight = 1.0 + 4.0 * rng.uniform(0, 1, var.size)
+    key = int(agent._snap(agent._lattice[len(agent._lattice) // 2, None, :3])[0])
+    pose, k = agent._node(key)
+    cells = ctx.sensor.shot(pose, ctx.grid, ctx.world, ctx.obstacle_mask).cells
+    r2 = float(ctx.sensor.noise.variance(pose[2]))
+    q = float(look_quality(ctx.sensor, np.array([pose[2]]))[0])
+    want = float(np.sum(q * weight[cells] * var[cells] ** 2 / (var[cells] + r2)))
+    got = agent._look_values(ctx, var, weight, pose[None])[0]          # footprints: exact
+    assert k in (0, 1) and got == pytest.approx(want, rel=1e-12)
+    # footprints: rectangle (the default): the same sum over the camera rectangle at the pose,
+    # the obstacle mask's cells excluded, through the integral image
+    hx, hy = ctx.sensor.camera.half_extent(agent._heights[k])
+    c = ctx.grid.centers
+    inside = ((np.abs(c[:, 0] - pose[0]) <= hx) & (np.abs(c[:, 1] - pose[1]) <= hy)
+              & ~np.asarray(ctx.obstacle_mask, bool))
+    q_k = agent._quality[k]
+    r2_k = agent._r2[k]
+    want_rect = float(np.sum(q_k * weight[inside] * var[inside] ** 2 / (var[inside] + r2_k)))
+    assert agent._rect_values(ctx, var, weight, pose[None])[0] == pytest.approx(want_rect, rel=1e-9)
+    agent.params = agent.params.model_copy(update={"footprints": "exact"})
+    after = agent._apply_looks(ctx, var, pose[None])
+    assert np.allclose(after[cells], var[cells] * r2 / (var[cells] + r2))   # the diagonal Kalman update
+    untouched = np.setdiff1d(np.arange(var.size), cells)
+    assert np.array_equal(after[untouched], var[untouched])
+
+
+def test_the_legs_shoot_on_the_env_s_clock():
+    env, agent, ctx = _planner()
+    start = np.asarray(ctx.position, dtype=float)
+    phase = 2.5
+    ends, dur, shots, leg_of, nphase = agent._legs(ctx, start, phase, 150.0)
+    assert len(ends) > 10
+    f = ctx.sensor.frequency_hz
+    for j in range(0, len(ends), max(len(ends) // 10, 1)):
+        times, next_phase = measurement_times(float(dur[j]), f, phase)
+        assert np.count_nonzero(leg_of == j) == len(times)
+        assert nphase[j] == pytest.approx(next_phase)
+        expect = start + _profile(times / dur[j])[:, None] * (ends[j] - start)
+        assert np.allclose(shots[leg_of == j], expect)
+
+
+def test_every_leg_it_flies_is_clear_and_it_plans_the_same_way_twice():
+    env = SearchEnv("procedural_search", n_waypoints=1, **V1_ENV)
+    a = run_episode(env, make_agent("lookahead"), seed=3)
+    b = run_episode(env, make_agent("lookahead"), seed=3)
+    assert a["curve"][-1]["collisions"] == 0
+    assert [r["rse"] for r in a["curve"]] == [r["rse"] for r in b["curve"]]
+    assert a["curve"][-1]["rse"] < a["curve"][0]["rse"]                         # it ends better than the prior
+    assert float(np.max(a["shot_poses"][:, 2])) < build("procedural_search", 3).sensor.objects.h_sat_m
+
+
+def test_parameters_are_validated():
+    with pytest.raises(Exception, match="depth"):
+        make_agent("lookahead", depth=0)
+    assert isinstance(make_agent("lookahead", footprints="rectangle"), LookaheadPlanner)
