@@ -108,6 +108,13 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   ``train_cpu_parallel_ratio_2p`` two busy-loop processes against one in the same run (2 on
   an idle 2-core machine, ~1 when other load holds the cores: read the speedup against it).
   Needs the rl extra (the group is empty without it).
+* ``reference_replan_to_flight_ratio`` — issue 28: the reference planner (``lookahead``)'s
+  median replan wall time over the flight time of the leg it plans, the worse of the default
+  world and ``large_field`` (a 300 s episode), each also as ``..._default`` /
+  ``..._large_field`` with ``reference_replan_wall_s_median_*`` (target ≤ 0.1);
+  ``leaderboard_trial_wall_s`` the summed wall time of the trials recorded under
+  ``results/leaderboard`` (``leaderboard_trials_recorded`` of them; absent when the board has
+  not been run in this working directory).
 """
 
 from __future__ import annotations
@@ -119,6 +126,7 @@ import platform
 import sys
 import time
 import warnings
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -478,6 +486,35 @@ def bench_planner() -> dict:
     }
 
 
+@benchmark("reference")
+def bench_reference() -> dict:
+    """Issue 28: the reference planner's replan wall time against the flight time of the leg
+    it plans (median over one episode's decisions), on the default world and on large_field
+    (a 300 s episode: the ratio is per decision, so a shorter flight measures the same
+    thing), and the leaderboard's wall time as recorded in results/leaderboard (the summed
+    wall time of its trials; absent when it has not been run here)."""
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.config import load_scenario, with_overrides
+    from ipp_gym.envs import SearchEnv
+
+    out = {}
+    worst = 0.0
+    for label, cfg in (("default", load_scenario("people_one_side")),
+                       ("large_field", with_overrides(load_scenario("large_field"), {"flight": {"budget_s": 300.0}}))):
+        walls, flights, _, _ = _timed_episode(SearchEnv(cfg), make_agent("lookahead"))
+        ratio = float(np.median(walls / np.maximum(flights, 1e-6)))
+        out[f"reference_replan_wall_s_median_{label}"] = float(np.median(walls))
+        out[f"reference_replan_to_flight_ratio_{label}"] = ratio
+        worst = max(worst, ratio)
+    out["reference_replan_to_flight_ratio"] = worst
+    board = Path("results") / "leaderboard"
+    walls_s = [json.loads(f.read_text()).get("wall_s") or 0.0 for f in board.glob("*/*/*/seed_*.json")]
+    if walls_s:
+        out["leaderboard_trial_wall_s"] = float(np.sum(walls_s))
+        out["leaderboard_trials_recorded"] = len(walls_s)
+    return out
+
+
 @benchmark("camera")
 def bench_camera() -> dict:
     """The rendering camera (ipp_gym.sim): frames and cells per second, predicted looks, rays."""
@@ -790,6 +827,7 @@ TARGETS = {
     "harness_parallel_efficiency_2w": (">=", 0.8),
     "large_field_peak_rss_gb": ("<=", 4.0),
     "large_field_replan_to_flight_ratio": ("<=", 0.1),
+    "reference_replan_to_flight_ratio": ("<=", 0.1),
     "scalable_vs_dense_same_ordering": (">=", 1),
 }
 #: targets on the distance from 1 (a ratio that should be 1 within a tolerance)

@@ -9,6 +9,7 @@
 #   - a third-party planner package (docs/examples/varfrontier) installed beside it and
 #     benchmarked by its bare entry-point name; its source changed and reinstalled, the
 #     same run again must re-run exactly its trials (issue 14);
+#   - the quick leaderboard with that package's row (ipp-gym run leaderboard --quick --agent);
 #   - ipp-gym run from inside the source checkout still runs the installed wheel;
 #   - import-linter's contracts (.importlinter) on the installed package.
 # Usage: bash scripts/wheel_check.sh [WORKDIR]   (default: a new temporary folder)
@@ -120,6 +121,14 @@ if ! { grep -q "4 trial(s) re-run: planner source changed (varfrontier)" changed
   cat changed.log; echo "own planner: changing its source did not re-run exactly its 4 trials" >&2; exit 1
 fi
 echo "own planner: installed, run by its bare name, re-run after its source changed"
+
+# The leaderboard's quick board with the worked package's row (issue 28): every shipped
+# planner and policy plus varfrontier by its bare entry-point name, one seed, short budgets.
+"$V/ipp-gym" run leaderboard --quick --agent varfrontier --results "$work/board" --workers 2 --no-progress \
+  > "$work/board.log" 2>&1 || { cat "$work/board.log"; echo "the quick leaderboard failed" >&2; exit 1; }
+grep -q "^| varfrontier |" "$work/board/leaderboard_quick/leaderboard.md" \
+  || { cat "$work/board.log"; echo "the quick leaderboard has no varfrontier row" >&2; exit 1; }
+echo "leaderboard --quick: every planner and policy, and varfrontier's row"
 
 # From inside a source checkout (whose ipp_gym/ folder lacks the mapped subpackages) the
 # installed wheel must still be the ipp-gym that runs, in the spawned workers too.

@@ -204,7 +204,7 @@ def test_config_kinds_come_from_entry_points_without_importing_their_modules():
     code = ("import sys; from ipp_gym.configio import config_kinds; k = config_kinds(); "
             "print(sorted(k), k['scenario'].__name__, 'ipp_gym.experiments.config' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.split("] ")[0] == "['agent', 'calibration', 'experiment', 'scenario'"
+    assert out.split("] ")[0] == "['agent', 'calibration', 'experiment', 'leaderboard', 'scenario'"
     assert "ScenarioConfig" in out  # the entry point loads on lookup, nothing registered by import
     assert CONFIG_KINDS == {} or "scenario" not in CONFIG_KINDS
 

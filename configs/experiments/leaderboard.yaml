@@ -12,6 +12,7 @@ agents:
   - ipp                   # the thesis planner, its thesis settings (CMA-ES, 15 evaluations)
   - ipp_bo                # the thesis planner with Bayesian optimisation
   - {config: ipp, name: ipp_60evals, params: {max_evals: 60, popsize: 15}}   # the thesis planner, stronger settings (issue 28, point 4)
+  - {config: ipp, name: ipp_no_time_division, params: {objective: {per_second: false}}}   # 5.1 without dividing by flight time
   - coverage_best         # the lawnmower at the best height for the scenario's detector
   - greedy                # the greedy layered search alone (Alg. 5/6)
   - random                # random sampling (Alg. 7)
