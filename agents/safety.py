@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from ipp_gym.flight import certified_clearance
+
 __all__ = ["flies_safely", "safe_hover_action", "shield_action", "waypoints_flown", "SHRINK_FRACTIONS"]
 
 #: the fractions of an unsafe leg the shield tries, longest first
@@ -44,11 +46,16 @@ def waypoints_flown(context: Any, action) -> np.ndarray:
 
 
 def flies_safely(context: Any, action) -> bool:
-    """True when the env would fly ``action`` without a contact — an obstacle, the ground, a
-    wall, leaving the band (or, in a team context, a teammate) — exactly as the env decides
-    it: its flight (:meth:`PlanningContext.flight`) of the waypoints it makes of the action,
-    cut at the budget."""
-    return not context.flight(waypoints_flown(context, action)).terminated
+    """True when ``action`` flies without a contact: the env's own check passes — an obstacle,
+    the ground, a wall, leaving the band (or, in a team context, a teammate) on its flight
+    (:meth:`PlanningContext.flight`) of the waypoints it makes of the action, cut at the
+    budget — and so does the certificate :func:`ipp_gym.flight.certified_clearance`, which
+    rules out the grazes the env's sampled check lets through between its samples."""
+    flight = context.flight(waypoints_flown(context, action))
+    if flight.terminated:
+        return False
+    horizon = min(float(flight.plan.duration), float(context.remaining_s))
+    return certified_clearance(flight.plan, horizon, context.world) > 0.0
 
 
 def _action_to(context: Any, points: np.ndarray) -> np.ndarray:

@@ -26,6 +26,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from ipp_gym.agents.base import BaseAgent, straight_leg_action
 from ipp_gym.agents.safety import safe_hover_action, waypoints_flown
+from ipp_gym.flight import certified_clearance
 
 __all__ = ["RandomSampling", "checked_leg", "hover_action", "at_rest", "LEG_DEVIATION_TOL_M"]
 
@@ -138,11 +139,13 @@ def at_rest(state, tol: float = 1e-6) -> bool:
 def checked_leg(context, target: np.ndarray) -> tuple[np.ndarray | None, bool]:
     """The straight-leg action to ``target`` if it is collision free as the env flies it.
 
-    Three checks: the straight segment the env will be asked to fly (the float32 action
-    mapped back to metres) passes ``world.points_visible_from``; the env's own plan for
-    those waypoints (``context.flight(...).plan``) stays within ``LEG_DEVIATION_TOL_M`` of
-    that segment; and the env's contact check finds nothing along the whole plan (the
-    flight with no budget cut: ``remaining_s=inf``).
+    Four checks: the straight segment the env will be asked to fly (the float32 action
+    mapped back to metres, a leg shorter than the env's ``min_leg_m`` stretched as the env
+    stretches it) passes ``world.points_visible_from``; the env's own plan for those
+    waypoints (``context.flight(...).plan``) stays within ``LEG_DEVIATION_TOL_M`` of that
+    segment; the env's contact check finds nothing along the whole plan (the flight with no
+    budget cut: ``remaining_s=inf``); and :func:`ipp_gym.flight.certified_clearance` is
+    positive along it (no graze between the env's samples).
 
     The plan strays from the segment when the UAV is not at rest at its start (a state
     carrying a previous plan's end snap, which the next minimum-snap plan honours). A short
@@ -160,7 +163,8 @@ def checked_leg(context, target: np.ndarray) -> tuple[np.ndarray | None, bool]:
         return None, False
     flight = context.flight(wps, remaining_s=float("inf"))  # the whole leg, past the budget too
     _, pts = flight.plan.sample(_DEV_DT_S)
-    if _segment_deviation(pts, start, end) <= LEG_DEVIATION_TOL_M and not flight.terminated:
+    if (_segment_deviation(pts, start, end) <= LEG_DEVIATION_TOL_M and not flight.terminated
+            and certified_clearance(flight.plan, flight.plan.duration, context.world) > 0.0):
         return action, False
     return None, not at_rest(context.state)
 

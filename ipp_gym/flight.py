@@ -39,7 +39,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "BAND_MARGIN_M", "WALL_MARGIN_M", "CONTACT_DT_S", "CONTACT_BACKOFF_S", "MIN_CHARGED_TIME_S",
     "Flight", "TeamFlight", "Teammates", "fly", "fly_team", "plan_through", "contact_time",
-    "sample_clearance", "shot_poses", "flight_path",
+    "sample_clearance", "shot_poses", "flight_path", "certified_clearance", "CERTIFY_DT_S",
 ]
 
 #: [m] waypoints keep this far inside the flight band, so a plan's overshoot between
@@ -59,6 +59,8 @@ _BUDGET_TOL_S = 1e-9
 _EVENT_TOL_S = 1e-12
 #: [s] spacing of a step's recorded path (``info["path"]``).
 PATH_DT_S = 0.5
+#: [s] sample spacing of :func:`certified_clearance` (at 5 m/s a sample every centimetre)
+CERTIFY_DT_S = 0.002
 
 
 # ---------------------------------------------------------------------- other bodies
@@ -165,6 +167,31 @@ def sample_clearance(traj: Trajectory, world: "World", *, t_contact: float | Non
     if others:
         d = np.minimum(d, others.clearance(times, pts))
     return d
+
+
+def certified_clearance(traj: Trajectory, duration_s: float, world: "World", dt: float = CERTIFY_DT_S) -> float:
+    """A lower bound [m] on the UAV's clearance along ``traj`` over ``[0, duration_s]``: to
+    obstacles, danger zones, the ground and the walls (signed distance less the UAV radius)
+    and to the flight band's edges. Positive: no contact anywhere on the leg, not only at
+    samples.
+
+    The env's contact check (Alg. 4, :func:`contact_time`) samples every
+    :data:`CONTACT_DT_S` and bisects a sample in contact; a leg that grazes a corner between
+    two clear samples passes it (by up to about a centimetre at 5 m/s, as the safety audit
+    found). Here the leg is sampled every ``dt`` and each sample's clearance is lowered by
+    half the distance the UAV can move between samples, ``v̂·dt/2`` with ``v̂`` the largest
+    sampled speed plus the largest sampled acceleration times ``dt``: both distances are
+    1-Lipschitz in position, so every point between two samples is within that of one of
+    them. A planner that flies only legs with a positive bound never touches anything."""
+    t_end = max(float(duration_s), 0.0)
+    times = np.append(np.arange(0.0, t_end, dt), t_end)
+    pts = np.atleast_2d(traj.position(times))
+    speed = np.linalg.norm(np.atleast_2d(traj.velocity(times)), axis=1)
+    accel = np.linalg.norm(np.atleast_2d(traj.derivative(times, 2)), axis=1)
+    half = (float(speed.max()) + float(accel.max()) * dt) * dt / 2
+    clear = world.signed_distance(pts) - world.uav_radius_m
+    band = np.minimum(pts[:, 2] - world.min_height_m, world.max_height_m - pts[:, 2])
+    return float(min(clear.min(), band.min())) - half
 
 
 def shot_poses(traj: Trajectory, horizon_s: float, frequency_hz: float, phase_s: float

@@ -178,3 +178,57 @@ def test_a_shielded_policy_flies_where_the_raw_one_crashes():
     s = run_episode(env, shielded, seed=0)
     assert env.summary()["contacts"] == 0 and s["curve"][-1]["collisions"] == 0
     assert shielded.n_shielded >= 1 and s["steps"] > 1
+
+
+# ----------------------------------------------------------------- the certificate
+def _corner_world():
+    from ipp_gym.geometry import Bounds, Box
+    from ipp_gym.world import World
+
+    return World(Bounds(-15, 15, -15, 15, 26), (Box([0.0, 0.0, 13.0], [2.0, 2.0, 26.0]),), 2.0, 26.0, 0.5)
+
+
+def test_a_graze_between_the_env_s_samples_is_caught_by_the_certificate():
+    """A straight leg past a box's corner whose closest point falls between the env's 0.05 s
+    samples: the env's check (Alg. 4) passes it, the UAV's sphere dips into the corner, and
+    certified_clearance says so; a leg that clears the corner by 2 cm is certified."""
+    from ipp_gym.flight import certified_clearance, contact_time
+    from ipp_gym.trajectory import State, Trajectory
+
+    world = _corner_world()
+    u = np.array([1.0, -1.0, 0.0]) / np.sqrt(2)                    # the leg's direction, across the corner (1, 1)
+    n = np.array([1.0, 1.0, 0.0]) / np.sqrt(2)                     # away from the box
+    corner = np.array([1.0, 1.0, 10.0])
+    missed = []
+    for shift in np.linspace(0, 0.6, 61):                           # where along the leg the corner lies
+        a = corner + (0.5 - 0.004) * n - (6.0 + shift) * u
+        b = corner + (0.5 - 0.004) * n + (6.0 - shift) * u
+        traj = Trajectory.through(State(position=a), b[None], 5.0, 3.0)
+        dense = np.atleast_2d(traj.position(np.linspace(0, traj.duration, 40001)))
+        true_min = float((world.signed_distance(dense) - world.uav_radius_m).min())
+        assert true_min < 0                                          # the sphere does touch the corner
+        assert certified_clearance(traj, traj.duration, world) < 0   # the certificate always says so
+        if contact_time(traj, world) is None:
+            missed.append(shift)
+    assert missed, "no leg slipped between the env's samples: the test did not make a graze"
+    a = corner + 0.52 * n - 6.0 * u
+    b = corner + 0.52 * n + 6.0 * u
+    clear = Trajectory.through(State(position=a), b[None], 5.0, 3.0)
+    assert 0 < certified_clearance(clear, clear.duration, world) < 0.02
+
+
+def test_the_certificate_is_a_lower_bound_on_the_clearance():
+    from ipp_gym.flight import certified_clearance
+    from ipp_gym.trajectory import State, Trajectory
+
+    world = build("safety_worlds", 4).world
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        a = np.array([*rng.uniform(-14, 14, 2), rng.uniform(3, 25)])
+        b = np.array([*rng.uniform(-14, 14, 2), rng.uniform(3, 25)])
+        traj = Trajectory.through(State(position=a), b[None], 5.0, 3.0)
+        pts = np.atleast_2d(traj.position(np.linspace(0, traj.duration, 20001)))
+        band = np.minimum(pts[:, 2] - world.min_height_m, world.max_height_m - pts[:, 2])
+        true_min = float(min((world.signed_distance(pts) - world.uav_radius_m).min(), band.min()))
+        bound = certified_clearance(traj, traj.duration, world)
+        assert bound <= true_min + 1e-9 and true_min - bound < 0.02   # below the truth, and tight
