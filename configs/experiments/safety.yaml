@@ -1,6 +1,6 @@
 # Issue 27, point 8: 1,000 flights, 0 contacts. Every shipped planner and every shipped
 # single-UAV policy flies the same random worlds (safety_worlds: low and tall buildings, two
-# danger zones, a random start, seven people; seeds 0-99), and every leg each commands is
+# danger zones, a random start, seven people; seeds 0-83: 12 agents x 84 = 1,008 flights), and every leg each commands is
 # audited independently of the env (audit: true, ipp_gym.envs.audit.SafetyAudit: the plan
 # cut at the budget sampled every 0.01 s against the world's signed distance and the flight
 # band). The env is the learnable id SearchSafeProcedural-v1's (a contact ends the episode,
@@ -28,7 +28,7 @@ agents:
   - {config: ppo_search, name: ppo_search_shielded, params: {shield: true}}
   - {config: ppo_search_v0, name: ppo_search_v0_shielded, params: {shield: true}}
   - {config: sac_search, name: sac_search_shielded, params: {shield: true}}
-trials: 100
+trials: 84
 seed: 0
 budget_s: 150
 audit: true

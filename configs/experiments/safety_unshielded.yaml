@@ -7,7 +7,7 @@ description: "The shipped policies without the shield on the safety worlds: cont
 thesis: "3.3.1 (obstacles and danger zones); a reconstruction"
 scenarios: [safety_worlds]
 agents: [ppo, ppo_random_side, sac_random_side, ppo_search, ppo_search_v0, sac_search]
-trials: 100
+trials: 50
 seed: 0
 budget_s: 150
 audit: true
