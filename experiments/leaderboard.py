@@ -234,8 +234,12 @@ def _prior(res, budget: float) -> dict[str, float]:
 
 
 def _ranks(means: dict[str, float], lower: bool) -> dict[str, int]:
+    """Competition ranks ("1224"): equal means share the best rank of their block."""
     order = sorted((v if lower else -v, a) for a, v in means.items() if math.isfinite(v))
-    return {a: i + 1 for i, (_, a) in enumerate(order)}
+    out: dict[str, int] = {}
+    for i, (v, a) in enumerate(order):
+        out[a] = out[order[i - 1][1]] if i and v == order[i - 1][0] else i + 1
+    return out
 
 
 def write_leaderboard(lb: LeaderboardConfig, root: str | os.PathLike[str]) -> dict:
