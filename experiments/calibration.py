@@ -285,11 +285,7 @@ def _mannequin_cells_problem(cfg: ScenarioConfig, man: Mannequin) -> str | None:
 def is_calibration(name_or_path: str | os.PathLike[str]) -> bool:
     """Whether ``name_or_path`` (an experiment name or a YAML path) is a calibration config
     (its ``kind:``), without validating it."""
-    try:
-        path = configio.find_config("experiment", name_or_path)
-    except ConfigError:
-        return False
-    return configio.declared_kind(path) == "calibration"
+    return configio.names_kind("experiment", name_or_path, "calibration")
 
 
 def load_calibration(name_or_path: str | os.PathLike[str]) -> CalibrationConfig:

@@ -115,11 +115,7 @@ class LeaderboardConfig(StrictModel):
 
 def is_leaderboard(name_or_path: str | os.PathLike[str]) -> bool:
     """Whether ``name_or_path`` names a ``kind: leaderboard`` config (without validating it)."""
-    try:
-        path = configio.find_config("experiment", name_or_path)
-    except ConfigError:
-        return False
-    return configio.declared_kind(path) == "leaderboard"
+    return configio.names_kind("experiment", name_or_path, "leaderboard")
 
 
 def load_leaderboard(name_or_path: str | os.PathLike[str]) -> LeaderboardConfig:

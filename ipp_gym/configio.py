@@ -55,6 +55,7 @@ __all__ = [
     "dump_yaml",
     "expand_dotted",
     "find_config",
+    "names_kind",
     "path_exists",
     "fmt",
     "format_validation_error",
@@ -480,6 +481,17 @@ def _validate_mapping(data: dict, path: Path,
     except ValidationError as exc:
         return None, format_validation_error(exc, model)
     return cfg, []
+
+
+def names_kind(folder_kind: str, name_or_path: str | os.PathLike[str], kind: str) -> bool:
+    """Whether ``name_or_path`` (a config name looked up in ``folder_kind``'s folder, or a
+    YAML path) declares ``kind`` (:func:`declared_kind`), without validating it: what picks
+    the loader for a name in a folder that holds several kinds."""
+    try:
+        path = find_config(folder_kind, name_or_path)
+    except ConfigError:
+        return False
+    return declared_kind(path) == kind
 
 
 def declared_kind(path: str | os.PathLike[str]) -> str | None:
