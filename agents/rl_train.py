@@ -41,7 +41,7 @@ from ipp_gym.configio import ConfigError
 from ipp_gym.agents.rl_env import make_training_env, set_worker_threads
 from ipp_gym.parallel import THREAD_ENV, single_threaded_workers
 
-__all__ = ["train_single", "build_model", "prepare_run", "run_training", "load_train_settings", "HeldOutEval", "evaluate_policy_rse", "measure_train_steps_per_s",
+__all__ = ["train_single", "build_model", "prepare_run", "run_training", "load_train_settings", "HeldOutEval", "evaluate_policy_rse", "measure_train_steps_per_s", "measure_ppo_defaults_steps_per_s",
            "THREAD_ENV"]
 
 
@@ -378,3 +378,53 @@ def measure_train_steps_per_s(n_workers: int, steps: int = 128, env_id: str = "i
         return model.num_timesteps / dt
     finally:
         venv.close()
+
+
+def measure_ppo_defaults_steps_per_s(env_id: str | None = None, n_envs: int = 2, rollouts: int = 1) -> dict:
+    """``ppo_steps_per_s_{n}w``: SB3 PPO with its defaults (``MultiInputPolicy``: SB3's
+    ``CombinedExtractor``, 2048 steps per env per rollout, 10 epochs of batches of 64) on
+    ``env_id`` (default :data:`ipp_gym.LEARNING_ENV_ID`) in ``n_envs`` ``SubprocVecEnv``
+    workers (one BLAS and one torch thread each, as in training), learning included:
+    ``rollouts`` whole rollouts and their updates over their wall time (start-up excluded);
+    ``ppo_rollout_share_{n}w`` the rollouts' share of it (SB3's own timer of collection)."""
+    require_rl()
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    import ipp_gym
+
+    env_id = env_id or ipp_gym.LEARNING_ENV_ID
+
+    class _Clock(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.rollout_s = 0.0
+            self._t0 = 0.0
+
+        def _on_rollout_start(self) -> None:
+            self._t0 = time.perf_counter()
+
+        def _on_rollout_end(self) -> None:
+            self.rollout_s += time.perf_counter() - self._t0
+
+        def _on_step(self) -> bool:
+            return True
+
+    torch.set_num_threads(1)
+    with single_threaded_workers():
+        # "module:id": the workers (forkserver) import ipp_gym, which registers the ids
+        venv = make_vec_env(env_id if ":" in env_id else f"ipp_gym:{env_id}", n_envs=n_envs,
+                            seed=ipp_gym.TRAIN_SEED_START, vec_env_cls=SubprocVecEnv)
+    try:
+        model = PPO("MultiInputPolicy", venv, seed=0, device="cpu", verbose=0)
+        clock = _Clock()
+        t0 = time.perf_counter()
+        model.learn(total_timesteps=rollouts * model.n_steps * n_envs, callback=clock)
+        dt = time.perf_counter() - t0
+    finally:
+        venv.close()
+    return {f"ppo_steps_per_s_{n_envs}w": model.num_timesteps / dt, f"ppo_rollout_share_{n_envs}w": clock.rollout_s / dt,
+            f"ppo_wall_s_{n_envs}w": dt}

@@ -115,6 +115,21 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   ``leaderboard_trial_wall_s`` the summed wall time of the trials recorded under
   ``results/leaderboard`` (``leaderboard_trials_recorded`` of them; absent when the board has
   not been run in this working directory).
+* Issue 29, learning at scale (group ``learning``): ``learning_env_steps_per_s_gp_random`` —
+  random-policy steps per second, resets included, one process, of the learning id
+  (``ipp_gym.LEARNING_ENV_ID``, ``SearchSafeProcedural-v2``: v1 on the learning map) beside
+  ``learning_dense_env_steps_per_s_gp_random`` (v1, the dense map) and their ratio
+  ``learning_vs_dense_steps_ratio``; ``vec_async_speedup_2w`` — ``gym.make_vec`` with 2 async
+  envs of the learning id (its own autoreset, batched random actions) over one env stepped as
+  above (``vec_sync_steps_per_s_1``, ``vec_async_steps_per_s_2w``; ``vec_cpu_parallel_ratio_2p``
+  the busy-loop yardstick of the cores free in the same run);
+  ``learning_map_vs_dense_final_rse_ratio_{ipp,coverage,random}`` — Fig. 6.11's planners on
+  ``people_one_side`` with the learning map (``ipp_gym.LEARNING_MAP``) against the dense GP,
+  seeds :data:`LEARNING_ACCURACY_SEEDS`: the ratio of the mean final RSE, and the one farthest
+  from 1 as ``learning_map_vs_dense_final_rse_ratio`` (target within 2 %). Group ``ppo``:
+  ``ppo_steps_per_s_2w`` — SB3 PPO with its defaults on the learning id in 2 ``SubprocVecEnv``
+  workers, one rollout and its update over their wall time (``ppo_rollout_share_2w``,
+  ``ppo_wall_s_2w``). A group that fails is reported and the others' figures still written.
 """
 
 from __future__ import annotations
@@ -623,6 +638,97 @@ def bench_train() -> dict:
             "train_cpu_parallel_ratio_2p": _cpu_parallel_ratio()}
 
 
+def _vec_steps_per_s(make, seconds: float = 6.0, seed: int = 0, windows: int = 3) -> float:
+    """Env steps per second of a Gymnasium vector env (``num_envs`` per call; its own
+    autoreset), random batched actions: the best of ``windows`` windows, as
+    :func:`_steps_per_s`."""
+    venv = make()
+    try:
+        venv.action_space.seed(seed)
+        venv.reset(seed=seed)
+        best = 0.0
+        for _ in range(windows):
+            n = 0
+            t0 = time.perf_counter()
+            while time.perf_counter() - t0 < seconds / windows:
+                venv.step(venv.action_space.sample())
+                n += venv.num_envs
+            best = max(best, n / (time.perf_counter() - t0))
+        return best
+    finally:
+        venv.close()
+
+
+#: Fig. 6.11's planners and the seeds of the learning map's accuracy check (issue 29): the
+#: scalable-vs-dense comparison's, so the two read alike
+LEARNING_ACCURACY_SEEDS = (0, 1, 2, 3)
+
+
+@benchmark("learning")
+def bench_learning() -> dict:
+    """Issue 29: the learning map and learning throughput (see the module doc)."""
+    import gymnasium as gym
+
+    import ipp_gym
+
+    env_id = ipp_gym.LEARNING_ENV_ID
+    out: dict = {"learning_env_steps_per_s_gp_random": _steps_per_s(lambda: gym.make(env_id), seconds=6.0),
+                 "learning_dense_env_steps_per_s_gp_random":
+                     _steps_per_s(lambda: _make_quietly(ipp_gym.LEARNING_DENSE_ID), seconds=6.0)}
+    out["learning_vs_dense_steps_ratio"] = (out["learning_env_steps_per_s_gp_random"]
+                                            / out["learning_dense_env_steps_per_s_gp_random"])
+    one = _steps_per_s(lambda: gym.make(env_id), seconds=6.0)
+    two = _vec_steps_per_s(lambda: gym.make_vec(env_id, num_envs=2, vectorization_mode="async"), seconds=6.0)
+    out.update(vec_sync_steps_per_s_1=one, vec_async_steps_per_s_2w=two, vec_async_speedup_2w=two / one,
+               vec_cpu_parallel_ratio_2p=_cpu_parallel_ratio())
+    out.update(_learning_map_accuracy())
+    return out
+
+
+def _learning_map_accuracy() -> dict:
+    """Fig. 6.11's planners (:data:`SCALABLE_AGENTS`) on ``people_one_side`` with the dense GP
+    and with the learning map (:data:`ipp_gym.LEARNING_MAP`), seeds
+    :data:`LEARNING_ACCURACY_SEEDS`: the ratio of the mean final RSE per planner, and the one
+    farthest from 1 as ``learning_map_vs_dense_final_rse_ratio``."""
+    import ipp_gym
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.agents.rollout import run_episode
+    from ipp_gym.config import load_scenario, with_overrides
+    from ipp_gym.envs import SearchEnv
+
+    base = load_scenario("people_one_side")
+    maps = {"gp": base, "learning": with_overrides(base, ipp_gym.LEARNING_MAP)}
+    finals: dict = {}
+    for kind, cfg in maps.items():
+        env = SearchEnv(cfg)
+        for name in SCALABLE_AGENTS:
+            finals[(kind, name)] = float(np.mean([run_episode(env, make_agent(name), seed)["curve"][-1]["rse"]
+                                                  for seed in LEARNING_ACCURACY_SEEDS]))
+    out: dict = {}
+    worst = 1.0
+    for name in SCALABLE_AGENTS:
+        ratio = finals[("learning", name)] / finals[("gp", name)]
+        out[f"learning_map_vs_dense_final_rse_ratio_{name}"] = ratio
+        if abs(ratio - 1.0) > abs(worst - 1.0):
+            worst = ratio
+    out["learning_map_vs_dense_final_rse_ratio"] = worst
+    return out
+
+
+@benchmark("ppo")
+def bench_ppo() -> dict:
+    """Issue 29: ``ppo_steps_per_s_2w``, SB3 PPO with its defaults (``MultiInputPolicy``, 2048
+    steps per env per rollout, 10 epochs of batches of 64) on :data:`ipp_gym.LEARNING_ENV_ID`
+    with 2 ``SubprocVecEnv`` workers (one BLAS and one torch thread each), learning included:
+    the env steps of one whole rollout and its update over their wall time (start-up
+    excluded); ``ppo_rollout_share_2w`` the rollout's share of it. Empty without the rl extra."""
+    try:
+        from ipp_gym.agents.rl_train import measure_ppo_defaults_steps_per_s
+    except ImportError:
+        return {}
+    return measure_ppo_defaults_steps_per_s()
+
+
 #: the growth table's field sizes [cells] (square fields at 0.75 m: 30, 75, 150, 300 m a side)
 GROWTH_SIDES = (40, 100, 200, 400)
 #: the dense GP is timed where its covariance fits comfortably (10,000 cells: 0.8 GB)
@@ -820,7 +926,7 @@ TARGETS = {
     "env_steps_per_s_gp": (">=", 20.0),
     "env_steps_per_s_og": (">=", 200.0),
     "env_steps_per_s_gp_random": (">=", 100.0),
-    "env_steps_per_s_og_random": (">=", 1000.0),
+    "env_steps_per_s_og_random": (">=", 2000.0),  # issue 29 (issue 23: 1,000)
     "env_steps_per_s_search_random": (">=", 100.0),
     "render_fps_rgb_array": (">=", 10.0),
     "replan_to_flight_time_ratio": ("<=", 1.0),
@@ -829,9 +935,12 @@ TARGETS = {
     "large_field_replan_to_flight_ratio": ("<=", 0.1),
     "reference_replan_to_flight_ratio": ("<=", 0.1),
     "scalable_vs_dense_same_ordering": (">=", 1),
+    "learning_env_steps_per_s_gp_random": (">=", 500.0),
+    "vec_async_speedup_2w": (">=", 1.6),
+    "ppo_steps_per_s_2w": (">=", 280.0),
 }
 #: targets on the distance from 1 (a ratio that should be 1 within a tolerance)
-NEAR_ONE = {"scalable_vs_dense_final_rse_ratio": 0.05}
+NEAR_ONE = {"scalable_vs_dense_final_rse_ratio": 0.05, "learning_map_vs_dense_final_rse_ratio": 0.02}
 
 
 def _format(figures: dict) -> str:
@@ -884,9 +993,14 @@ def main(argv: list[str] | None = None) -> int:
     import ipp_gym.maps  # noqa: F401
 
     figures: dict = {}
+    failed: list[str] = []
     with threadpool_limits(limits=args.threads):
         for name in args.only or list(BENCHMARKS):
-            figures.update(BENCHMARKS[name]())
+            try:
+                figures.update(BENCHMARKS[name]())
+            except Exception as exc:  # one group's failure loses no other group's figures
+                failed.append(name)
+                print(f"speed: group {name!r} failed: {type(exc).__name__}: {exc}", file=sys.stderr)
     print(f"ipp-gym speed benchmark — python {platform.python_version()}, numpy {np.__version__}, "
           f"BLAS threads {args.threads}")
     print(_format(figures))
@@ -898,6 +1012,9 @@ def main(argv: list[str] | None = None) -> int:
         with open(args.json, "w") as fh:
             json.dump(figures, fh, indent=2, sort_keys=True)
         print(f"wrote {args.json}")
+    if failed:
+        print(f"speed: {len(failed)} group(s) failed: {', '.join(failed)}", file=sys.stderr)
+        return 1
     return 0
 
 

@@ -39,7 +39,7 @@ __all__ = ["LEARNABLE_IDS", "COVERAGE_HEIGHTS_M", "BLIND_HEIGHT_M", "SELECTION_S
            "UniformRandomAgent", "policy", "evaluate", "best_coverage_height", "yardstick", "markdown", "main"]
 
 #: the learnable ids with the search reward (issue 26)
-LEARNABLE_IDS = ("ipp_gym/SearchSafeProcedural-v1", "ipp_gym/SearchSafeProcedural-v0", "ipp_gym/SearchSafe-v2",
+LEARNABLE_IDS = ("ipp_gym/SearchSafeProcedural-v2", "ipp_gym/SearchSafeProcedural-v1", "ipp_gym/SearchSafeProcedural-v0", "ipp_gym/SearchSafe-v2",
                  "ipp_gym/SearchSafeRandomPeople-v2", "ipp_gym/SearchSafeOG-v1")
 #: the lawnmower heights the best one is chosen from [m]: around the detector's h_opt 10 m
 COVERAGE_HEIGHTS_M = (5.0, 7.5, 10.0, 12.5, 15.0)

@@ -26,7 +26,9 @@ id                                 scenario                                     
 ``ipp_gym/SearchSafeProcedural-v0`` ``procedural_search``: buildings and people      1
                                    drawn per seed, the search reward
 ``ipp_gym/SearchSafeProcedural-v1`` the same worlds; a contact ends the episode, x and   1
-                                   y are a move from the UAV; learn on this
+                                   y are a move from the UAV
+``ipp_gym/SearchSafeProcedural-v2`` v1 on the learning map (:data:`LEARNING_MAP`:   1
+                                   a GP on small local windows); learn on this
 =================================  ================================================  =========
 
 Every id registered before the object-level detector (``sensor.type: objects``, the
@@ -91,6 +93,15 @@ _SEARCH = {"contact": "stop", "reward": "search", "blas_threads": 1, "budget_end
 #: field, and with ``contact="stop"`` a policy pinned against a building there takes −0.5
 #: every ~1 s step for the rest of the budget (138 contacts an episode, return −68).
 _SEARCH_V1 = {**_SEARCH, "contact": "terminate", "action_frame": "relative"}
+#: The learning map (issue 29): the GP belief on local windows (``local_gp``,
+#: :mod:`ipp_gym.maps_local`: the dense map's prior, noise and Kalman update, on 8 x 8-cell
+#: tiles each with a window 2 cells wider on every side) instead of the dense 1,600 x 1,600
+#: covariance, so an update costs what the cells a look reaches cost, not the field. Chosen on
+#: development seeds 10-15 of Fig. 6.11's planners among tiles of 6-12 cells and halos of 2-6
+#: (docs/architecture.md, "The learning map"): the fastest whose mean final RSE stayed within
+#: 2 % of the dense map's. ``python -m experiments.speed --only learning`` measures it on seeds
+#: 0-3 (``learning_map_vs_dense_final_rse_ratio``).
+LEARNING_MAP = {"map": {"type": "local_gp", "local_gp": {"tile_cells": 8, "halo_cells": 2, "dtype": "float32"}}}
 PRE_DETECTOR_PIN = {"sensor": {"type": "per_cell"}, "objective": {"height_weight": {"center_m": 18.0, "width_m": 7.0}}}
 _PRE = {"scenario_pin": PRE_DETECTOR_PIN}
 
@@ -121,7 +132,15 @@ ENV_IDS = {
     # v1 (issue 26, point 5): a contact ends the episode and x, y are a move from the UAV
     "ipp_gym/SearchSafeProcedural-v1": {"scenario": "procedural_search", "n_waypoints": 1, **_SEARCH_V1,
                                         "gp_dtype": "float32"},
+    # v2 (issue 29): v1 on the learning map (LEARNING_MAP); learn on this
+    "ipp_gym/SearchSafeProcedural-v2": {"scenario": "procedural_search", "n_waypoints": 1, **_SEARCH_V1,
+                                        "scenario_pin": LEARNING_MAP},
 }
+
+#: the id to learn on (issue 29): SearchSafeProcedural-v1 on the learning map
+LEARNING_ENV_ID = "ipp_gym/SearchSafeProcedural-v2"
+#: the same env on the dense GP map, the learning map's yardstick
+LEARNING_DENSE_ID = "ipp_gym/SearchSafeProcedural-v1"
 
 #: The seed split of the learnable ids (issue 26): seeds from TRAIN_SEED_START on are for
 #: training (the shipped policies' ``train_seed_start``, configs/agents/ppo.yaml, and their
@@ -136,7 +155,7 @@ TEST_SEEDS = range(0, 1000)
 #: over 10 held-out seeds, rounded down to 0.1, as the yardstick measured it
 #: (``python -m ipp_gym.experiments.yardstick``, README): a policy above it searches better
 #: than a lawnmower. The other ids have none: their rewards do not measure the search.
-REWARD_THRESHOLDS = {"ipp_gym/SearchSafeProcedural-v1": 4.9, "ipp_gym/SearchSafeProcedural-v0": 4.9, "ipp_gym/SearchSafe-v2": 6.2,
+REWARD_THRESHOLDS = {"ipp_gym/SearchSafeProcedural-v2": 5.1, "ipp_gym/SearchSafeProcedural-v1": 4.9, "ipp_gym/SearchSafeProcedural-v0": 4.9, "ipp_gym/SearchSafe-v2": 6.2,
                      "ipp_gym/SearchSafeRandomPeople-v2": 5.5, "ipp_gym/SearchSafeOG-v1": 6.1}
 
 #: Gymnasium's step limit per id (a TimeLimit truncation): well above what the budget

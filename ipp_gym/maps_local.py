@@ -52,7 +52,7 @@ from collections import OrderedDict
 from typing import Sequence
 
 import numpy as np
-from scipy.linalg import blas, solve_triangular
+from scipy.linalg import blas, lapack, solve_triangular
 
 from ipp_gym.grid import Grid
 from ipp_gym.maps import MAP_TYPES, _cholesky_lower, _noise_of, matern32, merge_shots
@@ -157,6 +157,7 @@ class TileLayout:
 
 
 _PRIOR_BLOCKS: dict = {}
+_dpotrf, _dtrtrs, _dgemm = lapack.dpotrf, lapack.dtrtrs, blas.dgemm
 
 
 def _prior_block(wy: int, wx: int, length: float, signal_var: float) -> np.ndarray:
@@ -179,17 +180,24 @@ def _kalman_block(mean: np.ndarray, cov: np.ndarray, li: np.ndarray, z: np.ndarr
                   r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The Kalman update (4.2, 4.3) of one window through local indices ``li``: new arrays
     (float64), the inputs untouched. S = P_UU + R = L Lᵀ, X = P_{:,U} L⁻ᵀ; μ⁺ = μ + X L⁻¹ (z − μ_U),
-    P⁺ = P − X Xᵀ."""
+    P⁺ = P − X Xᵀ. LAPACK and BLAS are called directly (dpotrf, dtrtrs, dgemm: the routines
+    scipy's wrappers call, so the same bits; a small window's update is mostly call overhead)."""
     p = np.array(cov, dtype=np.float64)  # the one copy of the window (C order)
-    s = p[np.ix_(li, li)]
-    s[np.diag_indices_from(s)] += r
-    chol = _cholesky_lower(s, "innovation covariance S (local_gp window)")
-    xt = solve_triangular(chol, p[li, :], lower=True, check_finite=False)  # (m, w): X^T = L^-1 P_U
+    m = li.size
+    rows = p.take(li, axis=0)  # P_U (m, w)
+    s = rows.take(li, axis=1)
+    s.flat[::m + 1] += r
+    chol, info = _dpotrf(s, lower=1, clean=1, overwrite_a=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"innovation covariance S (local_gp window) is not positive definite "
+                                    f"(LAPACK dpotrf info={info})")
+    xt, _ = _dtrtrs(chol, rows, lower=1)  # (m, w): X^T = L^-1 P_U
     if z is not None:
         v = np.asarray(z, dtype=np.float64) - mean[li]
-        mean = mean + xt.T @ solve_triangular(chol, v, lower=True, check_finite=False)
+        y, _ = _dtrtrs(chol, v, lower=1)
+        mean = mean + xt.T @ y
     # P -= X X^T in place: p.T is p's F-ordered view and, P being symmetric, the same matrix
-    out = blas.dgemm(-1.0, xt, xt, beta=1.0, c=p.T, trans_a=1, overwrite_c=1)
+    out = _dgemm(-1.0, xt, xt, beta=1.0, c=p.T, trans_a=1, overwrite_c=1)
     if not np.shares_memory(out, p):  # (not expected: BLAS wrote a copy)
         p = np.ascontiguousarray(out)
     return np.asarray(mean, dtype=np.float64), p
@@ -244,9 +252,10 @@ class LocalGPMap:
         #: recently read prior windows next to buildings (rebuilding one costs a Cholesky of its
         #: obstacle cells); shared by copies, bounded, not pickled
         self._fresh_cache: OrderedDict = OrderedDict()
-        if mask.any():  # the pinned prior next to buildings, tile by tile (windows not kept)
+        if mask.any():  # the pinned prior next to buildings, tile by tile (kept in the bounded
+            # cache of prior windows, so a window's first update does not condition it again)
             for t in self.layout.split(np.flatnonzero(mask)):
-                mean_w, cov_w = self._fresh(t)
+                mean_w, cov_w = self._get(t)
                 self._write_core(t, mean_w, cov_w)
 
     # ------------------------------------------------------------------ windows
