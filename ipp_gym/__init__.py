@@ -95,13 +95,15 @@ _SEARCH = {"contact": "stop", "reward": "search", "blas_threads": 1, "budget_end
 _SEARCH_V1 = {**_SEARCH, "contact": "terminate", "action_frame": "relative"}
 #: The learning map (issue 29): the GP belief on local windows (``local_gp``,
 #: :mod:`ipp_gym.maps_local`: the dense map's prior, noise and Kalman update, on 8 x 8-cell
-#: tiles each with a window 2 cells wider on every side) instead of the dense 1,600 x 1,600
-#: covariance, so an update costs what the cells a look reaches cost, not the field. Chosen on
+#: tiles each with a window 2 cells wider on every side, updated in float32) instead of the
+#: dense 1,600 x 1,600 covariance, so an update costs what the cells a look reaches cost, not
+#: the field. Chosen on
 #: development seeds 10-15 of Fig. 6.11's planners among tiles of 6-12 cells and halos of 2-6
 #: (docs/architecture.md, "The learning map"): the fastest whose mean final RSE stayed within
 #: 2 % of the dense map's. ``python -m experiments.speed --only learning`` measures it on seeds
 #: 0-3 (``learning_map_vs_dense_final_rse_ratio``).
-LEARNING_MAP = {"map": {"type": "local_gp", "local_gp": {"tile_cells": 8, "halo_cells": 2, "dtype": "float32"}}}
+LEARNING_MAP = {"map": {"type": "local_gp", "local_gp": {"tile_cells": 8, "halo_cells": 2, "dtype": "float32",
+                                                         "compute": "float32"}}}
 PRE_DETECTOR_PIN = {"sensor": {"type": "per_cell"}, "objective": {"height_weight": {"center_m": 18.0, "width_m": 7.0}}}
 _PRE = {"scenario_pin": PRE_DETECTOR_PIN}
 

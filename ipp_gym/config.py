@@ -628,6 +628,9 @@ class LocalGPParams(StrictModel):
     halo_cells: int = Field(6, ge=0, description="how far a window reaches past its tile [cells], <= tile_cells")
     dtype: Literal["float32", "float64"] = Field(
         "float32", description="storage of the windows' covariances (updates and gains compute in float64)")
+    compute: Literal["float32", "float64"] = Field(
+        "float64", description="precision of a look's window update (the prior's pinning under buildings and "
+                               "the gains stay float64); the learning map's float32 is about twice as fast")
 
     @model_validator(mode="after")
     def _halo(self) -> LocalGPParams:
@@ -662,6 +665,9 @@ class MapConfig(StrictModel):
         out = handler(self)
         if isinstance(out, dict) and self.type != "local_gp" and self.local_gp == LocalGPParams():
             out.pop("local_gp", None)
+        lg = out.get("local_gp") if isinstance(out, dict) else None
+        if isinstance(lg, dict) and lg.get("compute") == "float64":  # (issue 29) likewise, at its default
+            lg.pop("compute")
         return out
 
     @model_validator(mode="after")

@@ -157,7 +157,9 @@ class TileLayout:
 
 
 _PRIOR_BLOCKS: dict = {}
-_dpotrf, _dtrtrs, _dgemm = lapack.dpotrf, lapack.dtrtrs, blas.dgemm
+#: the window update's LAPACK/BLAS routines by the precision it computes in
+_LAPACK = {np.float64: (lapack.dpotrf, lapack.dtrtrs, blas.dgemm),
+           np.float32: (lapack.spotrf, lapack.strtrs, blas.sgemm)}
 
 
 def _prior_block(wy: int, wx: int, length: float, signal_var: float) -> np.ndarray:
@@ -177,27 +179,29 @@ def _prior_block(wy: int, wx: int, length: float, signal_var: float) -> np.ndarr
 
 
 def _kalman_block(mean: np.ndarray, cov: np.ndarray, li: np.ndarray, z: np.ndarray | None,
-                  r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                  r: np.ndarray, dtype=np.float64) -> tuple[np.ndarray, np.ndarray]:
     """The Kalman update (4.2, 4.3) of one window through local indices ``li``: new arrays
-    (float64), the inputs untouched. S = P_UU + R = L Lᵀ, X = P_{:,U} L⁻ᵀ; μ⁺ = μ + X L⁻¹ (z − μ_U),
-    P⁺ = P − X Xᵀ. LAPACK and BLAS are called directly (dpotrf, dtrtrs, dgemm: the routines
+    (the mean float64, the covariance in ``dtype``, the precision of the computation), the
+    inputs untouched. S = P_UU + R = L Lᵀ, X = P_{:,U} L⁻ᵀ; μ⁺ = μ + X L⁻¹ (z − μ_U),
+    P⁺ = P − X Xᵀ. LAPACK and BLAS are called directly (?potrf, ?trtrs, ?gemm: the routines
     scipy's wrappers call, so the same bits; a small window's update is mostly call overhead)."""
-    p = np.array(cov, dtype=np.float64)  # the one copy of the window (C order)
+    potrf, trtrs, gemm = _LAPACK[dtype]
+    p = np.array(cov, dtype=dtype)  # the one copy of the window (C order)
     m = li.size
     rows = p.take(li, axis=0)  # P_U (m, w)
     s = rows.take(li, axis=1)
     s.flat[::m + 1] += r
-    chol, info = _dpotrf(s, lower=1, clean=1, overwrite_a=1)
+    chol, info = potrf(s, lower=1, clean=1, overwrite_a=1)
     if info != 0:
         raise np.linalg.LinAlgError(f"innovation covariance S (local_gp window) is not positive definite "
-                                    f"(LAPACK dpotrf info={info})")
-    xt, _ = _dtrtrs(chol, rows, lower=1)  # (m, w): X^T = L^-1 P_U
+                                    f"(LAPACK potrf info={info})")
+    xt, _ = trtrs(chol, rows, lower=1)  # (m, w): X^T = L^-1 P_U
     if z is not None:
-        v = np.asarray(z, dtype=np.float64) - mean[li]
-        y, _ = _dtrtrs(chol, v, lower=1)
+        v = (np.asarray(z, dtype=np.float64) - mean[li]).astype(dtype, copy=False)
+        y, _ = trtrs(chol, v, lower=1)
         mean = mean + xt.T @ y
     # P -= X X^T in place: p.T is p's F-ordered view and, P being symmetric, the same matrix
-    out = _dgemm(-1.0, xt, xt, beta=1.0, c=p.T, trans_a=1, overwrite_c=1)
+    out = gemm(-1.0, xt, xt, beta=1.0, c=p.T, trans_a=1, overwrite_c=1)
     if not np.shares_memory(out, p):  # (not expected: BLAS wrote a copy)
         p = np.ascontiguousarray(out)
     return np.asarray(mean, dtype=np.float64), p
@@ -211,6 +215,9 @@ class LocalGPMap:
         halo_cells: how far a window reaches past its tile, in cells (0 … tile_cells).
         dtype: how windows are stored, ``"float32"`` (half the memory) or ``"float64"``;
             updates and gains are computed in float64, sequential variances in this precision.
+        compute: the precision of a look's window update, ``"float64"`` (default) or
+            ``"float32"`` (the learning map's, issue 29: about twice as fast); the prior's
+            pinning under buildings and the gains stay float64.
     """
 
     uncertainty_kind = "variance"
@@ -228,9 +235,14 @@ class LocalGPMap:
         tile_cells: int = 12,
         halo_cells: int = 6,
         dtype: str = "float32",
+        compute: str = "float64",
     ) -> None:
         if dtype not in _DTYPES:
             raise ValueError(f"local_gp.dtype must be one of {sorted(_DTYPES)}, got {dtype!r}")
+        if compute not in _DTYPES:
+            raise ValueError(f"local_gp.compute must be one of {sorted(_DTYPES)}, got {compute!r}")
+        self.compute = compute
+        self._compute = _DTYPES[compute]
         self.grid = grid
         self.noise = noise
         self.layout = TileLayout(grid, tile_cells, halo_cells)
@@ -303,7 +315,7 @@ class LocalGPMap:
         cells = np.asarray(cells, dtype=np.intp)
         for t, (pos, li) in self.layout.split(cells).items():
             mean_w, cov_w = self._get(t)
-            mean_w, cov_w = _kalman_block(mean_w, cov_w, li, None if z is None else z[pos], r[pos])
+            mean_w, cov_w = _kalman_block(mean_w, cov_w, li, None if z is None else z[pos], r[pos], self._compute)
             self._write_core(t, mean_w, cov_w)
             self._tiles[t] = (mean_w, cov_w.astype(self._store, copy=False))
 
@@ -354,7 +366,7 @@ class LocalGPMap:
         return cls(grid, prior_mean=cfg.prior_mean, log_length_cells=cfg.gp.log_length_cells,
                    log_sigma=cfg.gp.log_sigma, obstacle_mask=obstacle_mask, obstacle_prior=cfg.obstacle_prior,
                    obstacle_noise_var=cfg.gp.obstacle_noise_var, tile_cells=lp.tile_cells,
-                   halo_cells=lp.halo_cells, dtype=lp.dtype)
+                   halo_cells=lp.halo_cells, dtype=lp.dtype, compute=lp.compute)
 
     def copy(self) -> "LocalGPMap":
         out = object.__new__(type(self))
