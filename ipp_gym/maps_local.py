@@ -65,6 +65,9 @@ _DTYPES = {"float32": np.float32, "float64": np.float64}
 _FRESH_CACHE_WINDOWS = 48
 
 
+_LAYOUTS: dict = {}
+
+
 class TileLayout:
     """Tiles and windows of a grid (pure geometry; no GP).
 
@@ -83,6 +86,19 @@ class TileLayout:
         self.n_ty = -(-grid.ny // self.tile)
         self.n_tx = -(-grid.nx // self.tile)
         self._cache: dict[int, tuple] = {}
+
+    @classmethod
+    def shared(cls, grid: Grid, tile: int, halo: int) -> "TileLayout":
+        """The layout of ``grid`` at these tiles, one per (grid, tile, halo) in the process: pure
+        geometry, so maps share it and its windows' index cache (a reset then rebuilds none)."""
+        key = (grid, tile, halo)
+        hit = _LAYOUTS.get(key)
+        if hit is None:
+            hit = cls(grid, tile, halo)
+            if len(_LAYOUTS) > 16:
+                _LAYOUTS.clear()
+            _LAYOUTS[key] = hit
+        return hit
 
     @property
     def n_tiles(self) -> int:
@@ -105,6 +121,8 @@ class TileLayout:
         cx = np.arange(b * T, min((b + 1) * T, g.nx))
         core_local = ((cy - y0)[:, None] * wx + (cx - x0)[None, :]).ravel()
         core_global = (cy[:, None] * g.nx + cx[None, :]).ravel()
+        for a in (cells, core_local, core_global):
+            a.setflags(write=False)  # shared by every map on this layout
         out = (y0, x0, wy, wx, cells, core_local, core_global)
         if len(self._cache) > 4096:
             self._cache.clear()
@@ -245,7 +263,7 @@ class LocalGPMap:
         self._compute = _DTYPES[compute]
         self.grid = grid
         self.noise = noise
-        self.layout = TileLayout(grid, tile_cells, halo_cells)
+        self.layout = TileLayout.shared(grid, int(tile_cells), int(halo_cells))
         self.length_cells = float(np.exp(log_length_cells))
         self.signal_var = float(np.exp(2 * log_sigma))
         self.prior_mean = float(prior_mean)
@@ -264,11 +282,33 @@ class LocalGPMap:
         #: recently read prior windows next to buildings (rebuilding one costs a Cholesky of its
         #: obstacle cells); shared by copies, bounded, not pickled
         self._fresh_cache: OrderedDict = OrderedDict()
-        if mask.any():  # the pinned prior next to buildings, tile by tile (kept in the bounded
-            # cache of prior windows, so a window's first update does not condition it again)
+        if mask.any():  # the pinned prior next to buildings, tile by tile: only the tile's own
+            # cells' marginals (a window's full conditioning waits for its first read: _get)
             for t in self.layout.split(np.flatnonzero(mask)):
-                mean_w, cov_w = self._get(t)
-                self._write_core(t, mean_w, cov_w)
+                self._pin_core(t)
+
+    def _pin_core(self, t: int) -> None:
+        """The pinned prior's mean and variance of tile ``t``'s own cells: the window's Matérn
+        block conditioned on its obstacle cells' pseudo-readings (O), read on the core C only:
+        μ_C = μ₀ + W_Cᵀ L⁻¹(z_O − μ₀), σ²_C = diag P_CC − ‖W_C‖² column by column, with
+        S = P_OO + R = L Lᵀ and W_C = L⁻¹ P_OC. The same numbers as :meth:`_fresh`'s window
+        on C (to rounding) for the core's columns alone: a reset of a world with new
+        buildings costs a fraction of conditioning every window next to them."""
+        _, _, wy, wx, cells, core_local, core_global = self.layout.window(t)
+        obst = np.flatnonzero(self._obstacles[cells])
+        cov = _prior_block(wy, wx, self.length_cells, self.signal_var)
+        rows = cov.take(obst, axis=0)
+        s = rows.take(obst, axis=1)
+        s.flat[::obst.size + 1] += self.obstacle_noise_var
+        potrf, trtrs, _ = _LAPACK[np.float64]
+        chol, info = potrf(s, lower=1, clean=1, overwrite_a=1)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"the obstacle pseudo-readings' covariance (local_gp window) is not positive "
+                                        f"definite (LAPACK dpotrf info={info})")
+        w, _ = trtrs(chol, rows.take(core_local, axis=1), lower=1)  # (m_O, C)
+        y, _ = trtrs(chol, np.full(obst.size, self.obstacle_prior - self.prior_mean), lower=1)
+        self._mean[core_global] = self.prior_mean + w.T @ y
+        self._var[core_global] = np.maximum(np.diagonal(cov)[core_local] - np.einsum("ij,ij->j", w, w), 0.0)
 
     # ------------------------------------------------------------------ windows
     def _fresh(self, t: int) -> tuple[np.ndarray, np.ndarray]:
