@@ -776,7 +776,44 @@ def _samples(route: np.ndarray, step: float = 0.25) -> np.ndarray:
 
 
 def _footprint_union(cells: np.ndarray, poses: np.ndarray, hx: float, hy: float) -> np.ndarray:
-    """(C,): cells (C, 2) inside the footprint rectangle of some pose."""
+    """(C,): cells (C, 2) inside the footprint rectangle of some pose: |c − p| <= (hx, hy) + 1e-9
+    on both axes.
+
+    The cells' x and y take few distinct values (they are grid centres), and for one pose the
+    columns it covers form one run of the sorted distinct x values (|x − p| computed in floats
+    is monotone on each side of p), likewise the rows: so the union is rasterised on that
+    lattice, each pose adding its rectangle of runs to a 2-D difference array, in
+    O(poses × (columns + rows) + columns × rows) instead of O(poses × cells) — the same
+    comparisons, so the same answer (tested against the pairwise form)."""
+    cells = np.asarray(cells, dtype=float).reshape(-1, 2)
+    poses = np.asarray(poses, dtype=float)
+    if not len(cells) or not len(poses):
+        return np.zeros(len(cells), dtype=bool)
+    xs, ix = np.unique(cells[:, 0], return_inverse=True)
+    ys, iy = np.unique(cells[:, 1], return_inverse=True)
+    if len(xs) + len(ys) > len(cells):  # not a lattice (a pose would cost more than the cells): pairwise
+        return _footprint_union_pairwise(cells, poses, hx, hy)
+    runs = []
+    for axis, vals, half in ((0, xs, hx), (1, ys, hy)):
+        first, last, any_ok = (np.empty(len(poses), dtype=np.intp), np.empty(len(poses), dtype=np.intp),
+                               np.empty(len(poses), dtype=bool))
+        for k in range(0, len(poses), 4096):  # (4096, distinct values) at a time: bounded memory
+            ok = np.abs(vals[None, :] - poses[k:k + 4096, axis, None]) <= half + 1e-9
+            any_ok[k:k + 4096] = ok.any(axis=1)
+            first[k:k + 4096] = ok.argmax(axis=1)
+            last[k:k + 4096] = ok.shape[1] - 1 - ok[:, ::-1].argmax(axis=1)
+        runs.append((first, last, any_ok))
+    (x0, x1, okx), (y0, y1, oky) = runs
+    use = okx & oky
+    diff = np.zeros((len(ys) + 1, len(xs) + 1), dtype=np.int64)
+    for r, c, v in ((y0, x0, 1), (y0, x1 + 1, -1), (y1 + 1, x0, -1), (y1 + 1, x1 + 1, 1)):
+        np.add.at(diff, (r[use], c[use]), v)
+    covered = np.cumsum(np.cumsum(diff, axis=0), axis=1)[: len(ys), : len(xs)] > 0
+    return covered[iy, ix]
+
+
+def _footprint_union_pairwise(cells: np.ndarray, poses: np.ndarray, hx: float, hy: float) -> np.ndarray:
+    """:func:`_footprint_union` by comparing every cell with every pose (in chunks of poses)."""
     seen = np.zeros(len(cells), dtype=bool)
     for chunk in np.array_split(poses, max(1, len(poses) // 256)):
         seen |= ((np.abs(cells[:, None, 0] - chunk[None, :, 0]) <= hx + 1e-9)

@@ -395,3 +395,29 @@ def test_random_sampling_boxed_in_rescues_or_hovers():
     agent.reset(ctx, 0)
     wps = ctx.mapping.to_waypoints(agent.act(None, ctx))
     assert np.allclose(wps, ctx.position, atol=1e-5) and agent.n_hovers == 1
+
+
+def test_footprint_union_on_the_lattice_is_the_pairwise_answer():
+    """The coverage planner's rasterised footprint union gives exactly the pairwise
+    comparison's answer: on the thesis grid (poses at random and exactly a half-width from a
+    cell centre, where the 1e-9 tolerance decides) and on scattered points (its fallback)."""
+    from ipp_gym.baselines.coverage import _footprint_union, _footprint_union_pairwise
+    from ipp_gym.config import load_scenario
+    from ipp_gym.scenario import build
+
+    inst = build(load_scenario("people_one_side"), 0)
+    cells = inst.grid.centers[~inst.obstacle_mask]
+    rng = np.random.default_rng(5)
+    for hx, hy in ((4.125, 3.0), (0.375, 0.375), (20.0, 0.1)):
+        poses = np.c_[rng.uniform(-20, 20, 12), rng.uniform(-20, 20, 12), np.full(12, 10.0)]
+        edge = cells[rng.integers(len(cells), size=6)]
+        poses[:6, 0] = edge[:, 0] + rng.choice([-1.0, 1.0], 6) * hx
+        poses[:6, 1] = edge[:, 1] + rng.choice([-1.0, 1.0], 6) * hy
+        fast = _footprint_union(cells, poses, hx, hy)
+        assert np.array_equal(fast, _footprint_union_pairwise(cells, poses, hx, hy))
+        assert 0 < fast.sum() < len(cells)
+    scattered = rng.uniform(-10, 10, (50, 2))
+    poses = rng.uniform(-10, 10, (20, 3))
+    assert np.array_equal(_footprint_union(scattered, poses, 2.0, 1.0),
+                          _footprint_union_pairwise(scattered, poses, 2.0, 1.0))
+    assert not _footprint_union(cells, np.empty((0, 3)), 1.0, 1.0).any()
