@@ -451,14 +451,27 @@ def _segments_surely_blocked(o: np.ndarray, g: np.ndarray, c: np.ndarray, h: np.
     return sure
 
 
+#: below this many point-box pairs :func:`_box_distance` takes every box at once
+_BOX_BATCH_PAIRS = 1 << 16
+
+
 def _box_distance(p: np.ndarray, c: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Signed distance of points p (N, 3) to the nearest of the boxes with centres c (K, 3)
     and half-sizes h (K, 3)."""
-    # box by box on the three coordinate rows of the points (long inner loops: an (N, K, 3)
-    # array's inner axis of 3 costs numpy twice the time); the same operations as
-    # |p − c| − h, numpy.linalg.norm of its positive part (three squares summed left to
-    # right), plus the non-positive part of its largest component, then the nearest box
+    # on the three coordinate rows of the points (long inner loops: an (N, K, 3) array's
+    # inner axis of 3 costs numpy twice the time); the same operations as |p − c| − h,
+    # numpy.linalg.norm of its positive part (three squares summed left to right), plus the
+    # non-positive part of its largest component, then the nearest box. Few points (a
+    # sphere trace's active rays): every box at once on (K, 3, N) arrays, a dozen numpy calls
+    # instead of a dozen per box; many: box by box. The same IEEE operations either way, and
+    # the minimum over boxes is exact in any order: the same bits (tested).
     pt = np.ascontiguousarray(p.T)
+    if len(c) * pt.shape[1] <= _BOX_BATCH_PAIRS:
+        q = np.abs(pt[None, :, :] - c[:, :, None]) - h[:, :, None]  # (K, 3, N)
+        o = np.maximum(q, 0.0)
+        o *= o
+        d = np.sqrt(o[:, 0] + o[:, 1] + o[:, 2]) + np.minimum(np.maximum(np.maximum(q[:, 0], q[:, 1]), q[:, 2]), 0.0)
+        return d.min(axis=0)
     best = None
     for ck, hk in zip(c, h):
         q = np.abs(pt - ck[:, None]) - hk[:, None]

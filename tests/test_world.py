@@ -270,15 +270,18 @@ def test_one_point_signed_distance_and_float_bisection_match_the_array_forms(see
         np.array([[0.0, 0.0, 3.5]]))[0]
 
 
-def test_box_distance_row_by_row_is_the_broadcast_formula_bit_for_bit():
-    """_box_distance works on the points' coordinate rows box by box; it equals the plain
+@pytest.mark.parametrize("n_points", [7, 500, 20_000])
+def test_box_distance_row_by_row_is_the_broadcast_formula_bit_for_bit(n_points):
+    """_box_distance works on the points' coordinate rows, every box at once for few points
+    and box by box for many (``_BOX_BATCH_PAIRS``: both paths here); it equals the plain
     (N, K, 3) broadcast formula (numpy.linalg.norm of the positive part plus the
     non-positive part of the largest component, nearest box) to the bit; so does the wall
     distance."""
-    from ipp_gym.world import _box_distance
+    from ipp_gym.world import _BOX_BATCH_PAIRS, _box_distance
 
     rng = np.random.default_rng(11)
-    p = rng.uniform(-20, 20, (500, 3))
+    p = rng.uniform(-20, 20, (n_points, 3))
+    assert (5 * n_points <= _BOX_BATCH_PAIRS) == (n_points < 20_000)
     c, h = rng.uniform(-10, 10, (5, 3)), rng.uniform(0.5, 6, (5, 3))
     q = np.abs(p[:, None, :] - c[None]) - h[None]
     plain = (np.linalg.norm(np.maximum(q, 0.0), axis=2) + np.minimum(q.max(axis=2), 0.0)).min(axis=1)
