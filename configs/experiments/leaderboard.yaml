@@ -35,4 +35,4 @@ entries:
     trials: 10
     skip: [ppo, ppo_search, sac_search]   # the policies see a 40 x 40 field; this one is 400 x 400
     quick_budget_s: 20
-    quick_skip: [coverage_best, ipp_bo, ipp_60evals]   # their set-up on 160,000 cells takes minutes
+    quick_skip: [coverage_best, ipp_bo, ipp_60evals]   # their set-up on 160,000 cells: ~25-45 s (coverage, since issue 29) to minutes
