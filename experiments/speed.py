@@ -691,27 +691,41 @@ def _learning_map_accuracy() -> dict:
     :data:`LEARNING_ACCURACY_SEEDS`: the ratio of the mean final RSE per planner, and the one
     farthest from 1 as ``learning_map_vs_dense_final_rse_ratio``."""
     import ipp_gym
-    from ipp_gym.agents.registry import make_agent
-    from ipp_gym.agents.rollout import run_episode
     from ipp_gym.config import load_scenario, with_overrides
-    from ipp_gym.envs import SearchEnv
 
     base = load_scenario("people_one_side")
-    maps = {"gp": base, "learning": with_overrides(base, ipp_gym.LEARNING_MAP)}
+    finals = _planner_finals({"gp": base, "learning": with_overrides(base, ipp_gym.LEARNING_MAP)},
+                             LEARNING_ACCURACY_SEEDS)
+    return _final_rse_ratios(finals, "learning", "learning_map_vs_dense_final_rse_ratio")
+
+
+def _planner_finals(maps: dict, seeds) -> dict:
+    """{(map kind, planner): mean final RSE} of Fig. 6.11's planners (:data:`SCALABLE_AGENTS`)
+    flown on each scenario config of ``maps`` over ``seeds``."""
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.agents.rollout import run_episode
+    from ipp_gym.envs import SearchEnv
+
     finals: dict = {}
     for kind, cfg in maps.items():
         env = SearchEnv(cfg)
         for name in SCALABLE_AGENTS:
-            finals[(kind, name)] = float(np.mean([run_episode(env, make_agent(name), seed)["curve"][-1]["rse"]
-                                                  for seed in LEARNING_ACCURACY_SEEDS]))
+            finals[(kind, name)] = float(np.mean([float(run_episode(env, make_agent(name), seed)["curve"][-1]["rse"])
+                                                  for seed in seeds]))
+    return finals
+
+
+def _final_rse_ratios(finals: dict, kind: str, key: str) -> dict:
+    """``{key}_{planner}``: map ``kind``'s mean final RSE over the dense map's ("gp"), per
+    planner, and ``key`` the one farthest from 1."""
     out: dict = {}
     worst = 1.0
     for name in SCALABLE_AGENTS:
-        ratio = finals[("learning", name)] / finals[("gp", name)]
-        out[f"learning_map_vs_dense_final_rse_ratio_{name}"] = ratio
+        ratio = finals[(kind, name)] / finals[("gp", name)]
+        out[f"{key}_{name}"] = ratio
         if abs(ratio - 1.0) > abs(worst - 1.0):
             worst = ratio
-    out["learning_map_vs_dense_final_rse_ratio"] = worst
+    out[key] = worst
     return out
 
 
@@ -869,30 +883,12 @@ def bench_scalable_vs_dense() -> dict:
     """Fig. 6.11's planners on people_one_side (40 x 40 cells) with the dense GP and with
     ``local_gp``, the same seeds: the ratio of their mean final RSE, per planner and the
     one farthest from 1, and whether the planners' ordering by final RSE is the same."""
-    from ipp_gym.agents.registry import make_agent
-    from ipp_gym.agents.rollout import run_episode
     from ipp_gym.config import load_scenario, with_overrides
-    from ipp_gym.envs import SearchEnv
 
     base = load_scenario("people_one_side")
     maps = {"gp": base, "local_gp": with_overrides(base, {"map": {"type": "local_gp"}})}
-    finals: dict = {}
-    for kind, cfg in maps.items():
-        env = SearchEnv(cfg)
-        for name in SCALABLE_AGENTS:
-            vals = []
-            for seed in SCALABLE_SEEDS:
-                ep = run_episode(env, make_agent(name), seed)
-                vals.append(float(ep["curve"][-1]["rse"]))
-            finals[(kind, name)] = float(np.mean(vals))
-    out: dict = {}
-    worst = 1.0
-    for name in SCALABLE_AGENTS:
-        ratio = finals[("local_gp", name)] / finals[("gp", name)]
-        out[f"scalable_vs_dense_final_rse_ratio_{name}"] = ratio
-        if abs(ratio - 1.0) > abs(worst - 1.0):
-            worst = ratio
-    out["scalable_vs_dense_final_rse_ratio"] = worst
+    finals = _planner_finals(maps, SCALABLE_SEEDS)
+    out = _final_rse_ratios(finals, "local_gp", "scalable_vs_dense_final_rse_ratio")
     order = {k: tuple(sorted(SCALABLE_AGENTS, key=lambda a: finals[(k, a)])) for k in maps}
     out["scalable_vs_dense_same_ordering"] = int(order["gp"] == order["local_gp"])
     out["scalable_vs_dense_ordering"] = " < ".join(order["local_gp"])
