@@ -29,6 +29,10 @@ id                                 scenario                                     
                                    y are a move from the UAV
 ``ipp_gym/SearchSafeProcedural-v2`` v1 on the learning map (:data:`LEARNING_MAP`:   1
                                    a GP on small local windows); learn on this
+``ipp_gym/SearchMoving-v0``        ``people_scattered_moving``: the seven people     2
+                                   walk (0.5 m/s), the GP map forgets (τ 4 s)
+``ipp_gym/SearchSafeMoving-v0``    the same, learnable (SearchSafeProcedural-v1's    1
+                                   options, float32 GP)
 =================================  ================================================  =========
 
 Every id registered before the object-level detector (``sensor.type: objects``, the
@@ -137,7 +141,13 @@ ENV_IDS = {
     # v2 (issue 29): v1 on the learning map (LEARNING_MAP); learn on this
     "ipp_gym/SearchSafeProcedural-v2": {"scenario": "procedural_search", "n_waypoints": 1, **_SEARCH_V1,
                                         "scenario_pin": LEARNING_MAP},
+    # issue 30: people who walk, a map that forgets (people_scattered_moving): the thesis's env and a learnable one
+    "ipp_gym/SearchMoving-v0": {"scenario": "people_scattered_moving", "n_waypoints": 2},
+    "ipp_gym/SearchSafeMoving-v0": {"scenario": "people_scattered_moving", "n_waypoints": 1, **_SEARCH_V1,
+                                    "gp_dtype": "float32"},
 }
+#: the ids whose people walk (issue 30): not the thesis's static field, so not in THESIS_ENV_IDS
+MOVING_ENV_IDS = ("ipp_gym/SearchMoving-v0", "ipp_gym/SearchSafeMoving-v0")
 
 #: the id to learn on (issue 29): SearchSafeProcedural-v1 on the learning map
 LEARNING_ENV_ID = "ipp_gym/SearchSafeProcedural-v2"
@@ -166,7 +176,7 @@ REWARD_THRESHOLDS = {"ipp_gym/SearchSafeProcedural-v2": 5.1, "ipp_gym/SearchSafe
 MAX_EPISODE_STEPS = {env_id: (200 if "Safe" in env_id else 500) for env_id in ENV_IDS}
 
 #: the thesis's ids (a contact ends the episode): what the digests and harness fly
-THESIS_ENV_IDS = tuple(k for k in ENV_IDS if "Safe" not in k)
+THESIS_ENV_IDS = tuple(k for k in ENV_IDS if "Safe" not in k and k not in MOVING_ENV_IDS)
 
 
 def _register() -> None:

@@ -60,6 +60,7 @@ from ipp_gym.configio import (  # noqa: F401  (re-exported: the public config AP
 )
 
 __all__ = [
+    "TargetMotion",
     "CONFIG_KINDS",
     "CONFIG_KIND_GROUP",
     "StrictModel",
@@ -463,6 +464,26 @@ class RandomTargets(StrictModel):
         return self
 
 
+class TargetMotion(StrictModel):
+    """People who move (issue 30; the thesis's future work, "search for spatio-temporal
+    phenomena", thesis.txt l. 2109-2111). Neither the thesis nor the released code moves a
+    target, so the model is a reconstruction: a correlated random walk, each person walking
+    at ``speed_mps`` with a heading that diffuses by ``turn_std_deg`` per square-root second,
+    stepped every ``step_s`` on the env's clock. A step that would take a person out of the
+    field or onto more cells under buildings than they stand on now is refused: the person
+    stays and draws a new heading uniformly (they turn away). The walks are drawn from the
+    episode seed after every other draw, so a scenario without ``target_motion`` draws as
+    before. ipp_gym.motion has the rule; docs/architecture.md, "People who move", the maths."""
+
+    model: Literal["random_walk"] = Field("random_walk", description="random_walk: constant speed, diffusing heading")
+    speed_mps: NonNegativeFloat = Field(0.5, le=10.0, description="walking speed [m/s] (at most 10: a sprint)")
+    turn_std_deg: NonNegativeFloat = Field(
+        30.0, le=360.0, description="standard deviation of the heading's change over one second [deg] "
+                                    "(a Brownian heading: sqrt(step_s) times this per step)")
+    step_s: PositiveFloat = Field(0.5, le=10.0, description="the walk's time step [s]; the truth is constant "
+                                                            "within a step")
+
+
 # --------------------------------------------------------------------------- sensor
 
 
@@ -657,6 +678,10 @@ class MapConfig(StrictModel):
     gp: GPParams = GPParams()
     og: OGParams = OGParams()
     local_gp: LocalGPParams = LocalGPParams()
+    time_constant_s: PositiveFloat | None = Field(
+        None, description="the belief's time model (issue 30): between looks every cell relaxes toward its "
+                          "prior with this correlation time [s] (GP: a Kalman predict of an Ornstein-Uhlenbeck "
+                          "field around the prior; og: a two-state Markov chain); null: a static field")
 
     @model_serializer(mode="wrap")
     def _dump(self, handler):
@@ -668,6 +693,8 @@ class MapConfig(StrictModel):
         lg = out.get("local_gp") if isinstance(out, dict) else None
         if isinstance(lg, dict) and lg.get("compute") == "float64":  # (issue 29) likewise, at its default
             lg.pop("compute")
+        if isinstance(out, dict) and out.get("time_constant_s") is None:  # (issue 30) likewise, unset
+            out.pop("time_constant_s", None)
         return out
 
     @model_validator(mode="after")
@@ -728,6 +755,8 @@ class ScenarioConfig(StrictModel):
         None, description="draw the start per seed (clear of every obstacle) instead of flight.start_m")
     targets: tuple[Target, ...] = ()
     random_targets: RandomTargets | None = None
+    target_motion: TargetMotion | None = Field(
+        None, description="people who move (a random walk on the env's clock); null: people stand still")
     truth_file: Path | None = Field(
         None,
         description="a .npy or .csv grid of shape (ny, nx), values in [0, 1], relative to the "
@@ -740,6 +769,15 @@ class ScenarioConfig(StrictModel):
     reward: RewardConfig = RewardConfig()
 
     kind: ClassVar[str] = "scenario"
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # ``target_motion`` came after results were fingerprinted from these dumps (issue 30):
+        # left out while unset, so a static scenario keeps its trials' resume fingerprints
+        out = handler(self)
+        if isinstance(out, dict) and out.get("target_motion") is None:
+            out.pop("target_motion", None)
+        return out
 
     def random_obstacle_groups(self) -> tuple[RandomObstacles, ...]:
         """The groups of :attr:`random_obstacles`, in drawing order (none, one, or several)."""
@@ -911,6 +949,14 @@ class ScenarioConfig(StrictModel):
                                f"targets of {fmt(biggest)} do not fit in the region "
                                f"x {fmt(rx)}, y {fmt(ry)}", list(biggest)))
 
+        if self.target_motion is not None and self.truth_file is not None:
+            errors.append((("target_motion",), "people move only as targets or random_targets (rectangles); a "
+                           "truth_file grid has no people to walk: remove one of the two", self.target_motion.model_dump()))
+        if self.map.time_constant_s is not None and not callable(getattr(MAP_TYPES.get(self.map.type), "elapse", None)):
+            timed = [n for n, c in MAP_TYPES.items() if callable(getattr(c, "elapse", None))]
+            errors.append((("map", "time_constant_s"), f"map.type {self.map.type!r} has no time model (no elapse "
+                           f"method; the types with one: {', '.join(timed)}): set it to null",
+                           self.map.time_constant_s))
         if self.truth_file is not None:
             if self.targets or self.random_targets is not None:
                 errors.append((("truth_file",),

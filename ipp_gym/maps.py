@@ -47,6 +47,23 @@ Occupancy grid (:class:`OccupancyGridMap`)
     make a "no target" reading raise the belief. Log-odds are clamped to ±``clamp_logodds``.
     Entropy (3.6, with the sign that makes it positive) is in nats. The predicted update
     takes each cell's most probable reading (z = 1 where p > 0.5) as 5.4 describes.
+
+Time (``time_constant_s``, issue 30; a reconstruction: the thesis's field is "non-temporal",
+l. 2109, and the released code has no predict step)
+    With a time constant τ the belief is of a field that forgets: between looks every cell
+    relaxes toward its prior (μ₀, P₀: the prior with its pinning under buildings). Over
+    Δt, with a = e^(−Δt/τ):
+
+    * GP: the field is μ₀ + d(t) with d an Ornstein–Uhlenbeck process of stationary
+      covariance P₀, i.e. the separable space–time kernel P₀(x, x′)·e^(−|t−t′|/τ). Its Kalman
+      predict is exact: μ ← μ₀ + a(μ − μ₀), P ← a²P + (1 − a²)P₀.
+    * OG: each cell is a two-state Markov chain with stationary probability p₀ and
+      relaxation time τ, whose exact predict is p ← p₀ + a(p − p₀) (in probabilities; the
+      log-odds follow).
+
+    Both are semigroups (Δt₁ then Δt₂ is Δt₁ + Δt₂) and return the prior as Δt → ∞
+    (tests/test_moving.py). :func:`advance_to` moves a map to a time on the env's clock; a
+    map without a time constant ignores it, bit for bit.
 """
 
 from __future__ import annotations
@@ -70,6 +87,7 @@ __all__ = [
     "matern32",
     "merge_shots",
     "entropy",
+    "advance_to",
 ]
 
 
@@ -217,9 +235,13 @@ class GaussianProcessMap:
         obstacle_noise_var: variance of the pseudo-reading that pins it.
         dtype: ``"float64"`` (default) or ``"float32"``: the covariance's storage and the
             update's precision (see the module docstring).
+        time_constant_s: the time model's τ [s] (module docstring, "Time"), or None.
     """
 
     uncertainty_kind = "variance"
+    #: the time model's correlation time [s] (None: a static field) and the map's clock [s]
+    time_constant_s: float | None = None
+    time_s: float = 0.0
 
     def __init__(
         self,
@@ -232,7 +254,10 @@ class GaussianProcessMap:
         obstacle_prior: float = 0.02,
         obstacle_noise_var: float = 1e-4,
         dtype: str = "float64",
+        time_constant_s: float | None = None,
     ) -> None:
+        if time_constant_s is not None:
+            check(time_constant_s, PositiveFloat, "GaussianProcessMap.time_constant_s")
         if dtype not in GP_DTYPES:
             raise ValueError(f"GaussianProcessMap.dtype must be one of {list(GP_DTYPES)}, got {dtype!r}")
         self.grid = grid
@@ -251,6 +276,13 @@ class GaussianProcessMap:
         if dtype != "float64":  # the prior and its pinning in float64, rounded once
             self._cov = np.asfortranarray(self._cov, dtype=GP_DTYPES[dtype])
             self._p2 = {}
+        if time_constant_s is not None:  # the stationary state the field relaxes to (shared by every copy)
+            self.time_constant_s = float(time_constant_s)
+            self.time_s = 0.0
+            self._prior_mean = self._mean.copy()
+            self._prior_cov = self._cov.copy(order="F")
+            for arr in (self._prior_mean, self._prior_cov):
+                arr.setflags(write=False)
 
     @property
     def dtype(self) -> str:
@@ -302,7 +334,8 @@ class GaussianProcessMap:
         the readings' noise comes with each measurement."""
         return cls(grid, prior_mean=cfg.prior_mean, log_length_cells=cfg.gp.log_length_cells,
                    log_sigma=cfg.gp.log_sigma, obstacle_mask=obstacle_mask, obstacle_prior=cfg.obstacle_prior,
-                   obstacle_noise_var=cfg.gp.obstacle_noise_var, dtype=cfg.gp.dtype)
+                   obstacle_noise_var=cfg.gp.obstacle_noise_var, dtype=cfg.gp.dtype,
+                   time_constant_s=getattr(cfg, "time_constant_s", None))
 
     def mean_image(self) -> np.ndarray:
         return self.grid.to_image(self._mean)
@@ -325,17 +358,37 @@ class GaussianProcessMap:
         n = self._cov.shape[0]
         iu = np.triu_indices(n)
         state["_cov"] = (n, self._cov[iu])
+        if "_prior_cov" in state:
+            state["_prior_cov"] = (n, self._prior_cov[iu])
         state["_p2"] = {}
         state.pop("_rows", None)  # (older pickles carried a row-index helper)
         return state
 
     def __setstate__(self, state: dict) -> None:
-        n, packed = state["_cov"]
-        cov = np.zeros((n, n), dtype=packed.dtype, order="F")
-        cov[np.triu_indices(n)] = packed
-        cov += np.triu(cov, 1).T
-        state = {**state, "_cov": np.asfortranarray(cov), "_p2": {}}
+        state = {**state, "_cov": _unpack_upper(*state["_cov"]), "_p2": {}}
+        if "_prior_cov" in state:
+            state["_prior_cov"] = _unpack_upper(*state["_prior_cov"])
+            state["_prior_cov"].setflags(write=False)
         self.__dict__.update(state)
+
+    # ------------------------------------------------------------------ time
+    def elapse(self, dt_s: float) -> None:
+        """Predict the belief ``dt_s`` seconds on (module docstring, "Time"): with
+        a = e^(−Δt/τ), μ ← μ₀ + a(μ − μ₀) and P ← a²P + (1 − a²)P₀. Without a time
+        constant only the clock moves."""
+        dt = float(dt_s)
+        if not (np.isfinite(dt) and dt >= 0):
+            raise ValueError(f"GaussianProcessMap.elapse: dt_s must be finite and >= 0, got {dt_s!r}")
+        if self.time_constant_s is None or dt == 0.0:
+            self.time_s = self.time_s + dt
+            return
+        a = float(np.exp(-dt / self.time_constant_s))
+        self._mean = self._prior_mean + a * (self._mean - self._prior_mean)
+        cov = self._cov
+        cov *= cov.dtype.type(a * a)
+        cov += cov.dtype.type(1.0 - a * a) * self._prior_cov
+        self._p2 = {}
+        self.time_s = self.time_s + dt
 
     # ------------------------------------------------------------------ updates
     def _cols(self, idx: np.ndarray) -> np.ndarray:
@@ -459,9 +512,13 @@ class OccupancyGridMap:
         obstacle_mask: optional bool (n,): cells under buildings.
         obstacle_prior: their probability (0.02, as the released code).
         clamp_logodds: log-odds are kept within ±clamp_logodds (``map.og.clamp_logodds``).
+        time_constant_s: the time model's τ [s] (module docstring, "Time"), or None.
     """
 
     uncertainty_kind = "entropy"
+    #: the time model's correlation time [s] (None: a static field) and the map's clock [s]
+    time_constant_s: float | None = None
+    time_s: float = 0.0
 
     def __init__(
         self,
@@ -471,7 +528,10 @@ class OccupancyGridMap:
         obstacle_mask: np.ndarray | None = None,
         obstacle_prior: float = 0.02,
         clamp_logodds: float = 6.0,
+        time_constant_s: float | None = None,
     ) -> None:
+        if time_constant_s is not None:
+            check(time_constant_s, PositiveFloat, "OccupancyGridMap.time_constant_s")
         if not _finite_logodds(prior_mean):
             raise ValueError(f"OccupancyGridMap.prior_mean must be in (0, 1), got {prior_mean}")
         check(clamp_logodds, PositiveFloat, "OccupancyGridMap.clamp_logodds")
@@ -482,6 +542,11 @@ class OccupancyGridMap:
         if obstacle_mask is not None:
             self._logodds[np.asarray(obstacle_mask, dtype=bool)] = _logit(np.clip(obstacle_prior, 1e-6, 1 - 1e-6))
         np.clip(self._logodds, -self.clamp, self.clamp, out=self._logodds)
+        if time_constant_s is not None:  # the stationary probabilities the cells relax to (shared by copies)
+            self.time_constant_s = float(time_constant_s)
+            self.time_s = 0.0
+            self._prior_p = _sigmoid(self._logodds)
+            self._prior_p.setflags(write=False)
 
     @property
     def logodds(self) -> np.ndarray:
@@ -555,7 +620,24 @@ class OccupancyGridMap:
         """The prior of a scenario's ``map`` section (``type: og``, parameters in ``map.og``);
         the inverse model comes with each measurement."""
         return cls(grid, prior_mean=cfg.prior_mean, obstacle_mask=obstacle_mask,
-                   obstacle_prior=cfg.obstacle_prior, clamp_logodds=cfg.og.clamp_logodds)
+                   obstacle_prior=cfg.obstacle_prior, clamp_logodds=cfg.og.clamp_logodds,
+                   time_constant_s=getattr(cfg, "time_constant_s", None))
+
+    def elapse(self, dt_s: float) -> None:
+        """Predict the cells ``dt_s`` seconds on (module docstring, "Time"): with
+        a = e^(−Δt/τ), p ← p₀ + a(p − p₀), each cell's two-state Markov chain. Without a
+        time constant only the clock moves."""
+        dt = float(dt_s)
+        if not (np.isfinite(dt) and dt >= 0):
+            raise ValueError(f"OccupancyGridMap.elapse: dt_s must be finite and >= 0, got {dt_s!r}")
+        if self.time_constant_s is None or dt == 0.0:
+            self.time_s = self.time_s + dt
+            return
+        a = float(np.exp(-dt / self.time_constant_s))
+        p = self._prior_p + a * (self._derived("mean") - self._prior_p)
+        self._logodds = clip(np.log(p) - np.log1p(-p), -self.clamp, self.clamp)
+        self.__dict__.pop("_cache", None)
+        self.time_s = self.time_s + dt
 
     def mean_image(self) -> np.ndarray:
         return self.grid.to_image(self.mean)
@@ -633,6 +715,25 @@ class OccupancyGridMap:
 
 MAP_TYPES.register("gp", GaussianProcessMap)
 MAP_TYPES.register("og", OccupancyGridMap)
+
+
+def advance_to(belief, t_s: float) -> None:
+    """Move ``belief`` to time ``t_s`` [s] of the episode's clock: its ``elapse`` over the
+    time since its own clock (``time_s``). A map without a time constant (or a map type
+    without a time model) is left as it is."""
+    if getattr(belief, "time_constant_s", None) is None:
+        return
+    dt = float(t_s) - float(belief.time_s)
+    if dt > 0.0:
+        belief.elapse(dt)
+
+
+def _unpack_upper(n: int, packed: np.ndarray) -> np.ndarray:
+    """The symmetric (n, n) F-ordered matrix whose upper triangle is ``packed``."""
+    cov = np.zeros((n, n), dtype=packed.dtype, order="F")
+    cov[np.triu_indices(n)] = packed
+    cov += np.triu(cov, 1).T
+    return np.asfortranarray(cov)
 
 
 def _finite_logodds(p: float) -> bool:

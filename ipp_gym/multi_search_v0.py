@@ -41,13 +41,22 @@ def parallel_env(**kwargs) -> MultiSearchEnv:
 
 
 def raw_env(**kwargs):
-    from pettingzoo.utils.conversions import parallel_to_aec
-
-    return parallel_to_aec(parallel_env(**kwargs))
+    return as_aec(parallel_env(**kwargs))
 
 
 def env(**kwargs):
+    return order_enforced(raw_env(**kwargs))
+
+
+def as_aec(parallel: MultiSearchEnv):
+    """``parallel`` as an AEC env (PettingZoo's ``parallel_to_aec``)."""
+    from pettingzoo.utils.conversions import parallel_to_aec
+
+    return parallel_to_aec(parallel)
+
+
+def order_enforced(aec):
+    """``aec`` in PettingZoo's ``OrderEnforcingWrapper`` (what ``env()`` returns)."""
     from pettingzoo.utils import wrappers
 
-    e = raw_env(**kwargs)
-    return wrappers.OrderEnforcingWrapper(e)
+    return wrappers.OrderEnforcingWrapper(aec)

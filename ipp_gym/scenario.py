@@ -18,6 +18,7 @@ from ipp_gym.geometry import Box
 from ipp_gym.grid import Grid
 from ipp_gym.maps import MAP_TYPES, BeliefMap
 from ipp_gym.metrics import map_metrics
+from ipp_gym.motion import Walks
 import ipp_gym.sim.camera  # noqa: F401  (registers the sensor type "camera"; no pybullet at import)
 from ipp_gym.sensors import SENSOR_TYPES, Sensor
 from ipp_gym.world import World, random_boxes, random_cylinders, random_start
@@ -39,6 +40,9 @@ class Instance:
         sensor: camera, noise and classifier models.
         start_m: (3,) start position [m] (``flight.start_m``, or drawn with ``random_start``).
         budget_s: flight-time budget [s].
+        motion: the people's walks (``target_motion``), or None: they stand still and
+            ``truth`` / ``target_cells`` hold for the whole episode. With walks, those are
+            the truth at t = 0 and :meth:`truth_at` / :meth:`targets_at` give it at any time.
     """
 
     config: ScenarioConfig
@@ -51,6 +55,7 @@ class Instance:
     start_m: np.ndarray
     budget_s: float
     seed: int | None = None
+    motion: Walks | None = None
     _belief_template: BeliefMap | None = field(default=None, repr=False)
 
     def new_belief(self) -> BeliefMap:
@@ -66,8 +71,24 @@ class Instance:
         state["_belief_template"] = None
         return state
 
-    def metrics(self, belief: BeliefMap) -> dict:
-        return map_metrics(belief, self.truth, self.target_cells, self.config.metrics.found_threshold)
+    @property
+    def moves(self) -> bool:
+        """Whether the truth changes with time (people who walk)."""
+        return self.motion is not None
+
+    def truth_at(self, t_s: float) -> np.ndarray:
+        """The ground truth (n,) at time ``t_s`` [s] of the episode's clock."""
+        return self.truth if self.motion is None else self.motion.truth_at(t_s)
+
+    def targets_at(self, t_s: float) -> list[np.ndarray]:
+        """Each person's cells at time ``t_s`` [s]."""
+        return self.target_cells if self.motion is None else self.motion.cells_at(t_s)
+
+    def metrics(self, belief: BeliefMap, t_s: float = 0.0) -> dict:
+        """Every map metric of ``belief`` against the truth at time ``t_s`` [s] (a static
+        scenario's truth holds at every time). A moving person is found when the map's mean
+        over the cells they stand on *now* reaches the found threshold."""
+        return map_metrics(belief, self.truth_at(t_s), self.targets_at(t_s), self.config.metrics.found_threshold)
 
 
 def make_sensor(cfg: ScenarioConfig) -> Sensor:
@@ -97,7 +118,8 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
         scenario: the scenario.
         seed: an int, a generator, or None (fresh entropy). Only the random sections draw
             from it, in this order: ``random_obstacles`` (group by group),
-            ``random_danger_zones``, ``random_start``, ``random_targets``.
+            ``random_danger_zones``, ``random_start``, ``random_targets``, and last the seed
+            of the people's walks (``target_motion``).
     """
     cfg = load_scenario(scenario) if isinstance(scenario, str) else scenario
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
@@ -134,6 +156,7 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
 
     truth = np.zeros(grid.n)
     target_cells: list[np.ndarray] = []
+    kept: list = []  # the people's rectangles that hold a visible cell (the walks start from them)
     if cfg.truth_file is not None:
         image = cfg.load_truth()
         truth = grid.to_flat(np.asarray(image, dtype=float)).copy()
@@ -149,6 +172,12 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
             if cells.size:
                 truth[cells] = 1.0
                 target_cells.append(cells)
+                kept.append((lo, hi))
+    motion = None
+    tm = cfg.target_motion
+    if tm is not None and kept:  # drawn last, from a generator of its own: the static draws are unchanged
+        motion = Walks(grid, obstacle_mask, kept, np.random.default_rng(int(rng.integers(2**63))),
+                       speed_mps=tm.speed_mps, turn_std_deg=tm.turn_std_deg, step_s=tm.step_s)
     for arr in (truth, obstacle_mask, start):  # an episode's facts: read only (planners get views of them)
         arr.setflags(write=False)
     return Instance(
@@ -162,6 +191,7 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
         start_m=start,
         budget_s=float(fl.budget_s),
         seed=seed if isinstance(seed, int) else None,
+        motion=motion,
     )
 
 

@@ -226,9 +226,10 @@ class ScenarioSource:
 
     @staticmethod
     def is_random(cfg: ScenarioConfig) -> bool:
-        """Whether ``cfg`` draws its obstacles or targets anew each episode."""
+        """Whether ``cfg`` draws its obstacles, targets or the people's walks anew each episode."""
         return bool(any(g.count for g in cfg.random_obstacle_groups())
-                    or (cfg.random_targets and cfg.random_targets.count))
+                    or (cfg.random_targets and cfg.random_targets.count)
+                    or cfg.target_motion is not None)
 
     def instance(self, cfg: ScenarioConfig, rng: np.random.Generator | None) -> Instance:
         """The instance of ``cfg``: cached for a fixed world; for a random one built from a

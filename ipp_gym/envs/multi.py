@@ -45,7 +45,9 @@ from ipp_gym.envs.common import (
     normalise_pose,
     validate_action,
 )
+from ipp_gym.envs.fusion import read_shot, timed
 from ipp_gym.envs.search import PlanningContext, WaypointMapping
+from ipp_gym.maps import advance_to
 from ipp_gym.flight import Teammates, fly_team
 from ipp_gym.objectives import Objective
 from ipp_gym.scenario import Instance
@@ -241,7 +243,8 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         self._paths = {a: [starts[i].copy()] for i, a in enumerate(self.possible_agents)}
         self._shot_poses: dict[str, list] = {a: [] for a in self.possible_agents}
         self._prior_uncertainty = max(float(self._belief.total_uncertainty()), 1e-300)
-        self._metrics = inst.metrics(self._belief)
+        advance_to(self._belief, self._elapsed)  # a map that forgets is brought to the decision's time
+        self._metrics = inst.metrics(self._belief, self._elapsed)
         sep = _start_separation(starts)
         infos = {a: {**self._agent_info(a, starts[i][None, :].copy(), np.zeros((0, 3))), "action_clipped": False,
                      "waypoints": np.repeat(starts[i][None, :], self.n_waypoints, axis=0), "contact": False,
@@ -294,12 +297,14 @@ class MultiSearchEnv(Rendering, ParallelEnv):
                            for t, shot in zip(flights[a].shot_times, flights[a].shots)), key=lambda e: (e[0], e[1]))
         opts = self.options
         normalised = opts.reward == "normalised"
+        # people who walk or a map that forgets: each shot at its time on the env's clock
+        times = [self._elapsed + t for t, _, _, _ in timeline] if timed(inst, self._belief) else None
         if normalised:
             info_gain = _fuse_team_realised(self._belief, live, [(a, shot) for _, _, a, shot in timeline], inst,
-                                            self._np_random)
+                                            self._np_random, times)
         else:
             info_gain = fuse_team_shots(self._objective, self._belief, {a: flights[a].shots for a in live},
-                                        [(a, shot) for _, _, a, shot in timeline], inst, self._np_random)
+                                        [(a, shot) for _, _, a, shot in timeline], inst, self._np_random, times)
         rewards, terminations, truncations, infos = {}, {}, {}, {}
         self._elapsed += t_stop
         contacts = {a: bool(flights[a].terminated) for a in live}
@@ -343,7 +348,8 @@ class MultiSearchEnv(Rendering, ParallelEnv):
                 rewards[a] = float(sum(terms_of[a].values()))
         if self.team_end == "together" and any(terminations.values()):
             terminations = {a: True for a in live}
-        self._metrics = inst.metrics(self._belief)
+        advance_to(self._belief, self._elapsed)  # a map that forgets is brought to the decision's time
+        self._metrics = inst.metrics(self._belief, self._elapsed)
         for a in live:
             infos[a] = {**self._agent_info(a, step_paths[a], step_shots[a]), "action_clipped": checked[a][1],
                         "waypoints": waypoints[a], "contact": contacts[a], "min_separation_m": team.min_separation_m,
@@ -372,7 +378,9 @@ class MultiSearchEnv(Rendering, ParallelEnv):
             self._shot_poses[a].extend(poses[a])
             events += [(float(t), i, a, inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask)) for t in times]
         events.sort(key=lambda e: (e[0], e[1]))
-        gain = _fuse_team_realised(self._belief, live, [(a, shot) for _, _, a, shot in events], inst, self._np_random)
+        times = [self._elapsed + t for t, _, _, _ in events] if timed(inst, self._belief) else None
+        gain = _fuse_team_realised(self._belief, live, [(a, shot) for _, _, a, shot in events], inst, self._np_random,
+                                   times)
         self._elapsed += d
         return gain, poses
 
@@ -452,13 +460,17 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         self._close_viewer()
 
 
-def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance, rng) -> dict:
-    """Fuse ``timeline`` (``(owner, shot)`` in time order); each owner's realised drop of
-    the belief's total uncertainty over its own shots."""
+def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance, rng, times=None) -> dict:
+    """Fuse ``timeline`` (``(owner, shot)`` in time order; at ``times`` on the env's clock,
+    or timeless); each owner's realised drop of the belief's total uncertainty over its own
+    shots (with a time model, each look's drop, the forgetting between looks not counted)."""
     gain = {a: 0.0 for a in live}
-    for owner, shot in timeline:
+    for i, (owner, shot) in enumerate(timeline):
+        t = None if times is None else float(times[i])
+        if t is not None:
+            advance_to(belief, t)
         before = belief.total_uncertainty()
-        belief.update(inst.sensor.measure(shot, inst.truth, rng, targets=inst.target_cells))
+        read_shot(belief, shot, inst, rng, t)
         gain[owner] += before - belief.total_uncertainty()
     return gain
 

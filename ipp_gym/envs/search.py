@@ -46,7 +46,8 @@ from ipp_gym.flight import (  # noqa: F401  (the constants' old home: re-exporte
     sample_clearance,
 )
 from ipp_gym.grid import Grid
-from ipp_gym.maps import BeliefMap
+from ipp_gym.envs.fusion import timed
+from ipp_gym.maps import BeliefMap, advance_to
 from ipp_gym.objectives import Objective
 from ipp_gym.scenario import Instance
 from ipp_gym.sensors import Sensor, Shot
@@ -512,7 +513,11 @@ class SearchEnv(Rendering, gym.Env):
         waypoints = mapping.with_min_leg(self._state.position, mapping.to_waypoints(a), opts.min_leg_m)
         flight = self.planning_context(copy_belief=False).flight(waypoints)
         contact = bool(flight.terminated)
-        information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random)
+        if timed(inst, self._belief):  # people who walk or a map that forgets: each shot at its time
+            information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random,
+                                            times=self._elapsed + np.asarray(flight.shot_times, dtype=float))
+        else:
+            information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random)
         self._advance(flight)
         spent = bool(flight.truncated)
         shot_poses, hover_information = flight.shot_poses, 0.0
@@ -588,7 +593,8 @@ class SearchEnv(Rendering, gym.Env):
         times, phase = measurement_times(d, inst.sensor.frequency_hz, self._phase)
         # the same pose every time: one look, taken len(times) times (each read afresh)
         shots = [inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask)] * len(times) if len(times) else []
-        gain = fuse_plain(self._belief, shots, inst, self.np_random)
+        times = (self._elapsed + np.asarray(times, dtype=float)) if timed(inst, self._belief) else None
+        gain = fuse_plain(self._belief, shots, inst, self.np_random, times)
         self._elapsed += d
         self._phase = phase
         poses = np.repeat(pos[None, :], len(times), axis=0)
@@ -599,7 +605,8 @@ class SearchEnv(Rendering, gym.Env):
         """Refresh the metrics and the info every step and hover reports: the map metrics,
         collisions, clock, this step's path and shot poses."""
         inst = self._instance
-        self._metrics = inst.metrics(self._belief)
+        advance_to(self._belief, self._elapsed)  # a map that forgets is brought to the decision's time
+        self._metrics = inst.metrics(self._belief, self._elapsed)
         info = {**self._metrics, "collisions": self._collisions, "elapsed_s": float(self._elapsed),
                 "remaining_s": float(max(inst.budget_s - self._elapsed, 0.0)),
                 "position": np.asarray(self._state.position, dtype=float).copy(),
