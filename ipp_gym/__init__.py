@@ -30,7 +30,7 @@ id                                 scenario                                     
 ``ipp_gym/SearchSafeProcedural-v2`` v1 on the learning map (:data:`LEARNING_MAP`:   1
                                    a GP on small local windows); learn on this
 ``ipp_gym/SearchMoving-v0``        ``people_scattered_moving``: the seven people     2
-                                   walk (0.5 m/s), the GP map forgets (τ 4 s)
+                                   walk (0.5 m/s), the GP map forgets (τ 2.4 s)
 ``ipp_gym/SearchSafeMoving-v0``    the same, learnable (SearchSafeProcedural-v1's    1
                                    options, float32 GP)
 =================================  ================================================  =========

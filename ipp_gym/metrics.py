@@ -22,7 +22,7 @@ from ipp_gym._numpy import clip
 from ipp_gym.maps import entropy
 from ipp_gym.registry import Registry
 
-__all__ = ["rse", "targets_found", "false_alarms", "precision_recall", "map_metrics", "Metric", "MapView", "METRICS",
+__all__ = ["rse", "targets_found", "found_mask", "false_alarms", "precision_recall", "map_metrics", "Metric", "MapView", "METRICS",
            "register_metric", "map_metric_names", "curve_metric_names", "lower_is_better"]
 
 
@@ -44,6 +44,14 @@ def targets_found(mean: np.ndarray, target_cells: Sequence[np.ndarray], threshol
     add = np.add.reduce
     return int(sum(1 for cells in target_cells
                    if len(cells) and add(m[np.asarray(cells)]) / len(cells) >= threshold))
+
+
+def found_mask(mean: np.ndarray, target_cells: Sequence[np.ndarray], threshold: float = 0.5) -> np.ndarray:
+    """(k,) bool: which targets :func:`targets_found` counts (the same arithmetic)."""
+    m = np.asarray(mean, dtype=float)
+    add = np.add.reduce
+    return np.array([bool(len(cells)) and add(m[np.asarray(cells)]) / len(cells) >= threshold
+                     for cells in target_cells], dtype=bool)
 
 
 def false_alarms(mean: np.ndarray, target_cells: Sequence[np.ndarray], shape: tuple[int, int],

@@ -29,7 +29,7 @@ import numpy as np
 
 from ipp_gym.grid import Grid
 
-__all__ = ["Walks"]
+__all__ = ["Walks", "occupancy_correlation_time"]
 
 _EPS = 1e-9
 
@@ -141,3 +141,27 @@ class Walks:
     def truth_at(self, t_s: float) -> np.ndarray:
         """The ground truth (n,) at time ``t_s``: 1 on the people's cells (read-only)."""
         return self._at(t_s)[1]
+
+
+def occupancy_correlation_time(truths: "list[np.ndarray]", step_s: float, max_lag_s: float = 20.0) -> float:
+    """The correlation time [s] of the cells' occupancy under the walk: ∫ ρ(t) dt over
+    [0, ``max_lag_s``] of the autocorrelation ρ of the truth's cells, pooled over episodes,
+    the trapezoid rule on the walk's steps. For the map's time model, whose cells decorrelate
+    as e^(−t/τ) (∫ = τ), it is the τ that matches the walk (how the moving scenarios choose
+    ``map.time_constant_s``; tests/test_moving.py measures it).
+
+    Args:
+        truths: per episode, a (T, cells) array of the truth at each step (the cells under
+            buildings left out: they are never occupied).
+        step_s: the time between rows.
+    """
+    lags = int(round(max_lag_s / step_s))
+    num = np.zeros(lags + 1)
+    den = 0.0
+    for x in truths:
+        x = np.asarray(x, dtype=float)
+        d = x - x.mean()
+        den += float((d * d).mean())
+        num += [float((d[: len(d) - k] * d[k:]).mean()) for k in range(lags + 1)]
+    rho = num / den
+    return float(np.trapezoid(rho, dx=step_s))

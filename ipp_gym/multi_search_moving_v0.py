@@ -1,7 +1,7 @@
 """Multi-UAV search for people who walk (``multi_search_moving_v0``, issue 30).
 
 :mod:`ipp_gym.multi_search_v0` on ``people_scattered_moving``: the seven people of
-people_scattered walk at 0.5 m/s and the team's shared GP map forgets (τ 4 s; the scenario's
+people_scattered walk at 0.5 m/s and the team's shared GP map forgets (τ 2.4 s; the scenario's
 header and docs/architecture.md, "People who move"). The env's clock is the team's: every
 UAV's shots are read against the truth at their time and fused in time order. It flies the
 scenarios as they are now (the object-level detector): nothing is pinned. Keyword arguments

@@ -38,14 +38,14 @@ def _obstacle_patches(ax, world) -> None:
 
 
 def belief_figure(instance, belief, path: np.ndarray | None = None, shots: np.ndarray | None = None,
-                  title: str | None = None):
-    """A three-panel figure: ground truth, belief mean, uncertainty — with obstacles, the
-    flown path (line) and the measurement poses (dots)."""
+                  title: str | None = None, t_s: float = 0.0):
+    """A three-panel figure: ground truth (at ``t_s`` [s] where people walk), belief mean,
+    uncertainty — with obstacles, the flown path (line) and the measurement poses (dots)."""
     plt = _plt()
     grid = instance.grid
     extent = (grid.x_min, grid.x_max, grid.y_min, grid.y_max)
     panels = [
-        ("ground truth", grid.to_image(instance.truth), "viridis", (0, 1)),
+        ("ground truth", grid.to_image(instance.truth_at(t_s)), "viridis", (0, 1)),
         ("belief mean", belief.mean_image(), "viridis", (0, 1)),
         ("variance" if hasattr(belief, "covariance") else "entropy [nats]", belief.uncertainty_image(), "magma", None),
     ]
@@ -89,11 +89,11 @@ def save_figure(fig, path) -> None:
 _PATH_COLORS = ("tab:red", "tab:cyan", "tab:olive", "tab:pink", "tab:brown", "tab:purple")
 
 
-def _target_outlines(ax, instance) -> None:
+def _target_outlines(ax, instance, t_s: float = 0.0) -> None:
     from matplotlib.patches import Rectangle
 
     r = instance.grid.resolution
-    for cells in instance.target_cells:
+    for cells in instance.targets_at(t_s):
         c = instance.grid.centers[cells]
         lo = c.min(axis=0) - r / 2
         hi = c.max(axis=0) + r / 2
@@ -101,8 +101,9 @@ def _target_outlines(ax, instance) -> None:
 
 
 def search_figure(instance, belief, path: np.ndarray, shots: np.ndarray, title: str | None = None,
-                  extra_paths: Sequence[np.ndarray] = ()):
-    """The env's picture: belief mean (targets outlined in cyan) and uncertainty with the
+                  extra_paths: Sequence[np.ndarray] = (), t_s: float = 0.0):
+    """The env's picture: belief mean (targets outlined in cyan, where they are at ``t_s``
+    [s] if they walk) and uncertainty with the
     flown path, obstacles and shots (as the thesis's Figs. 5.4–5.7), and a 3D view of the
     path among the obstacles (Fig. 5.3)."""
     plt = _plt()
@@ -121,7 +122,7 @@ def search_figure(instance, belief, path: np.ndarray, shots: np.ndarray, title: 
         im = ax.imshow(img, origin="lower", extent=extent, cmap=cmap, vmin=vmin, vmax=vmax)
         fig.colorbar(im, ax=ax, shrink=0.8)
         _obstacle_patches(ax, instance.world)
-        _target_outlines(ax, instance)
+        _target_outlines(ax, instance, t_s)
         for j, pth in enumerate([path, *extra_paths]):
             if len(pth):
                 color = _PATH_COLORS[j % len(_PATH_COLORS)]
@@ -194,12 +195,14 @@ def _colormap(img: np.ndarray, cv_map: int, vmax: float | None = None) -> np.nda
     return cv2.applyColorMap(u8, cv_map)
 
 
-def frame(instance, belief, paths: Sequence[np.ndarray], shots: np.ndarray, title: str = "") -> np.ndarray:
+def frame(instance, belief, paths: Sequence[np.ndarray], shots: np.ndarray, title: str = "",
+          t_s: float = 0.0) -> np.ndarray:
     """The env's ``rgb_array`` frame, drawn with OpenCV (a few milliseconds, against about a
     second for :func:`search_figure`): two panels, belief mean (viridis, 0–1, targets
     outlined in cyan) and uncertainty (magma, 0 to its maximum), each with the obstacles'
     footprints (grey), the paths so far (one colour per UAV, its current position a filled
-    circle) and the shots (orange dots), and ``title`` above. North (+y) is up.
+    circle) and the shots (orange dots), and ``title`` above. North (+y) is up. People who
+    walk are outlined where they are at ``t_s`` [s].
 
     Returns:
         uint8 (H, W, 3) RGB.
@@ -235,7 +238,7 @@ def frame(instance, belief, paths: Sequence[np.ndarray], shots: np.ndarray, titl
                 color = (60, 60, 220) if isinstance(ob, Cylinder) and not ob.opaque else (60, 140, 60)
                 cv2.circle(p, (int(c[0]), int(c[1])), int(round(ob.radius_m * s)), color, 1, cv2.LINE_AA)
         if k == 0:
-            for cells in instance.target_cells:
+            for cells in instance.targets_at(t_s):
                 c = grid.centers[cells]
                 a, b = px([c[:, 0].min() - r / 2, c[:, 1].max() + r / 2])[0], px([c[:, 0].max() + r / 2, c[:, 1].min() - r / 2])[0]
                 cv2.rectangle(p, (int(a[0]), int(a[1])), (int(b[0]), int(b[1])), (255, 255, 0), 1)

@@ -17,7 +17,7 @@ from ipp_gym.config import ScenarioConfig, load_scenario
 from ipp_gym.geometry import Box
 from ipp_gym.grid import Grid
 from ipp_gym.maps import MAP_TYPES, BeliefMap
-from ipp_gym.metrics import map_metrics
+from ipp_gym.metrics import found_mask, map_metrics
 from ipp_gym.motion import Walks
 import ipp_gym.sim.camera  # noqa: F401  (registers the sensor type "camera"; no pybullet at import)
 from ipp_gym.sensors import SENSOR_TYPES, Sensor
@@ -84,11 +84,28 @@ class Instance:
         """Each person's cells at time ``t_s`` [s]."""
         return self.target_cells if self.motion is None else self.motion.cells_at(t_s)
 
-    def metrics(self, belief: BeliefMap, t_s: float = 0.0) -> dict:
+    def metrics(self, belief: BeliefMap, t_s: float = 0.0, found: set | None = None) -> dict:
         """Every map metric of ``belief`` against the truth at time ``t_s`` [s] (a static
-        scenario's truth holds at every time). A moving person is found when the map's mean
-        over the cells they stand on *now* reaches the found threshold."""
-        return map_metrics(belief, self.truth_at(t_s), self.targets_at(t_s), self.config.metrics.found_threshold)
+        scenario's truth holds at every time).
+
+        ``targets_found`` of people who walk (``found``: the indices of those the episode has
+        located so far, see :meth:`note_found`) counts every person located at least once: a
+        walking person is found at the first look, or decision, at which the map's mean over
+        the cells they stand on at that moment reaches ``metrics.found_threshold``, and stays
+        found (a search-and-rescue team has a fix on them; the map itself forgets). A static
+        person is found while the map's mean over their cells is at the threshold, as before.
+        The other metrics (RSE, false alarms, ...) read the map against the truth now."""
+        out = map_metrics(belief, self.truth_at(t_s), self.targets_at(t_s), self.config.metrics.found_threshold)
+        if self.motion is not None and found is not None:
+            self.note_found(belief, t_s, found)
+            out["targets_found"] = len(found)
+        return out
+
+    def note_found(self, belief: BeliefMap, t_s: float, found: set) -> None:
+        """Add to ``found`` the people the map locates at time ``t_s``: the mean over the
+        cells each stands on then at or above the found threshold."""
+        hit = found_mask(belief.mean, self.targets_at(t_s), self.config.metrics.found_threshold)
+        found.update(int(i) for i in np.flatnonzero(hit))
 
 
 def make_sensor(cfg: ScenarioConfig) -> Sensor:

@@ -6,13 +6,14 @@
 #   random walk at 0.5 m/s, a slow walk (a normal one is about 1.4 m/s; the moving_people
 #   experiment flies both), the heading diffusing 30 deg per square-root second, stepped
 #   every 0.5 s; they turn away from the walls and the building (ipp_gym.motion);
-# - the map forgets: time_constant_s = 4 s, the time a person walking 0.5 m/s takes to cross
-#   their own length (2 m, the mean side of these people's rectangles), i.e. about how long a
-#   cell stays occupied by a passing person. The moving_people experiment sets it per speed
-#   by the same rule (1.43 s at 1.4 m/s).
+# - the map forgets: time_constant_s = 2.4 s, the correlation time of the cells' occupancy
+#   under this walk, measured (ipp_gym.motion.occupancy_correlation_time: the integral of the
+#   autocorrelation, 10 seeds x 150 s; tests/test_moving.py re-measures it), so that the
+#   map's e^(-t/tau) decorrelation matches the walk's. The moving_people experiment sets it per
+#   speed by the same measurement (1.0 s at 1.4 m/s).
 kind: scenario
 name: people_scattered_moving
-description: "people_scattered with the seven people walking at 0.5 m/s and a map that forgets (tau 4 s)"
+description: "people_scattered with the seven people walking at 0.5 m/s and a map that forgets (tau 2.4 s)"
 thesis: "ch. 8, future work (spatio-temporal phenomena; reconstruction)"
 flight:
   budget_s: 150
@@ -35,7 +36,7 @@ sensor:   # the two models, stated apart (ipp_gym.sensors): the truth side and t
   miss_reading: 0.0470588235      # 12/255: a cell without a detection, tmplanner_continuous grid_map.cpp updateMapFromImage
 map:
   type: gp
-  time_constant_s: 4.0   # 2 m / 0.5 m/s (see the header)
+  time_constant_s: 2.4   # the walk's measured occupancy correlation time (see the header)
 objective:
   type: acquisition
   acquisition: ucb

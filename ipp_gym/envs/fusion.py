@@ -25,20 +25,25 @@ def timed(inst: Instance, belief: BeliefMap) -> bool:
 
 
 def read_shot(belief: BeliefMap, shot: Shot, inst: Instance, rng: np.random.Generator,
-              t_s: float | None = None) -> None:
+              t_s: float | None = None, found: set | None = None) -> None:
     """Simulate ``shot``'s reading and fuse it: at time ``t_s`` [s] on the env's clock (the
-    belief moved there first, the truth read there), or timeless (None)."""
+    belief moved there first, the truth read there), or timeless (None). ``found``: the
+    episode's set of people located so far, to which this look's are added
+    (:meth:`~ipp_gym.scenario.Instance.note_found`; walking people only)."""
     if t_s is None:
         belief.update(inst.sensor.measure(shot, inst.truth, rng, targets=inst.target_cells))
         return
     advance_to(belief, t_s)
     belief.update(inst.sensor.measure(shot, inst.truth_at(t_s), rng, targets=inst.targets_at(t_s)))
+    if found is not None and inst.moves:
+        inst.note_found(belief, t_s, found)
 
 
 def fuse_team_shots(objective: Objective, belief: BeliefMap, shots: dict, timeline: list, inst: Instance,
-                    rng: np.random.Generator, times=None) -> dict:
+                    rng: np.random.Generator, times=None, found: set | None = None) -> dict:
     """Simulate and fuse the shots of ``timeline`` (``(owner, shot)`` in the order taken;
-    ``times``: their times on the env's clock, see the module docstring); return each
+    ``times``: their times on the env's clock, see the module docstring; ``found``: the
+    episode's located people, see :func:`read_shot`); return each
     owner's information under ``objective`` on the belief before them. For a ``realised``
     term (variance reduction) that is the realised drop of the belief's total uncertainty
     over its shots (equal to the predicted one: a GP's covariance update ignores the
@@ -52,20 +57,21 @@ def fuse_team_shots(objective: Objective, belief: BeliefMap, shots: dict, timeli
         if realised and t is not None:
             advance_to(belief, t)
         before = belief.total_uncertainty() if realised else 0.0
-        read_shot(belief, shot, inst, rng, t)
+        read_shot(belief, shot, inst, rng, t, found)
         if realised:
             info[owner] += before - belief.total_uncertainty()
     return info
 
 
 def fuse_shots(objective: Objective, belief: BeliefMap, shots: list[Shot], inst: Instance,
-               rng: np.random.Generator, times=None) -> float:
+               rng: np.random.Generator, times=None, found: set | None = None) -> float:
     """:func:`fuse_team_shots` for one UAV's ``shots`` in order: their information."""
-    return float(fuse_team_shots(objective, belief, {0: shots}, [(0, s) for s in shots], inst, rng, times)[0])
+    return float(fuse_team_shots(objective, belief, {0: shots}, [(0, s) for s in shots], inst, rng, times,
+                                 found)[0])
 
 
 def fuse_plain(belief: BeliefMap, shots: list[Shot], inst: Instance, rng: np.random.Generator,
-               times=None) -> float:
+               times=None, found: set | None = None) -> float:
     """Simulate and fuse ``shots`` in order (at ``times`` on the env's clock, or timeless);
     return the realised drop of the belief's total uncertainty (GP trace, OG entropy) over
     them (the ``normalised`` reward's information; with a time model, the drop of each
@@ -79,6 +85,6 @@ def fuse_plain(belief: BeliefMap, shots: list[Shot], inst: Instance, rng: np.ran
     for shot, t in zip(shots, times):
         advance_to(belief, float(t))
         before = belief.total_uncertainty()
-        read_shot(belief, shot, inst, rng, float(t))
+        read_shot(belief, shot, inst, rng, float(t), found)
         drop += before - belief.total_uncertainty()
     return float(drop)

@@ -239,12 +239,13 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         self._phase = {a: 0.0 for a in self.possible_agents}
         self._collisions = {a: 0 for a in self.possible_agents}
         self._elapsed = 0.0
+        self._found: set[int] = set()  # the walking people the team has located so far (Instance.metrics)
         self._cycles = 0
         self._paths = {a: [starts[i].copy()] for i, a in enumerate(self.possible_agents)}
         self._shot_poses: dict[str, list] = {a: [] for a in self.possible_agents}
         self._prior_uncertainty = max(float(self._belief.total_uncertainty()), 1e-300)
         advance_to(self._belief, self._elapsed)  # a map that forgets is brought to the decision's time
-        self._metrics = inst.metrics(self._belief, self._elapsed)
+        self._metrics = inst.metrics(self._belief, self._elapsed, self._found)
         sep = _start_separation(starts)
         infos = {a: {**self._agent_info(a, starts[i][None, :].copy(), np.zeros((0, 3))), "action_clipped": False,
                      "waypoints": np.repeat(starts[i][None, :], self.n_waypoints, axis=0), "contact": False,
@@ -301,10 +302,11 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         times = [self._elapsed + t for t, _, _, _ in timeline] if timed(inst, self._belief) else None
         if normalised:
             info_gain = _fuse_team_realised(self._belief, live, [(a, shot) for _, _, a, shot in timeline], inst,
-                                            self._np_random, times)
+                                            self._np_random, times, self._found)
         else:
             info_gain = fuse_team_shots(self._objective, self._belief, {a: flights[a].shots for a in live},
-                                        [(a, shot) for _, _, a, shot in timeline], inst, self._np_random, times)
+                                        [(a, shot) for _, _, a, shot in timeline], inst, self._np_random, times,
+                                        self._found)
         rewards, terminations, truncations, infos = {}, {}, {}, {}
         self._elapsed += t_stop
         contacts = {a: bool(flights[a].terminated) for a in live}
@@ -349,7 +351,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         if self.team_end == "together" and any(terminations.values()):
             terminations = {a: True for a in live}
         advance_to(self._belief, self._elapsed)  # a map that forgets is brought to the decision's time
-        self._metrics = inst.metrics(self._belief, self._elapsed)
+        self._metrics = inst.metrics(self._belief, self._elapsed, self._found)
         for a in live:
             infos[a] = {**self._agent_info(a, step_paths[a], step_shots[a]), "action_clipped": checked[a][1],
                         "waypoints": waypoints[a], "contact": contacts[a], "min_separation_m": team.min_separation_m,
@@ -380,7 +382,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         events.sort(key=lambda e: (e[0], e[1]))
         times = [self._elapsed + t for t, _, _, _ in events] if timed(inst, self._belief) else None
         gain = _fuse_team_realised(self._belief, live, [(a, shot) for _, _, a, shot in events], inst, self._np_random,
-                                   times)
+                                   times, self._found)
         self._elapsed += d
         return gain, poses
 
@@ -454,13 +456,14 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         shots = np.concatenate([np.array(self._shot_poses[a]).reshape(-1, 3) for a in self.possible_agents])
         return frame(self._instance, self._belief, paths, shots,
                      title=f"{self._instance.config.name}  {self.n_uavs} UAVs  t={self._elapsed:.1f}s  "
-                           f"RSE {self._metrics['rse']:.2f}")
+                           f"RSE {self._metrics['rse']:.2f}", t_s=self._elapsed)
 
     def close(self) -> None:
         self._close_viewer()
 
 
-def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance, rng, times=None) -> dict:
+def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance, rng, times=None,
+                        found: set | None = None) -> dict:
     """Fuse ``timeline`` (``(owner, shot)`` in time order; at ``times`` on the env's clock,
     or timeless); each owner's realised drop of the belief's total uncertainty over its own
     shots (with a time model, each look's drop, the forgetting between looks not counted)."""
@@ -470,7 +473,7 @@ def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance,
         if t is not None:
             advance_to(belief, t)
         before = belief.total_uncertainty()
-        read_shot(belief, shot, inst, rng, t)
+        read_shot(belief, shot, inst, rng, t, found)
         gain[owner] += before - belief.total_uncertainty()
     return gain
 

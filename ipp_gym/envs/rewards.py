@@ -87,11 +87,12 @@ class Reward(Protocol):
     terms: tuple[str, ...]
 
     def fuse(self, objective: Objective, belief: BeliefMap, shots: list[Shot], inst: Instance,
-             rng: np.random.Generator, times=None) -> float:
+             rng: np.random.Generator, times=None, found: set | None = None) -> float:
         """Simulate and fuse ``shots`` into ``belief`` in order; return their information.
-        ``times`` (the shots' times on the env's clock) comes only where the world or the
-        map changes with time (:func:`~ipp_gym.envs.fusion.timed`): a kind that predates
-        issue 30 and takes no ``times`` still works on every static scenario."""
+        ``times`` (the shots' times on the env's clock) and ``found`` (the episode's located
+        people) come only where the world or the map changes with time
+        (:func:`~ipp_gym.envs.fusion.timed`): a kind that predates issue 30 and takes
+        neither still works on every static scenario."""
 
     def score(self, outcome: StepOutcome) -> tuple[float, dict[str, float]]:
         """The step's reward and its terms by name."""
@@ -136,8 +137,8 @@ class ThesisReward:
 
     terms = ("information", "collision", "flight_time")
 
-    def fuse(self, objective, belief, shots, inst, rng, times=None) -> float:
-        return fuse_shots(objective, belief, shots, inst, rng, times)
+    def fuse(self, objective, belief, shots, inst, rng, times=None, found=None) -> float:
+        return fuse_shots(objective, belief, shots, inst, rng, times, found)
 
     def score(self, outcome: StepOutcome) -> tuple[float, dict[str, float]]:
         f = outcome.flight
@@ -164,8 +165,8 @@ class WeightedReward:
     def terms(self) -> tuple[str, ...]:
         return tuple(self.weights)
 
-    def fuse(self, objective, belief, shots, inst, rng, times=None) -> float:
-        return fuse_plain(belief, shots, inst, rng, times)
+    def fuse(self, objective, belief, shots, inst, rng, times=None, found=None) -> float:
+        return fuse_plain(belief, shots, inst, rng, times, found)
 
     def score(self, outcome: StepOutcome) -> tuple[float, dict[str, float]]:
         # + 0.0: a zero weight reports 0.0, not -0.0

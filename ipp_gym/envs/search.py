@@ -483,6 +483,7 @@ class SearchEnv(Rendering, gym.Env):
         self._elapsed = 0.0
         self._phase = 0.0
         self._collisions = 0
+        self._found: set[int] = set()  # the walking people located so far (Instance.metrics)
         self._last_flight: Flight | None = None
         self._done = False
         self._path = [inst.start_m.copy()]
@@ -515,7 +516,8 @@ class SearchEnv(Rendering, gym.Env):
         contact = bool(flight.terminated)
         if timed(inst, self._belief):  # people who walk or a map that forgets: each shot at its time
             information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random,
-                                            times=self._elapsed + np.asarray(flight.shot_times, dtype=float))
+                                            times=self._elapsed + np.asarray(flight.shot_times, dtype=float),
+                                            found=self._found)
         else:
             information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random)
         self._advance(flight)
@@ -594,7 +596,7 @@ class SearchEnv(Rendering, gym.Env):
         # the same pose every time: one look, taken len(times) times (each read afresh)
         shots = [inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask)] * len(times) if len(times) else []
         times = (self._elapsed + np.asarray(times, dtype=float)) if timed(inst, self._belief) else None
-        gain = fuse_plain(self._belief, shots, inst, self.np_random, times)
+        gain = fuse_plain(self._belief, shots, inst, self.np_random, times, self._found)
         self._elapsed += d
         self._phase = phase
         poses = np.repeat(pos[None, :], len(times), axis=0)
@@ -606,7 +608,7 @@ class SearchEnv(Rendering, gym.Env):
         collisions, clock, this step's path and shot poses."""
         inst = self._instance
         advance_to(self._belief, self._elapsed)  # a map that forgets is brought to the decision's time
-        self._metrics = inst.metrics(self._belief, self._elapsed)
+        self._metrics = inst.metrics(self._belief, self._elapsed, self._found)
         info = {**self._metrics, "collisions": self._collisions, "elapsed_s": float(self._elapsed),
                 "remaining_s": float(max(inst.budget_s - self._elapsed, 0.0)),
                 "position": np.asarray(self._state.position, dtype=float).copy(),
@@ -680,7 +682,8 @@ class SearchEnv(Rendering, gym.Env):
 
         return frame(self._instance, self._belief, [self.path], self.shot_poses,
                      title=f"{self._instance.config.name}  t={self._elapsed:.1f}s  RSE {self._metrics['rse']:.2f}"
-                           f"  found {self._metrics['targets_found']}/{self._metrics['targets_total']}")
+                           f"  found {self._metrics['targets_found']}/{self._metrics['targets_total']}",
+                     t_s=self._elapsed)
 
     def close(self) -> None:
         self._close_viewer()

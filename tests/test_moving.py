@@ -1,0 +1,290 @@
+"""People who move and maps that forget (issue 30, part 1).
+
+The maths against closed forms: the GP's predict is the separable space-time kernel
+P0(x, x')·exp(-|t - t'|/tau) conditioned jointly (an independent derivation), the OG's is the
+two-state Markov chain's matrix exponential; both are semigroups and return to the prior.
+The walk: seeded, query-order free, at its speed, inside the field, never under a building,
+the static truth at t = 0. A static scenario draws and flies as before.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+import ipp_gym
+from ipp_gym.config import ConfigError, load_scenario, with_overrides
+from ipp_gym.envs import SearchEnv
+from ipp_gym.grid import Grid
+from ipp_gym.maps import GaussianProcessMap, OccupancyGridMap, advance_to
+from ipp_gym.scenario import build
+from ipp_gym.sensors import GaussianNoise, InverseSensorModel, Measurement
+
+MOVING = "people_scattered_moving"
+
+
+def _gp(tau=5.0, n=6, **kw):
+    grid = Grid.from_extent((0, n), (0, n), 1.0)
+    return GaussianProcessMap(grid, noise=GaussianNoise(), time_constant_s=tau, **kw)
+
+
+def _measurement(cells, values, height=5.0):
+    return Measurement(np.asarray(cells), np.asarray(values, dtype=float), height)
+
+
+# ---------------------------------------------------------------------------- the GP's predict
+def test_gp_predict_is_the_space_time_kernel_conditioned_jointly():
+    """Read cells U at t1, predict to t2 = t1 + dt: the marginal at t2 must be the joint
+    GP over (x, t1) and (x, t2) with covariance P0 ⊗ [[1, a], [a, 1]] conditioned on the
+    reading, a = exp(-dt/tau) (the OU time kernel): an independent derivation."""
+    tau, dt = 3.0, 1.7
+    gp = _gp(tau)
+    mu0, p0 = gp.mean.copy(), gp.covariance
+    cells = np.array([3, 4, 9, 10, 15])
+    z = np.array([0.9, 0.7, 0.05, 0.3, 0.6])
+    m = _measurement(cells, z)
+    r = np.full(cells.size, gp.noise.variance(m.height))
+    gp.update(m)
+    gp.elapse(dt)
+
+    n = mu0.size
+    a = np.exp(-dt / tau)
+    joint = np.kron(np.array([[1.0, a], [a, 1.0]]), p0)  # blocks (t1, t1), (t1, t2); (t2, t1), (t2, t2)
+    h = np.zeros((cells.size, 2 * n))
+    h[np.arange(cells.size), cells] = 1.0  # the reading is of the field at t1
+    s = h @ joint @ h.T + np.diag(r)
+    k = joint @ h.T @ np.linalg.inv(s)
+    mean = np.concatenate([mu0, mu0]) + k @ (z - mu0[cells])
+    cov = joint - k @ h @ joint
+    np.testing.assert_allclose(gp.mean, mean[n:], atol=1e-10)
+    np.testing.assert_allclose(gp.covariance, cov[n:, n:], atol=1e-10)
+    assert gp.time_s == pytest.approx(dt)
+
+
+def test_gp_predict_is_a_semigroup_and_returns_to_the_prior():
+    gp = _gp(4.0)
+    mu0, p0 = gp.mean.copy(), gp.covariance
+    gp.update(_measurement([1, 2, 7, 8], [1.0, 0.9, 0.8, 1.0]))
+    one, two = gp.copy(), gp.copy()
+    one.elapse(2.5)
+    two.elapse(1.0)
+    two.elapse(1.5)
+    np.testing.assert_allclose(one.mean, two.mean, atol=1e-12)
+    np.testing.assert_allclose(one.covariance, two.covariance, atol=1e-12)
+    assert gp.trace() < one.trace() < np.trace(p0)  # forgetting raises the uncertainty, toward the prior's
+    far = gp.copy()
+    far.elapse(1e4)
+    np.testing.assert_allclose(far.mean, mu0, atol=1e-12)
+    np.testing.assert_allclose(far.covariance, p0, atol=1e-12)
+
+
+def test_gp_predict_keeps_buildings_pinned_and_float32_close():
+    grid = Grid.from_extent((0, 6), (0, 6), 1.0)
+    mask = np.zeros(grid.n, dtype=bool)
+    mask[[14, 15, 20, 21]] = True
+    maps = [GaussianProcessMap(grid, noise=GaussianNoise(), obstacle_mask=mask, time_constant_s=2.0, dtype=d)
+            for d in ("float64", "float32")]
+    for gp in maps:
+        gp.update(_measurement([0, 1, 2, 14], [1.0, 1.0, 0.0, 0.0]))
+        gp.elapse(60.0)  # thirty time constants: back at the pinned prior
+    ref = GaussianProcessMap(grid, noise=GaussianNoise(), obstacle_mask=mask)
+    np.testing.assert_allclose(maps[0].mean, ref.mean, atol=1e-9)
+    assert maps[0].mean[mask].max() < 0.03  # the pinned obstacle prior (0.02), not the open field's 0.1
+    np.testing.assert_allclose(maps[1].mean, maps[0].mean, atol=1e-5)
+    np.testing.assert_allclose(maps[1].covariance, maps[0].covariance, atol=1e-5)
+
+
+def test_gp_pickles_with_its_prior():
+    import pickle
+
+    gp = _gp(2.0)
+    gp.update(_measurement([5, 6], [1.0, 1.0]))
+    back = pickle.loads(pickle.dumps(gp))
+    gp.elapse(1.0)
+    back.elapse(1.0)
+    np.testing.assert_array_equal(back.mean, gp.mean)
+    np.testing.assert_allclose(back.covariance, gp.covariance, atol=1e-15)
+
+
+def test_without_a_time_constant_nothing_moves():
+    grid = Grid.from_extent((0, 6), (0, 6), 1.0)
+    for belief in (GaussianProcessMap(grid, noise=GaussianNoise()), OccupancyGridMap(grid, InverseSensorModel())):
+        belief.update(_measurement([1, 2], [1.0, 1.0]))
+        mean, unc = belief.mean.copy(), belief.total_uncertainty()
+        advance_to(belief, 100.0)
+        belief.elapse(5.0)
+        np.testing.assert_array_equal(belief.mean, mean)
+        assert belief.total_uncertainty() == unc
+
+
+@pytest.mark.parametrize("bad", [-1.0, float("nan"), float("inf")])
+def test_elapse_refuses_a_bad_interval(bad):
+    with pytest.raises(ValueError, match="dt_s"):
+        _gp(2.0).elapse(bad)
+    with pytest.raises(ValueError, match="dt_s"):
+        OccupancyGridMap(Grid.from_extent((0, 4), (0, 4), 1.0), time_constant_s=2.0).elapse(bad)
+
+
+# ---------------------------------------------------------------------------- the OG's predict
+def test_og_predict_is_the_two_state_markov_chain():
+    """Each cell a chain with stationary p0 and relaxation time tau: rates q01 = p0/tau,
+    q10 = (1 - p0)/tau; P(occupied at t) from expm(Q t) must be what elapse gives."""
+    tau, dt = 2.5, 1.3
+    grid = Grid.from_extent((0, 4), (0, 4), 1.0)
+    og = OccupancyGridMap(grid, InverseSensorModel(), prior_mean=0.1, time_constant_s=tau)
+    og.update(_measurement([0, 1, 2], [1.0, 1.0, 0.0]))
+    p_before = og.mean.copy()
+    og.elapse(dt)
+    p0 = 0.1
+    q = np.array([[-p0, p0], [1 - p0, -(1 - p0)]]) / tau  # state 0 empty, 1 occupied
+    step = expm(q * dt)
+    want = (1 - p_before) * step[0, 1] + p_before * step[1, 1]
+    np.testing.assert_allclose(og.mean, want, atol=1e-12)
+    two = OccupancyGridMap(grid, InverseSensorModel(), prior_mean=0.1, time_constant_s=tau)
+    two.update(_measurement([0, 1, 2], [1.0, 1.0, 0.0]))
+    two.elapse(0.5)
+    two.elapse(dt - 0.5)
+    np.testing.assert_allclose(two.mean, og.mean, atol=1e-12)
+    og.elapse(1e3)
+    np.testing.assert_allclose(og.mean, 0.1, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------- the walk
+def test_the_walk_is_seeded_and_query_order_free():
+    a, b = build(MOVING, 3), build(MOVING, 3)
+    times = [0.0, 7.3, 150.0, 12.0, 0.4]
+    b.motion.centres_at(150.0)  # b asked for a far time first, then in another order
+    for t in times:
+        np.testing.assert_array_equal(a.motion.centres_at(t), b.motion.centres_at(t))
+        np.testing.assert_array_equal(a.truth_at(t), b.truth_at(t))
+    c = build(MOVING, 4)
+    assert not np.array_equal(c.motion.centres_at(20.0), a.motion.centres_at(20.0))
+
+
+def test_the_walk_keeps_its_speed_the_field_and_off_buildings():
+    inst = build(MOVING, 0)
+    walk = inst.motion
+    cfg = inst.config.target_motion
+    step = cfg.speed_mps * cfg.step_s
+    moved = refused = 0
+    prev = walk.centres_at(0.0)
+    for k in range(1, 400):
+        now = walk.centres_at(k * cfg.step_s)
+        d = np.linalg.norm(now - prev, axis=1)
+        assert np.all(np.isclose(d, step) | (d == 0.0))  # a step at the speed, or a refused one
+        moved += int(np.count_nonzero(d > 0))
+        refused += int(np.count_nonzero(d == 0))
+        cells = walk.cells_at(k * cfg.step_s)
+        for c in cells:
+            assert c.size and not inst.obstacle_mask[c].any()
+        truth = walk.truth_at(k * cfg.step_s)
+        np.testing.assert_array_equal(np.flatnonzero(truth), np.unique(np.concatenate(cells)))
+        prev = now
+    g = inst.grid
+    assert (prev[:, 0] > g.x_min).all() and (prev[:, 0] < g.x_max).all()
+    assert moved > 10 * refused > 0  # they walk, and turn at walls and the building
+
+
+def test_the_truth_at_the_start_is_the_static_one_and_static_draws_are_unchanged():
+    static = load_scenario("people_scattered")
+    moving = with_overrides(static, {"target_motion": {"speed_mps": 1.0}})
+    a, b = build(static, 5), build(moving, 5)
+    np.testing.assert_array_equal(a.truth, b.truth_at(0.0))
+    assert [c.tolist() for c in a.target_cells] == [c.tolist() for c in b.targets_at(0.0)]
+    assert a.motion is None and a.truth_at(99.0) is a.truth
+    # a random scenario: every earlier draw is the same with and without the walk
+    proc = load_scenario("procedural_search")
+    pa, pb = build(proc, 11), build(with_overrides(proc, {"target_motion": {}}), 11)
+    assert pa.world.obstacles == pb.world.obstacles
+    np.testing.assert_array_equal(pa.start_m, pb.start_m)
+    np.testing.assert_array_equal(pa.truth, pb.truth_at(0.0))
+
+
+def test_a_static_dump_has_no_new_keys():
+    """Fingerprints of static scenarios are what they were: the new fields leave the dump at None."""
+    d = load_scenario("people_scattered").model_dump()
+    assert "target_motion" not in d and "time_constant_s" not in d["map"]
+    m = load_scenario(MOVING).model_dump()
+    assert m["target_motion"]["speed_mps"] == 0.5 and m["map"]["time_constant_s"] == 4.0
+
+
+@pytest.mark.parametrize("overrides, where", [
+    ({"target_motion": {"speed_mps": -1}}, "target_motion.speed_mps"),
+    ({"target_motion": {"step_s": 0}}, "target_motion.step_s"),
+    ({"target_motion": {"model": "teleport"}}, "target_motion.model"),
+    ({"map": {"time_constant_s": 0}}, "map.time_constant_s"),
+    ({"map": {"type": "local_gp", "time_constant_s": 3.0}}, "map.time_constant_s"),
+])
+def test_bad_motion_configs_are_named(overrides, where):
+    with pytest.raises(ConfigError, match=where.replace(".", r"\.")):
+        with_overrides(load_scenario("people_scattered"), overrides)
+
+
+# ---------------------------------------------------------------------------- the env
+def test_the_env_reads_each_shot_at_its_time_and_scores_the_truth_now():
+    env = SearchEnv(MOVING)
+    _, info = env.reset(seed=2)
+    inst = env.instance
+    total = info["targets_total"]
+    rng = np.random.default_rng(0)
+    for _ in range(6):
+        _, _, term, trunc, info = env.step(rng.uniform(-1, 1, env.action_space.shape).astype(np.float32))
+        t = info["elapsed_s"]
+        assert env._belief.time_s == pytest.approx(t)  # the map is at the decision's time
+        want = inst.metrics(env._belief, t)
+        assert info["rse"] == want["rse"] and info["targets_found"] == want["targets_found"]
+        assert info["targets_total"] == total
+        if term or trunc:
+            break
+    assert t > 10
+    # the truth the metrics read moved with the clock
+    assert not np.array_equal(inst.truth_at(0.0), inst.truth_at(t))
+
+
+def test_moving_ids_are_not_thesis_ids_and_are_registered():
+    assert set(ipp_gym.MOVING_ENV_IDS) <= set(ipp_gym.ENV_IDS)
+    assert not set(ipp_gym.MOVING_ENV_IDS) & set(ipp_gym.THESIS_ENV_IDS)
+    import gymnasium as gym
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "out of date" warning: these are the newest versions
+        env = gym.make("ipp_gym/SearchSafeMoving-v0")
+    assert env.unwrapped.instance.moves
+
+
+def test_a_forgetting_map_ends_uncertain_where_a_static_one_is_sure():
+    """The same flight, a map that forgets against one that does not: the time model must
+    leave more uncertainty at the end (what was seen long ago is no longer known)."""
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, size=(8, 6)).astype(np.float32)
+    out = {}
+    for tau in (None, 4.0):
+        env = SearchEnv(MOVING, overrides={"map": {"time_constant_s": tau}})
+        _, info = env.reset(seed=0)
+        for a in actions:
+            _, _, term, trunc, info = env.step(a)
+            if term or trunc:
+                break
+        out[tau] = (info["trace"], info["elapsed_s"])
+    assert out[4.0][0] > out[None][0]
+
+
+def test_the_team_env_shares_the_clock():
+    from ipp_gym import multi_search_moving_v0
+
+    env = multi_search_moving_v0.parallel_env(n_uavs=2)
+    obs, infos = env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        acts = {a: rng.uniform(-1, 1, env.action_space(a).shape).astype(np.float32) for a in env.agents}
+        obs, rew, term, trunc, infos = env.step(acts)
+        if not env.agents:
+            break
+    inst = env._instance
+    t = env._elapsed
+    assert env._belief.time_s == pytest.approx(t)
+    first = next(iter(infos.values()))
+    assert first["targets_found"] == inst.metrics(env._belief, t)["targets_found"]
