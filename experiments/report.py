@@ -58,7 +58,7 @@ from ipp_gym.metrics import METRICS, lower_is_better
 
 __all__ = ["Results", "TrialData", "load_results", "step_values", "step_integral", "trial_value", "window_bounds",
            "window_mean", "band_grid", "band_matrix", "band_std", "band_std_permutation", "claim_lines", "ClaimResult",
-           "write_report", "summary_table", "search_facts", "safety_table", "plot_shot_heights", "save_plot", "tidy_rows", "write_tidy_table",
+           "write_report", "summary_table", "search_facts", "walking_priors", "safety_table", "plot_shot_heights", "save_plot", "tidy_rows", "write_tidy_table",
            "TIDY_TRIAL_COLUMNS"]
 
 GRID_POINTS = 601
@@ -88,6 +88,9 @@ class Results:
     missing: list[tuple[str, str, int]] = field(default_factory=list)
     #: trials whose curve file does not match its sidecar (hash or row count): scenario, agent, seed, why
     corrupt: list[tuple[str, str, int, str]] = field(default_factory=list)
+    #: the resolved scenario configs by key (experiment.json), for the walking people's prior
+    scenario_configs: dict[str, dict] = field(default_factory=dict, repr=False)
+    _walk_priors: dict | None = field(default=None, repr=False)
 
     @property
     def expected(self) -> int:
@@ -117,7 +120,8 @@ def load_results(folder: str | os.PathLike[str]) -> Results:
     cfg.pop("kind", None)
     exp = ExperimentConfig.model_validate(cfg)
     budgets = {k: float(v["flight"]["budget_s"]) for k, v in meta["scenarios"].items()}
-    res = Results(folder, exp, budgets, {(s.key, a): [] for s in exp.scenarios for a in exp.agent_labels()})
+    res = Results(folder, exp, budgets, {(s.key, a): [] for s in exp.scenarios for a in exp.agent_labels()},
+                  scenario_configs=dict(meta["scenarios"]))
     for scen, agent in res.groups():
         for seed in meta["seeds"]:
             stem = folder / scen / agent / f"seed_{int(seed):04d}"
@@ -804,15 +808,71 @@ def summary_table(res: Results) -> tuple[str, list[dict]]:
         lines.append("| " + " | ".join(cells) + " |")
     if flagged:
         lines += ["", "⚠ the agent's mean final value is no better than the prior's, the map of not flying at all "
-                  "(the *prior* row: each trial's first decision, before any look)."]
+                  "(the *prior* row: each trial's first decision, before any look; where people walk, the "
+                  "prior map against the truth at the end of the budget, its AUC over the walk)."]
     return "\n".join(lines), rows
+
+
+def walking_priors(res: Results) -> dict[str, dict[int, tuple[np.ndarray, dict[str, np.ndarray]]]]:
+    """Where people walk (``target_motion``), the map of not flying changes with time: the
+    prior against the truth at each time. Per such scenario and seed: a time grid (every step
+    of the walk to the budget) and each metric of the prior map on it, from the trial's own
+    instance (the env reset with the trial's seed, as the harness flies it). Computed once
+    per :class:`Results`; static scenarios are absent (their prior is the curve's first row)."""
+    if res._walk_priors is not None:
+        return res._walk_priors
+    from ipp_gym.config import ScenarioConfig
+    from ipp_gym.envs import SearchEnv
+
+    out: dict = {}
+    for s in res.experiment.scenarios:
+        raw = res.scenario_configs.get(s.key)
+        if not raw or not raw.get("target_motion"):
+            continue
+        cfg = ScenarioConfig.model_validate(raw)
+        seeds = sorted({tr.seed for (scen, _), group in res.trials.items() if scen == s.key for tr in group})
+        budget = res.budgets.get(s.key, cfg.flight.budget_s)
+        grid = np.arange(0.0, budget + 1e-9, cfg.target_motion.step_s)
+        per_seed = {}
+        env = SearchEnv(cfg)
+        for seed in seeds:
+            env.reset(seed=seed)
+            inst = env.instance
+            prior = inst.new_belief()
+            rows = [inst.metrics(prior, float(t)) for t in grid]
+            per_seed[seed] = (grid, {m: np.array([r[m] for r in rows], dtype=float)
+                                     for m in res.experiment.metrics if m in rows[0]})
+        env.close()
+        out[s.key] = per_seed
+    res._walk_priors = out
+    return out
+
+
+def _walking_prior_at(res: Results, scenario: str, seed: int, metric: str, t_s: float) -> float | None:
+    """The prior map's ``metric`` at time ``t_s`` of seed ``seed``'s walk (None: static)."""
+    hit = walking_priors(res).get(scenario, {}).get(seed)
+    if hit is None or metric not in hit[1]:
+        return None
+    grid, values = hit
+    return float(values[metric][max(int(np.searchsorted(grid, t_s, side="right")) - 1, 0)])
 
 
 def _prior_values(res: Results) -> dict[tuple[str, str], float]:
     """Per (scenario, metric): the mean over every complete trial of the scenario of the
-    metric before any look (the curve's first row): what an agent that never flies ends at."""
+    metric before any look (the curve's first row): what an agent that never flies ends at.
+    Where people walk, the prior map against the truth at the end of the budget
+    (:func:`walking_priors`)."""
     out = {}
+    walking = walking_priors(res)
     for s in res.experiment.scenarios:
+        if s.key in walking:
+            budget = res.budgets[s.key]
+            for m in res.experiment.metrics:
+                vals = [_walking_prior_at(res, s.key, seed, m, budget) for seed in walking[s.key]]
+                vals = [v for v in vals if v is not None]
+                if vals:
+                    out[(s.key, m)] = float(np.mean(vals))
+            continue
         trs = [tr for (scen, _), group in res.trials.items() if scen == s.key for tr in group]
         for m in res.experiment.metrics:
             vals = np.array([tr.curve[m][0] for tr in trs if m in tr.curve and len(tr.curve[m])], dtype=float)
@@ -836,9 +896,14 @@ def _prior_row(res: Results, scenario: str, priors: dict, multi: bool, width: in
     over the budget (held constant), the rest blank."""
     budget = res.budgets.get(scenario, 1.0)
     cells = ([scenario] if multi else []) + ["*prior* (no flight)", "–"]
+    walking = walking_priors(res).get(scenario)
     for m in res.experiment.metrics:
         p = priors.get((scenario, m))
-        cells += ([f"{p:.4g}", f"{p * budget:.4g}", "–"] if p is not None else ["–", "–", "–"])
+        if p is not None and walking:  # people walk: the prior's area under its own curve
+            auc = float(np.mean([step_integral(g, v[m], budget) for g, v in walking.values() if m in v]))
+        else:
+            auc = None if p is None else p * budget
+        cells += ([f"{p:.4g}", f"{auc:.4g}", "–"] if p is not None else ["–", "–", "–"])
     cells += ["–"] * (width - len(cells))
     return "| " + " | ".join(cells) + " |"
 
@@ -933,9 +998,10 @@ def _label(g: tuple[str, str], exp: ExperimentConfig) -> str:
 
 
 def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
-    """One metric's mean ± std curves as PNG and SVG. A team experiment over several scenarios
-    gets one panel per scenario (colour: the agent, line style: the team size, each panel to
-    its scenario's budget); any other experiment one panel with every (scenario, agent)."""
+    """One metric's mean ± std curves as PNG and SVG. A team experiment over several scenarios,
+    or one whose single panel would hold more than 8 curves, gets one panel per scenario
+    (colour: the agent, line style: the team size, each panel to its scenario's budget); any
+    other experiment one panel with every (scenario, agent)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -946,9 +1012,12 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
     sizes = sorted({n for _, n in teams.values()})
     styles = ["-", "--", ":", "-."]
     scen = [s.key for s in exp.scenarios]
-    panels = scen if (len(sizes) > 1 or sizes != [1]) and len(scen) > 1 else [None]
     per_panel = len(res.groups()) // max(len(scen), 1)
-    rows = math.ceil(per_panel / max(len(sizes), 1))
+    # a panel per scenario for teams, and wherever one panel would hold more than 8 curves
+    crowded = len(res.groups()) > 8
+    panels = scen if ((len(sizes) > 1 or sizes != [1]) or crowded) and len(scen) > 1 else [None]
+    ncol = len(sizes) if len(sizes) > 1 else min(per_panel, 5)
+    rows = math.ceil(per_panel / max(ncol, 1))
     height = 4.2 if panels == [None] else 3.9 + 0.22 * rows
     fig, axes = plt.subplots(1, len(panels), figsize=(6.4 if len(panels) == 1 else 5.2 * len(panels), height),
                              dpi=110, squeeze=False, sharey=True)
@@ -979,7 +1048,7 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
         if pi == 0:
             ax.set_ylabel(METRICS.get(metric).label if metric in METRICS else metric)
         title = exp.name + (f" — thesis {exp.thesis}" if exp.thesis else "")
-        ax.set_title(title if panel is None else f"{title}: {panel}", fontsize=10)
+        ax.set_title(title if panel is None else panel, fontsize=10)  # panels: the experiment is the figure's title
         ax.set_xlim(0, end)
         ax.grid(alpha=0.3)
         if panel is None:
@@ -987,9 +1056,10 @@ def plot_metric(res: Results, metric: str, path_stem: Path) -> list[Path]:
         if res.partial and pi == len(panels) - 1:
             ax.text(0.99, 0.01, f"partial: {res.complete}/{res.expected} trials", transform=ax.transAxes,
                     ha="right", va="bottom", fontsize=7, color="0.4")
-    if panels != [None]:  # one legend under the panels: a column per team size
+    if panels != [None]:  # one legend under the panels: a column per team size (or per agent)
+        fig.suptitle(exp.name + (f" — thesis {exp.thesis}" if exp.thesis else ""), fontsize=10)
         handles, labels = axes[0][0].get_legend_handles_labels()
-        fig.legend(handles, labels, loc="lower center", ncol=max(len(sizes), 1), fontsize=8, frameon=False)
+        fig.legend(handles, labels, loc="lower center", ncol=max(ncol, 1), fontsize=8, frameon=False)
         n = max((len(v) for v in res.trials.values()), default=0)
         fig.text(0.995, 0.005, f"n = {n} trials a line", ha="right", va="bottom", fontsize=7, color="0.4")
         fig.tight_layout(rect=(0, 0.045 * rows + 0.03, 1, 1))
@@ -1029,7 +1099,8 @@ def search_facts(res: Results) -> tuple[str, list[dict]]:
         trs = res.trials[g]
         if not trs:
             continue
-        prior = [float(tr.curve["rse"][0]) for tr in trs]
+        walked = [_walking_prior_at(res, g[0], tr.seed, "rse", float(tr.curve["t_s"][-1])) for tr in trs]
+        prior = [float(tr.curve["rse"][0]) if w is None else w for tr, w in zip(trs, walked)]  # walking: at the end
         final = [float(tr.curve["rse"][-1]) for tr in trs]
         below = sum(f < p for f, p in zip(final, prior))
         heights = np.concatenate([np.asarray(tr.meta.get("shot_heights_m") or [], dtype=float) for tr in trs])

@@ -10,6 +10,7 @@
 #     benchmarked by its bare entry-point name; its source changed and reinstalled, the
 #     same run again must re-run exactly its trials (issue 14);
 #   - the quick leaderboard with that package's row (ipp-gym run leaderboard --quick --agent);
+#   - the quick moving_people experiment (issue 30);
 #   - ipp-gym run from inside the source checkout still runs the installed wheel;
 #   - import-linter's contracts (.importlinter) on the installed package.
 # Usage: bash scripts/wheel_check.sh [WORKDIR]   (default: a new temporary folder)
@@ -129,6 +130,16 @@ echo "own planner: installed, run by its bare name, re-run after its source chan
 grep -q "^| varfrontier |" "$work/board/leaderboard_quick/leaderboard.md" \
   || { cat "$work/board.log"; echo "the quick leaderboard has no varfrontier row" >&2; exit 1; }
 echo "leaderboard --quick: every planner and policy, and varfrontier's row"
+
+# People who move (issue 30): the quick moving_people experiment, every planner at both speeds
+# and on the static map, from the installed wheel.
+"$V/ipp-gym" run moving_people --quick --results "$work/moving" --workers 2 --no-progress \
+  > "$work/moving.log" 2>&1 || { cat "$work/moving.log"; echo "moving_people --quick failed" >&2; exit 1; }
+for row in "walk_0.5 | lookahead" "walk_1.4 | ipp" "walk_0.5_static_map | coverage_repeated"; do
+  grep -q "^| $row |" "$work/moving/moving_people_quick/report/report.md" \
+    || { cat "$work/moving.log"; echo "moving_people --quick has no row '$row'" >&2; exit 1; }
+done
+echo "moving_people --quick: five planners, two walking speeds and the static map"
 
 # From inside a source checkout (whose ipp_gym/ folder lacks the mapped subpackages) the
 # installed wheel must still be the ipp-gym that runs, in the spawned workers too.

@@ -10,31 +10,41 @@ import pytest
 pytest.importorskip("pettingzoo")
 from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test  # noqa: E402
 
-from ipp_gym import multi_search_v0  # noqa: E402
+from ipp_gym import multi_search_moving_v0, multi_search_v0  # noqa: E402
 from ipp_gym.envs.multi import MultiSearchEnv  # noqa: E402
 
 
-def test_pettingzoo_parallel_api_test_default_env():
-    parallel_api_test(multi_search_v0.parallel_env())
+#: the PettingZoo ids: the default one and people who walk (issue 30)
+MODULES = [multi_search_v0, multi_search_moving_v0]
+IDS = [m.__name__.rsplit(".", 1)[1] for m in MODULES]
 
 
-def test_pettingzoo_parallel_seed_test_default_env():
-    parallel_seed_test(multi_search_v0.parallel_env)
+@pytest.mark.parametrize("mod", MODULES, ids=IDS)
+def test_pettingzoo_parallel_api_test_default_env(mod):
+    parallel_api_test(mod.parallel_env())
 
 
-def test_pettingzoo_max_cycles_test_default_env():
-    max_cycles_test(multi_search_v0)
+@pytest.mark.parametrize("mod", MODULES, ids=IDS)
+def test_pettingzoo_parallel_seed_test_default_env(mod):
+    parallel_seed_test(mod.parallel_env)
 
 
-def test_pettingzoo_render_test_default_env():
+@pytest.mark.parametrize("mod", MODULES, ids=IDS)
+def test_pettingzoo_max_cycles_test_default_env(mod):
+    max_cycles_test(mod)
+
+
+@pytest.mark.parametrize("mod", MODULES, ids=IDS)
+def test_pettingzoo_render_test_default_env(mod):
     import matplotlib
 
     matplotlib.use("Agg")  # "human" draws into a figure without a screen
-    render_test(multi_search_v0.env)
+    render_test(mod.env)
 
 
-def test_pettingzoo_aec_api_test_default_env():
-    api_test(multi_search_v0.env())
+@pytest.mark.parametrize("mod", MODULES, ids=IDS)
+def test_pettingzoo_aec_api_test_default_env(mod):
+    api_test(mod.env())
 
 
 def test_default_team_lives_to_the_budget_together():
@@ -78,11 +88,13 @@ def test_box_observations_for_mlp_policies():
         [od["uav_1"]["pose"], od["uav_1"]["teammates"].reshape(-1), od["uav_1"]["budget"]]))
 
 
-def test_supersuit_to_sb3_ppo_trains_without_project_wrappers():
+@pytest.mark.parametrize("make", [lambda: multi_search_v0.parallel_env(scenario="people_one_side_og", observation="box"),
+                                  lambda: multi_search_moving_v0.parallel_env(observation="box")],
+                         ids=["multi_search_v0_og", "multi_search_moving_v0"])
+def test_supersuit_to_sb3_ppo_trains_without_project_wrappers(make):
     ss = pytest.importorskip("supersuit")
     sb3 = pytest.importorskip("stable_baselines3")
-    venv = ss.pettingzoo_env_to_vec_env_v1(multi_search_v0.parallel_env(scenario="people_one_side_og",
-                                                                        observation="box"))
+    venv = ss.pettingzoo_env_to_vec_env_v1(make())
     venv = ss.concat_vec_envs_v1(venv, 1, num_cpus=0, base_class="stable_baselines3")
     # SuperSuit's ConcatVecEnv has no seed(): seed torch and numpy through SB3, not PPO(seed=)
     from stable_baselines3.common.utils import set_random_seed

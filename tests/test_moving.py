@@ -20,6 +20,7 @@ from ipp_gym.config import ConfigError, load_scenario, with_overrides
 from ipp_gym.envs import SearchEnv
 from ipp_gym.grid import Grid
 from ipp_gym.maps import GaussianProcessMap, OccupancyGridMap, advance_to
+from ipp_gym.motion import occupancy_correlation_time
 from ipp_gym.scenario import build
 from ipp_gym.sensors import GaussianNoise, InverseSensorModel, Measurement
 
@@ -208,7 +209,7 @@ def test_a_static_dump_has_no_new_keys():
     d = load_scenario("people_scattered").model_dump()
     assert "target_motion" not in d and "time_constant_s" not in d["map"]
     m = load_scenario(MOVING).model_dump()
-    assert m["target_motion"]["speed_mps"] == 0.5 and m["map"]["time_constant_s"] == 4.0
+    assert m["target_motion"]["speed_mps"] == 0.5 and m["map"]["time_constant_s"] == 2.4
 
 
 @pytest.mark.parametrize("overrides, where", [
@@ -261,7 +262,7 @@ def test_a_forgetting_map_ends_uncertain_where_a_static_one_is_sure():
     rng = np.random.default_rng(1)
     actions = rng.uniform(-1, 1, size=(8, 6)).astype(np.float32)
     out = {}
-    for tau in (None, 4.0):
+    for tau in (None, 2.4):
         env = SearchEnv(MOVING, overrides={"map": {"time_constant_s": tau}})
         _, info = env.reset(seed=0)
         for a in actions:
@@ -269,7 +270,7 @@ def test_a_forgetting_map_ends_uncertain_where_a_static_one_is_sure():
             if term or trunc:
                 break
         out[tau] = (info["trace"], info["elapsed_s"])
-    assert out[4.0][0] > out[None][0]
+    assert out[2.4][0] > out[None][0]
 
 
 def test_the_team_env_shares_the_clock():
@@ -287,4 +288,86 @@ def test_the_team_env_shares_the_clock():
     t = env._elapsed
     assert env._belief.time_s == pytest.approx(t)
     first = next(iter(infos.values()))
-    assert first["targets_found"] == inst.metrics(env._belief, t)["targets_found"]
+    assert first["targets_found"] == len(env._found) == inst.metrics(env._belief, t, set(env._found))["targets_found"]
+    assert first["rse"] == inst.metrics(env._belief, t)["rse"]  # the map against the truth now
+
+
+@pytest.mark.parametrize("speed, tau", [(0.5, 2.4), (1.4, 1.0)])
+def test_the_shipped_time_constants_are_the_walks_measured_correlation_time(speed, tau):
+    """people_scattered_moving's 2.4 s and moving_people's 1.0 s are measurements of the walk
+    (ipp_gym.motion.occupancy_correlation_time), not choices: re-measured on 10 seeds."""
+    cfg = with_overrides(load_scenario(MOVING), {"target_motion": {"speed_mps": speed}})
+    step = cfg.target_motion.step_s
+    truths = []
+    for seed in range(10):
+        inst = build(cfg, seed)
+        rows = np.array([inst.truth_at(k * step) for k in range(300)])
+        truths.append(rows[:, ~inst.obstacle_mask])
+    assert occupancy_correlation_time(truths, step) == pytest.approx(tau, rel=0.06)
+    if speed == 0.5:
+        assert load_scenario(MOVING).map.time_constant_s == tau
+    else:
+        from ipp_gym.experiments.config import load_experiment
+
+        exp = load_experiment("moving_people")
+        walk = next(s for s in exp.scenarios if getattr(s, "label", None) == "walk_1.4")
+        assert walk.overrides == {"target_motion": {"speed_mps": speed}, "map": {"time_constant_s": tau}}
+
+
+def test_correlation_time_of_an_ou_like_signal_is_its_tau():
+    """The estimator on a signal of known correlation time: an AR(1) with e^(-dt/tau)."""
+    rng = np.random.default_rng(0)
+    dt, tau = 0.5, 3.0
+    a = np.exp(-dt / tau)
+    x = np.zeros((20000, 4))
+    for k in range(1, len(x)):
+        x[k] = a * x[k - 1] + np.sqrt(1 - a * a) * rng.normal(size=4)
+    got = occupancy_correlation_time([x], dt, max_lag_s=30.0)
+    assert got == pytest.approx(tau, rel=0.1)
+
+
+def test_a_walking_person_once_located_stays_found():
+    """found is monotone for walking people (the reward's found term cannot be farmed by
+    losing and re-finding someone) and counts people the map located at a look."""
+    env = SearchEnv(MOVING)
+    _, info = env.reset(seed=0)
+    from ipp_gym.agents.registry import make_agent
+
+    agent = make_agent("coverage", altitude_m=10, passes=None, return_to_start=False)
+    agent.reset(env.planning_context(), 0)
+    found, obs = [], None
+    obs = env._observe()
+    for _ in range(60):
+        obs, _, term, trunc, info = env.step(agent.act(obs, env.planning_context()))
+        found.append(info["targets_found"])
+        if term or trunc:
+            break
+    assert found == sorted(found) and found[-1] >= 3  # measured: coverage at 10 m locates 5-7 of 7
+    now = env.instance.metrics(env._belief, info["elapsed_s"])["targets_found"]  # without the episode's set
+    assert now <= found[-1]
+
+
+def test_the_reports_prior_row_follows_the_walk(tmp_path):
+    """Where people walk the map of not flying is the prior against the truth *then*: the
+    report's prior row is the prior map's metric at the end of the budget on each trial's own
+    walk, computed here independently from the env the harness flies."""
+    from ipp_gym.experiments.config import ExperimentConfig
+    from ipp_gym.experiments.harness import run_experiment
+    from ipp_gym.experiments.report import _prior_values, load_results, walking_priors
+
+    exp = ExperimentConfig.model_validate({
+        "name": "walk_prior", "scenarios": [MOVING, "people_scattered"], "agents": ["random"],
+        "seeds": [0, 1], "budget_s": 12, "metrics": ["rse", "targets_found"]})
+    run_experiment(exp, tmp_path, workers=1, progress=False)
+    res = load_results(tmp_path / "walk_prior")
+    priors = _prior_values(res)
+    want = []
+    for seed in (0, 1):
+        env = SearchEnv(MOVING, overrides={"flight": {"budget_s": 12}})
+        env.reset(seed=seed)
+        want.append(env.instance.metrics(env.instance.new_belief(), 12.0)["rse"])
+    assert priors[(MOVING, "rse")] == pytest.approx(np.mean(want), abs=1e-12)
+    assert priors[(MOVING, "rse")] != pytest.approx(res.trials[(MOVING, "random")][0].curve["rse"][0], abs=1e-6)
+    assert "people_scattered" not in walking_priors(res)  # a static scenario's prior is its first row
+    first = [tr.curve["rse"][0] for tr in res.trials[("people_scattered", "random")]]
+    assert priors[("people_scattered", "rse")] == pytest.approx(np.mean(first))
