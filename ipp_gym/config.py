@@ -480,8 +480,9 @@ class TargetMotion(StrictModel):
     turn_std_deg: NonNegativeFloat = Field(
         30.0, le=360.0, description="standard deviation of the heading's change over one second [deg] "
                                     "(a Brownian heading: sqrt(step_s) times this per step)")
-    step_s: PositiveFloat = Field(0.5, le=10.0, description="the walk's time step [s]; the truth is constant "
-                                                            "within a step")
+    step_s: float = Field(0.5, ge=0.1, le=10.0, description="the walk's time step [s], 0.1 to 10 (the truth is "
+                                                             "constant within a step; a day's budget is at most "
+                                                             "864,000 steps)")
 
 
 # --------------------------------------------------------------------------- sensor

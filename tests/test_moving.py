@@ -371,3 +371,16 @@ def test_the_reports_prior_row_follows_the_walk(tmp_path):
     assert "people_scattered" not in walking_priors(res)  # a static scenario's prior is its first row
     first = [tr.curve["rse"][0] for tr in res.trials[("people_scattered", "random")]]
     assert priors[("people_scattered", "rse")] == pytest.approx(np.mean(first))
+
+
+@pytest.mark.parametrize("scenario", ["people_scattered", MOVING])
+def test_hovering_reads_its_shots_on_a_static_and_a_walking_field(scenario):
+    """A hover (the contact rule's, the run-time axis's) takes its shots on the sensor's
+    clock: on a static field as before, on a walking one each at its time."""
+    env = SearchEnv(scenario, trace_info=True)
+    env.reset(seed=0)
+    info = env.hover(20.0)
+    assert len(info["shot_poses"]) == 3  # 0.15 Hz: shots at 6.67, 13.3 and 20 s
+    assert info["elapsed_s"] == pytest.approx(20.0)
+    if scenario == MOVING:
+        assert env._belief.time_s == pytest.approx(20.0)

@@ -595,8 +595,8 @@ class SearchEnv(Rendering, gym.Env):
         times, phase = measurement_times(d, inst.sensor.frequency_hz, self._phase)
         # the same pose every time: one look, taken len(times) times (each read afresh)
         shots = [inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask)] * len(times) if len(times) else []
-        times = (self._elapsed + np.asarray(times, dtype=float)) if timed(inst, self._belief) else None
-        gain = fuse_plain(self._belief, shots, inst, self.np_random, times, self._found)
+        at = (self._elapsed + np.asarray(times, dtype=float)) if timed(inst, self._belief) else None
+        gain = fuse_plain(self._belief, shots, inst, self.np_random, at, self._found)
         self._elapsed += d
         self._phase = phase
         poses = np.repeat(pos[None, :], len(times), axis=0)
