@@ -384,3 +384,50 @@ def test_hovering_reads_its_shots_on_a_static_and_a_walking_field(scenario):
     assert info["elapsed_s"] == pytest.approx(20.0)
     if scenario == MOVING:
         assert env._belief.time_s == pytest.approx(20.0)
+
+
+def test_looking_again_at_what_was_forgotten_is_not_farmed():
+    """The search reward's information term on a map that forgets is the net drop of each
+    step, forgetting included: it telescopes to the share of the prior's uncertainty the map
+    holds less at the end, so a hover (which re-looks at what it forgot) earns at most its
+    weight, 0.5, over an episode, and less than a lawnmower that finds people."""
+    import gymnasium as gym
+
+    from ipp_gym.experiments.yardstick import HoverAgent
+
+    env = gym.make("ipp_gym/SearchSafeMoving-v0")
+    obs, info = env.reset(seed=0)
+    inner = env.unwrapped
+    agent = HoverAgent()
+    agent.reset(inner.planning_context(), 0)
+    prior = inner._prior_uncertainty
+    total, ret = 0.0, 0.0
+    while True:
+        obs, r, term, trunc, info = env.step(agent.act(obs, inner.planning_context()))
+        total += info["reward_terms"]["information"]
+        ret += r
+        if term or trunc:
+            break
+    final = inner._belief.total_uncertainty()
+    assert total == pytest.approx(0.5 * (prior - final) / prior, rel=1e-9, abs=1e-12)
+    assert 0.0 <= total <= 0.5
+    assert ret < 3.0  # (measured before the fix: a hover returned 7.0 here, a lawnmower 5.9)
+
+
+def test_a_teams_information_is_the_steps_net_drop():
+    from ipp_gym import multi_search_moving_v0
+
+    env = multi_search_moving_v0.parallel_env(n_uavs=2)
+    env.reset(seed=1)
+    prior = env._prior_uncertainty
+    rng = np.random.default_rng(3)
+    total = 0.0
+    for _ in range(4):
+        before = env._belief.total_uncertainty()
+        acts = {a: rng.uniform(-1, 1, env.action_space(a).shape).astype(np.float32) for a in env.agents}
+        _, _, _, _, infos = env.step(acts)
+        step = sum(i["reward_terms"]["information"] for i in infos.values())
+        assert step == pytest.approx((before - env._belief.total_uncertainty()) / prior, rel=1e-9, abs=1e-12)
+        total += step
+        if not env.agents:
+            break

@@ -71,20 +71,23 @@ def fuse_shots(objective: Objective, belief: BeliefMap, shots: list[Shot], inst:
 
 
 def fuse_plain(belief: BeliefMap, shots: list[Shot], inst: Instance, rng: np.random.Generator,
-               times=None, found: set | None = None) -> float:
+               times=None, found: set | None = None, end_s: float | None = None) -> float:
     """Simulate and fuse ``shots`` in order (at ``times`` on the env's clock, or timeless);
     return the realised drop of the belief's total uncertainty (GP trace, OG entropy) over
-    them (the ``normalised`` reward's information; with a time model, the drop of each
-    look, the forgetting between looks not counted)."""
+    them (the search and ``normalised`` rewards' information).
+
+    With ``times`` the belief is moved to ``end_s`` (the step's end on the clock) after the
+    last shot, and the drop is the *net* one over the step, forgetting included: the steps'
+    drops then sum to the prior's total less the final one, so a map that forgets pays no
+    more for looking again at what it forgot than it lost (a hover earns nothing in the long
+    run; the episode's information stays at most the prior's total)."""
+    before = belief.total_uncertainty()
     if times is None:
-        before = belief.total_uncertainty()
         for shot in shots:
             read_shot(belief, shot, inst, rng)
         return float(before - belief.total_uncertainty())
-    drop = 0.0
     for shot, t in zip(shots, times):
-        advance_to(belief, float(t))
-        before = belief.total_uncertainty()
         read_shot(belief, shot, inst, rng, float(t), found)
-        drop += before - belief.total_uncertainty()
-    return float(drop)
+    if end_s is not None:
+        advance_to(belief, float(end_s))
+    return float(before - belief.total_uncertainty())

@@ -302,7 +302,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         times = [self._elapsed + t for t, _, _, _ in timeline] if timed(inst, self._belief) else None
         if normalised:
             info_gain = _fuse_team_realised(self._belief, live, [(a, shot) for _, _, a, shot in timeline], inst,
-                                            self._np_random, times, self._found)
+                                            self._np_random, times, self._found, self._elapsed + t_stop)
         else:
             info_gain = fuse_team_shots(self._objective, self._belief, {a: flights[a].shots for a in live},
                                         [(a, shot) for _, _, a, shot in timeline], inst, self._np_random, times,
@@ -382,7 +382,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         events.sort(key=lambda e: (e[0], e[1]))
         times = [self._elapsed + t for t, _, _, _ in events] if timed(inst, self._belief) else None
         gain = _fuse_team_realised(self._belief, live, [(a, shot) for _, _, a, shot in events], inst, self._np_random,
-                                   times, self._found)
+                                   times, self._found, self._elapsed + d)
         self._elapsed += d
         return gain, poses
 
@@ -463,11 +463,14 @@ class MultiSearchEnv(Rendering, ParallelEnv):
 
 
 def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance, rng, times=None,
-                        found: set | None = None) -> dict:
+                        found: set | None = None, end_s: float | None = None) -> dict:
     """Fuse ``timeline`` (``(owner, shot)`` in time order; at ``times`` on the env's clock,
     or timeless); each owner's realised drop of the belief's total uncertainty over its own
-    shots (with a time model, each look's drop, the forgetting between looks not counted)."""
+    shots. With a time model the forgetting over the step (between looks and to ``end_s``)
+    is charged to the live UAVs in equal shares, so the team's drops are the step's net one
+    (as :func:`~ipp_gym.envs.fusion.fuse_plain`: a hovering team earns nothing in the long run)."""
     gain = {a: 0.0 for a in live}
+    start = belief.total_uncertainty()
     for i, (owner, shot) in enumerate(timeline):
         t = None if times is None else float(times[i])
         if t is not None:
@@ -475,6 +478,12 @@ def _fuse_team_realised(belief, live: list[str], timeline: list, inst: Instance,
         before = belief.total_uncertainty()
         read_shot(belief, shot, inst, rng, t, found)
         gain[owner] += before - belief.total_uncertainty()
+    if times is not None:
+        if end_s is not None:
+            advance_to(belief, float(end_s))
+        forgot = (start - belief.total_uncertainty()) - sum(gain.values())  # <= 0: the uncertainty regained
+        for a in live:
+            gain[a] += forgot / len(live)
     return gain
 
 

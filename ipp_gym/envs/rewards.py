@@ -87,10 +87,11 @@ class Reward(Protocol):
     terms: tuple[str, ...]
 
     def fuse(self, objective: Objective, belief: BeliefMap, shots: list[Shot], inst: Instance,
-             rng: np.random.Generator, times=None, found: set | None = None) -> float:
+             rng: np.random.Generator, times=None, found: set | None = None, end_s: float | None = None) -> float:
         """Simulate and fuse ``shots`` into ``belief`` in order; return their information.
-        ``times`` (the shots' times on the env's clock) and ``found`` (the episode's located
-        people) come only where the world or the map changes with time
+        ``times`` (the shots' times on the env's clock), ``found`` (the episode's located
+        people) and ``end_s`` (the step's end on the clock) come only where the world or the
+        map changes with time
         (:func:`~ipp_gym.envs.fusion.timed`): a kind that predates issue 30 and takes
         neither still works on every static scenario."""
 
@@ -137,7 +138,7 @@ class ThesisReward:
 
     terms = ("information", "collision", "flight_time")
 
-    def fuse(self, objective, belief, shots, inst, rng, times=None, found=None) -> float:
+    def fuse(self, objective, belief, shots, inst, rng, times=None, found=None, end_s=None) -> float:
         return fuse_shots(objective, belief, shots, inst, rng, times, found)
 
     def score(self, outcome: StepOutcome) -> tuple[float, dict[str, float]]:
@@ -165,8 +166,8 @@ class WeightedReward:
     def terms(self) -> tuple[str, ...]:
         return tuple(self.weights)
 
-    def fuse(self, objective, belief, shots, inst, rng, times=None, found=None) -> float:
-        return fuse_plain(belief, shots, inst, rng, times, found)
+    def fuse(self, objective, belief, shots, inst, rng, times=None, found=None, end_s=None) -> float:
+        return fuse_plain(belief, shots, inst, rng, times, found, end_s)
 
     def score(self, outcome: StepOutcome) -> tuple[float, dict[str, float]]:
         # + 0.0: a zero weight reports 0.0, not -0.0

@@ -517,7 +517,7 @@ class SearchEnv(Rendering, gym.Env):
         if timed(inst, self._belief):  # people who walk or a map that forgets: each shot at its time
             information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random,
                                             times=self._elapsed + np.asarray(flight.shot_times, dtype=float),
-                                            found=self._found)
+                                            found=self._found, end_s=self._elapsed + flight.t_flown)
         else:
             information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random)
         self._advance(flight)
@@ -596,7 +596,8 @@ class SearchEnv(Rendering, gym.Env):
         # the same pose every time: one look, taken len(times) times (each read afresh)
         shots = [inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask)] * len(times) if len(times) else []
         at = (self._elapsed + np.asarray(times, dtype=float)) if timed(inst, self._belief) else None
-        gain = fuse_plain(self._belief, shots, inst, self.np_random, at, self._found)
+        gain = fuse_plain(self._belief, shots, inst, self.np_random, at, self._found,
+                          None if at is None else self._elapsed + d)
         self._elapsed += d
         self._phase = phase
         poses = np.repeat(pos[None, :], len(times), axis=0)
