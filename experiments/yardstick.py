@@ -40,7 +40,7 @@ __all__ = ["LEARNABLE_IDS", "COVERAGE_HEIGHTS_M", "BLIND_HEIGHT_M", "SELECTION_S
 
 #: the learnable ids with the search reward (issue 26)
 LEARNABLE_IDS = ("ipp_gym/SearchSafeProcedural-v2", "ipp_gym/SearchSafeProcedural-v1", "ipp_gym/SearchSafeProcedural-v0", "ipp_gym/SearchSafe-v2",
-                 "ipp_gym/SearchSafeRandomPeople-v2", "ipp_gym/SearchSafeOG-v1")
+                 "ipp_gym/SearchSafeRandomPeople-v2", "ipp_gym/SearchSafeOG-v1", "ipp_gym/SearchSafeMoving-v0")
 #: the lawnmower heights the best one is chosen from [m]: around the detector's h_opt 10 m
 COVERAGE_HEIGHTS_M = (5.0, 7.5, 10.0, 12.5, 15.0)
 #: the blind lawnmower's height [m]: above h_sat 20 m (Fig. 3.13, l. 868), inside the 26 m band

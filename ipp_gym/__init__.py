@@ -168,7 +168,8 @@ TEST_SEEDS = range(0, 1000)
 #: (``python -m ipp_gym.experiments.yardstick``, README): a policy above it searches better
 #: than a lawnmower. The other ids have none: their rewards do not measure the search.
 REWARD_THRESHOLDS = {"ipp_gym/SearchSafeProcedural-v2": 5.1, "ipp_gym/SearchSafeProcedural-v1": 5.1, "ipp_gym/SearchSafeProcedural-v0": 5.1, "ipp_gym/SearchSafe-v2": 6.2,
-                     "ipp_gym/SearchSafeRandomPeople-v2": 5.5, "ipp_gym/SearchSafeOG-v1": 6.1}
+                     "ipp_gym/SearchSafeRandomPeople-v2": 5.5, "ipp_gym/SearchSafeOG-v1": 6.1,
+                     "ipp_gym/SearchSafeMoving-v0": 5.0}
 
 #: Gymnasium's step limit per id (a TimeLimit truncation): well above what the budget
 #: allows a sensible flight, so the budget ends episodes; it bounds a degenerate one (a

@@ -514,12 +514,7 @@ class SearchEnv(Rendering, gym.Env):
         waypoints = mapping.with_min_leg(self._state.position, mapping.to_waypoints(a), opts.min_leg_m)
         flight = self.planning_context(copy_belief=False).flight(waypoints)
         contact = bool(flight.terminated)
-        if timed(inst, self._belief):  # people who walk or a map that forgets: each shot at its time
-            information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random,
-                                            times=self._elapsed + np.asarray(flight.shot_times, dtype=float),
-                                            found=self._found, end_s=self._elapsed + flight.t_flown)
-        else:
-            information = self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random)
+        information = self._fuse(flight)
         self._advance(flight)
         spent = bool(flight.truncated)
         shot_poses, hover_information = flight.shot_poses, 0.0
@@ -539,6 +534,16 @@ class SearchEnv(Rendering, gym.Env):
         info.update(action_clipped=clipped, waypoints=waypoints, contact=contact, reward_terms=terms)
         self._render_human()
         return self._observe(), reward, bool(terminated), bool(truncated), info
+
+    def _fuse(self, flight: Flight) -> float:
+        """The reward kind's fusion of ``flight``'s shots; where people walk or the map
+        forgets, each shot at its time on the clock (and the belief brought to the leg's end)."""
+        inst = self._instance
+        if not timed(inst, self._belief):
+            return self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random)
+        return self._reward.fuse(self._objective, self._belief, flight.shots, inst, self.np_random,
+                                 times=self._elapsed + np.asarray(flight.shot_times, dtype=float),
+                                 found=self._found, end_s=self._elapsed + flight.t_flown)
 
     def _advance(self, flight: Flight) -> None:
         """The clock, the sensor's phase, the state, the contacts and the shot poses after ``flight``."""
