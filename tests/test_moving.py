@@ -431,3 +431,15 @@ def test_a_teams_information_is_the_steps_net_drop():
         total += step
         if not env.agents:
             break
+
+
+@pytest.mark.parametrize("section", [{"random_danger_zones": {"count": 3}}, {"random_start": {}}])
+def test_a_scenario_that_draws_only_zones_or_its_start_draws_them_per_seed(section):
+    """ScenarioSource caches a fixed world; one that draws danger zones or its start (and
+    nothing else) is not fixed: two seeds give two worlds."""
+    env = SearchEnv(with_overrides(load_scenario("people_one_side"), section))
+    env.reset(seed=0)
+    a = (env.instance.world.obstacles, env.instance.start_m.copy())
+    env.reset(seed=1)
+    b = (env.instance.world.obstacles, env.instance.start_m.copy())
+    assert a[0] != b[0] or not np.array_equal(a[1], b[1])

@@ -226,9 +226,13 @@ class ScenarioSource:
 
     @staticmethod
     def is_random(cfg: ScenarioConfig) -> bool:
-        """Whether ``cfg`` draws its obstacles, targets or the people's walks anew each episode."""
+        """Whether ``cfg`` draws anything anew each episode: obstacles, danger zones, the
+        start, targets or the people's walks (a scenario that draws only danger zones or its
+        start got one world for every seed before issue 30)."""
         return bool(any(g.count for g in cfg.random_obstacle_groups())
                     or (cfg.random_targets and cfg.random_targets.count)
+                    or (cfg.random_danger_zones and cfg.random_danger_zones.count)
+                    or cfg.random_start is not None
                     or cfg.target_motion is not None)
 
     def instance(self, cfg: ScenarioConfig, rng: np.random.Generator | None) -> Instance:
