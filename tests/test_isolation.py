@@ -94,7 +94,10 @@ def test_crashing_flooding_and_stalling_planners_fail_alone(tmp_path):
         assert status[("exiter", seed)] == ("error", status[("exiter", seed)][1])
         assert "worker process died (exit code 3)" in status[("exiter", seed)][1]
         assert "worker process died (killed by SIGSEGV)" in status[("segfault", seed)][1]
-        assert "MemoryError" in status[("hog", seed)][1]
+        # past RLIMIT_AS the trial fails with MemoryError, or its worker dies allocating (the
+        # harness's documented contract, run_experiment's trial_memory_gb): a failure of its own
+        hog = status[("hog", seed)]
+        assert hog[0] == "error" and ("MemoryError" in hog[1] or "worker process died" in hog[1]), hog
         assert "timed out" in status[("sleeper", seed)][1] and "30 s" in status[("sleeper", seed)][1]
     # the report is written and counts them
     assert (tmp_path / "res" / "adversarial" / "report" / "report.md").is_file()
