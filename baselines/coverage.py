@@ -99,6 +99,7 @@ After the route (reconstruction)
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
@@ -459,6 +460,7 @@ class CoveragePlanner(BaseAgent):
         self._k = 0
         self.n_settles = 0
         self.n_unsafe = 0
+        self.n_advances = 0
 
     # ------------------------------------------------------------------ planning
     def reset(self, context: Any, seed: int | None = None) -> None:
@@ -472,6 +474,13 @@ class CoveragePlanner(BaseAgent):
                           "clamped", RuntimeWarning, stacklevel=2)
             h = float(np.clip(h, lo[2], hi[2]))
         start = np.asarray(context.position, dtype=float)
+        # where obstacles are found in flight the route is planned on what has been seen
+        # (unknown space as free: the lawnmower's pattern over the field) and every leg is
+        # checked on the known world as flown (unknown space as occupied; act)
+        optimistic = getattr(context.world, "optimistic", None)
+        self._finds_obstacles = callable(optimistic)
+        if self._finds_obstacles:
+            context = dataclasses.replace(context, world=optimistic())
         route, k0 = self._plan(context, h, start)
         if route is None:  # no way up or down to the altitude: cover at the start height
             warnings.warn(f"no collision-free way from the start to {h} m; covering at the start height "
@@ -498,6 +507,8 @@ class CoveragePlanner(BaseAgent):
         self._k = 0
         self.n_settles = 0
         self.n_unsafe = 0
+        self.n_advances = 0
+        self._detours = 0
 
     def _unrolled(self, route: np.ndarray, k0: int, h: float, start: np.ndarray) -> np.ndarray:
         """``route`` (the way up and one pass) with the coverage part ``route[k0:]`` flown
@@ -709,6 +720,7 @@ class CoveragePlanner(BaseAgent):
             action, settle = checked_leg(context, target)
             if action is not None:
                 self._k += 1
+                self._detours = 0
                 return action
             if settle:
                 self.n_settles += 1
@@ -718,9 +730,65 @@ class CoveragePlanner(BaseAgent):
                 # clear of the world but not of a teammate's flight: wait for it to pass
                 self.n_unsafe += 1
                 return safe_hover_action(context)
+            if getattr(self, "_finds_obstacles", False):
+                # the way on may lie in space not yet seen: fly the longest safe part of the
+                # straight leg toward the route point, and look again from there
+                action = toward(context, target)
+                if action is None and self._detours < MAX_DETOURS:
+                    action = detour(context, target)  # round what blocks the straight way
+                    self._detours += action is not None
+                if action is not None:
+                    self.n_advances += 1
+                    return action
             self.n_unsafe += 1
             self._k += 1
+            self._detours = 0
         return safe_hover_action(context)
+
+
+#: the fractions of a leg :func:`toward` tries, longest first
+TOWARD_FRACTIONS = (0.75, 0.5, 0.35, 0.25, 0.15, 0.1, 0.05, 0.02)
+
+
+#: the detours :meth:`CoveragePlanner.act` flies toward one route point before it skips it
+MAX_DETOURS = 8
+_DIRECTIONS = np.array([(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)],
+                       dtype=float)
+_DIRECTIONS /= np.linalg.norm(_DIRECTIONS, axis=1, keepdims=True)
+
+
+def detour(context: Any, target: np.ndarray, lengths=(2.0, 1.5, 1.0), min_progress_m: float = 0.25) -> np.ndarray | None:
+    """A straight leg of one of ``lengths`` [m] along one of the 26 axis and diagonal
+    directions that brings the UAV at least ``min_progress_m`` nearer ``target`` and is safe
+    as flown (:func:`checked_leg`), the one ending nearest the target; None if there is none."""
+    pos = np.asarray(context.position, dtype=float)
+    goal = np.asarray(target, dtype=float)
+    ends = (pos + np.asarray(lengths, dtype=float)[:, None, None] * _DIRECTIONS[None]).reshape(-1, 3)
+    lo, hi = np.asarray(context.mapping.low, float), np.asarray(context.mapping.high, float)
+    ends = ends[np.all((ends >= lo) & (ends <= hi), axis=1)]
+    left = np.linalg.norm(ends - goal, axis=1)
+    keep = left <= np.linalg.norm(goal - pos) - min_progress_m
+    for i in np.flatnonzero(keep)[np.argsort(left[keep], kind="stable")]:
+        action, _ = checked_leg(context, ends[i])
+        if action is not None:
+            return action
+    return None
+
+
+def toward(context: Any, target: np.ndarray, min_leg_m: float = 0.5) -> np.ndarray | None:
+    """The straight-leg action to the farthest of :data:`TOWARD_FRACTIONS` of the way to
+    ``target`` that is safe as flown (:func:`checked_leg` on the context's world), at least
+    ``min_leg_m`` long; None if there is none."""
+    pos = np.asarray(context.position, dtype=float)
+    seg = np.asarray(target, dtype=float) - pos
+    length = float(np.linalg.norm(seg))
+    for f in TOWARD_FRACTIONS:
+        if f * length < min_leg_m:
+            break
+        action, _ = checked_leg(context, pos + f * seg)
+        if action is not None:
+            return action
+    return None
 
 
 def _track_pieces(plane: _Plane, x: float, y_a: float, y_b: float, y_lo: float, y_hi: float,

@@ -33,6 +33,10 @@ id                                 scenario                                     
                                    walk (0.5 m/s), the GP map forgets (τ 2.4 s)
 ``ipp_gym/SearchSafeMoving-v0``    the same, learnable (SearchSafeProcedural-v1's    1
                                    options, float32 GP)
+``ipp_gym/SearchUnknown-v0``       ``random_tall_15_unknown``: the obstacles found  2
+                                   in flight (a range sensor, a voxel map)
+``ipp_gym/SearchSafeUnknown-v0``   ``procedural_search_unknown``, learnable         1
+                                   (SearchSafeProcedural-v1's options, float32 GP)
 =================================  ================================================  =========
 
 Every id registered before the object-level detector (``sensor.type: objects``, the
@@ -145,9 +149,15 @@ ENV_IDS = {
     "ipp_gym/SearchMoving-v0": {"scenario": "people_scattered_moving", "n_waypoints": 2},
     "ipp_gym/SearchSafeMoving-v0": {"scenario": "people_scattered_moving", "n_waypoints": 1, **_SEARCH_V1,
                                     "gp_dtype": "float32"},
+    # issue 30, part 2: the obstacles found in flight (ipp_gym.perception): the thesis's env and a learnable one
+    "ipp_gym/SearchUnknown-v0": {"scenario": "random_tall_15_unknown", "n_waypoints": 2},
+    "ipp_gym/SearchSafeUnknown-v0": {"scenario": "procedural_search_unknown", "n_waypoints": 1, **_SEARCH_V1,
+                                     "gp_dtype": "float32"},
 }
 #: the ids whose people walk (issue 30): not the thesis's static field, so not in THESIS_ENV_IDS
 MOVING_ENV_IDS = ("ipp_gym/SearchMoving-v0", "ipp_gym/SearchSafeMoving-v0")
+#: the ids whose obstacles are found in flight (issue 30): not the thesis's known world, so not in THESIS_ENV_IDS
+UNKNOWN_ENV_IDS = ("ipp_gym/SearchUnknown-v0", "ipp_gym/SearchSafeUnknown-v0")
 
 #: the id to learn on (issue 29): SearchSafeProcedural-v1 on the learning map
 LEARNING_ENV_ID = "ipp_gym/SearchSafeProcedural-v2"
@@ -177,7 +187,7 @@ REWARD_THRESHOLDS = {"ipp_gym/SearchSafeProcedural-v2": 5.1, "ipp_gym/SearchSafe
 MAX_EPISODE_STEPS = {env_id: (200 if "Safe" in env_id else 500) for env_id in ENV_IDS}
 
 #: the thesis's ids (a contact ends the episode): what the digests and harness fly
-THESIS_ENV_IDS = tuple(k for k in ENV_IDS if "Safe" not in k and k not in MOVING_ENV_IDS)
+THESIS_ENV_IDS = tuple(k for k in ENV_IDS if "Safe" not in k and k not in MOVING_ENV_IDS + UNKNOWN_ENV_IDS)
 
 
 def _register() -> None:

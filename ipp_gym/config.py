@@ -485,6 +485,41 @@ class TargetMotion(StrictModel):
                                                              "864,000 steps)")
 
 
+class RangeSensorConfig(StrictModel):
+    """The range sensor that maps obstacles in flight (issue 30; ``ipp_gym.perception.RangeSensor``).
+    The thesis has none (its future work: "fuse the sensor data from a distance sensor",
+    thesis.txt l. 2109-2110), so every value is a reconstruction: a full-sphere depth sensor
+    with a commodity lidar's range, 2° rays (0.52 m apart at 15 m) and ±3 cm accuracy."""
+
+    range_m: float = Field(15.0, gt=0, le=100.0, description="longest return [m] (at most 100)")
+    resolution_deg: float = Field(2.0, ge=0.5, le=30.0, description="angle between rays [deg], 0.5 to 30; must "
+                                                                  "divide 180")
+    rate_hz: float = Field(1.0, ge=0.05, le=20.0, description="scans per second on the env's clock, 0.05 to 20")
+    noise_std_m: NonNegativeFloat = Field(0.03, le=1.0, description="range noise [m], Gaussian truncated at 3 sigma")
+
+    @field_validator("resolution_deg", mode="after")
+    @classmethod
+    def _divides(cls, v: float) -> float:
+        n = 180.0 / v
+        if abs(n - round(n)) > 1e-9:
+            raise ValueError(f"must divide 180 (got {v:g}: 180/{v:g} = {n:.4g} rays a half turn)")
+        return v
+
+
+class PerceptionConfig(StrictModel):
+    """Obstacles found in flight (issue 30): the UAV knows only the field's bounds and the
+    declared danger zones (transparent cylinders, thesis 3.3.1) at take-off; a range sensor
+    fills a log-odds voxel map online, and planners plan on the signed distance to space not
+    known free (unknown space counts as occupied). The env's physics keeps the true world.
+    ipp_gym.perception has the model; docs/architecture.md, "Obstacles found in flight"."""
+
+    known: Literal["bounds"] = Field("bounds", description="what the UAV knows at take-off: bounds (the field, the "
+                                                           "flight band and the danger zones)")
+    voxel_m: float = Field(0.5, ge=0.1, le=2.0, description="voxel edge [m], 0.1 to 2 (the planner's margin from "
+                                                            "space not known free grows with it: voxel_m * sqrt(3))")
+    range_sensor: RangeSensorConfig = RangeSensorConfig()
+
+
 # --------------------------------------------------------------------------- sensor
 
 
@@ -758,6 +793,8 @@ class ScenarioConfig(StrictModel):
     random_targets: RandomTargets | None = None
     target_motion: TargetMotion | None = Field(
         None, description="people who move (a random walk on the env's clock); null: people stand still")
+    perception: PerceptionConfig | None = Field(
+        None, description="obstacles found in flight (a range sensor and a voxel map); null: the world is known")
     truth_file: Path | None = Field(
         None,
         description="a .npy or .csv grid of shape (ny, nx), values in [0, 1], relative to the "
@@ -776,8 +813,10 @@ class ScenarioConfig(StrictModel):
         # ``target_motion`` came after results were fingerprinted from these dumps (issue 30):
         # left out while unset, so a static scenario keeps its trials' resume fingerprints
         out = handler(self)
-        if isinstance(out, dict) and out.get("target_motion") is None:
-            out.pop("target_motion", None)
+        if isinstance(out, dict):
+            for key in ("target_motion", "perception"):  # (perception: issue 30, part 2, the same)
+                if out.get(key) is None:
+                    out.pop(key, None)
         return out
 
     def random_obstacle_groups(self) -> tuple[RandomObstacles, ...]:

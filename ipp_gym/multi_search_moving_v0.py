@@ -11,7 +11,7 @@ as :func:`ipp_gym.multi_search_v0.parallel_env`.
 from __future__ import annotations
 
 from ipp_gym.envs.multi import MultiSearchEnv
-from ipp_gym.multi_search_v0 import as_aec, order_enforced
+from ipp_gym.multi_search_v0 import factories
 
 __all__ = ["parallel_env", "env", "raw_env", "MultiSearchEnv", "DEFAULTS"]
 
@@ -20,13 +20,4 @@ __all__ = ["parallel_env", "env", "raw_env", "MultiSearchEnv", "DEFAULTS"]
 DEFAULTS = {"scenario": "people_scattered_moving", "contact": "stop", "reward": "normalised", "blas_threads": 1}
 
 
-def parallel_env(**kwargs) -> MultiSearchEnv:
-    return MultiSearchEnv(**{**DEFAULTS, **kwargs})
-
-
-def raw_env(**kwargs):
-    return as_aec(parallel_env(**kwargs))
-
-
-def env(**kwargs):
-    return order_enforced(raw_env(**kwargs))
+parallel_env, raw_env, env = factories(DEFAULTS)

@@ -28,7 +28,7 @@ from __future__ import annotations
 from ipp_gym import PRE_DETECTOR_PIN
 from ipp_gym.envs.multi import MultiSearchEnv
 
-__all__ = ["parallel_env", "env", "raw_env", "MultiSearchEnv", "DEFAULTS"]
+__all__ = ["parallel_env", "env", "raw_env", "MultiSearchEnv", "DEFAULTS", "factories"]
 
 #: the defaults this module's factories add (a keyword argument overrides them)
 #: (``scenario_pin``: this id predates the object-level detector and keeps the per-cell one
@@ -36,16 +36,23 @@ __all__ = ["parallel_env", "env", "raw_env", "MultiSearchEnv", "DEFAULTS"]
 DEFAULTS = {"contact": "stop", "reward": "normalised", "blas_threads": 1, "scenario_pin": PRE_DETECTOR_PIN}
 
 
-def parallel_env(**kwargs) -> MultiSearchEnv:
-    return MultiSearchEnv(**{**DEFAULTS, **kwargs})
+def factories(defaults: dict):
+    """The three entry points of a PettingZoo module on :class:`MultiSearchEnv` with
+    ``defaults`` (a keyword argument overrides them): ``(parallel_env, raw_env, env)``."""
+
+    def parallel_env(**kwargs) -> MultiSearchEnv:
+        return MultiSearchEnv(**{**defaults, **kwargs})
+
+    def raw_env(**kwargs):
+        return as_aec(parallel_env(**kwargs))
+
+    def env(**kwargs):
+        return order_enforced(raw_env(**kwargs))
+
+    return parallel_env, raw_env, env
 
 
-def raw_env(**kwargs):
-    return as_aec(parallel_env(**kwargs))
-
-
-def env(**kwargs):
-    return order_enforced(raw_env(**kwargs))
+parallel_env, raw_env, env = factories(DEFAULTS)
 
 
 def as_aec(parallel: MultiSearchEnv):

@@ -19,6 +19,7 @@ from ipp_gym.grid import Grid
 from ipp_gym.maps import MAP_TYPES, BeliefMap
 from ipp_gym.metrics import found_mask, map_metrics
 from ipp_gym.motion import Walks
+from ipp_gym.perception import KnownMap, RangeSensor
 import ipp_gym.sim.camera  # noqa: F401  (registers the sensor type "camera"; no pybullet at import)
 from ipp_gym.sensors import SENSOR_TYPES, Sensor
 from ipp_gym.world import World, random_boxes, random_cylinders, random_start
@@ -59,10 +60,29 @@ class Instance:
     _belief_template: BeliefMap | None = field(default=None, repr=False)
 
     def new_belief(self) -> BeliefMap:
-        """A fresh prior belief map of the scenario's type (built once, then copied)."""
+        """A fresh prior belief map of the scenario's type (built once, then copied). Where
+        obstacles are found in flight (``perception``) the prior knows no building: it is
+        not pinned under any."""
         if self._belief_template is None:
-            self._belief_template = _make_belief(self.config, self.grid, self.obstacle_mask)
+            mask = self.obstacle_mask if self.config.perception is None else np.zeros_like(self.obstacle_mask)
+            self._belief_template = _make_belief(self.config, self.grid, mask)
         return self._belief_template.copy()
+
+    @property
+    def finds_obstacles(self) -> bool:
+        """Whether the UAV finds the obstacles in flight (``perception``) instead of knowing them."""
+        return self.config.perception is not None
+
+    def new_known_map(self, rng: np.random.Generator) -> KnownMap | None:
+        """The UAV's knowledge of the obstacles at take-off (``perception``; the range
+        sensor's noise drawn from ``rng``), or None where the world is known."""
+        pc = self.config.perception
+        if pc is None:
+            return None
+        rs = pc.range_sensor
+        sensor = RangeSensor(range_m=rs.range_m, resolution_deg=rs.resolution_deg, rate_hz=rs.rate_hz,
+                             noise_std_m=rs.noise_std_m)
+        return KnownMap(self.world, sensor, pc.voxel_m, rng)
 
     def __getstate__(self) -> dict:
         """Pickle without the prior template (rebuilt on the next :meth:`new_belief`): an

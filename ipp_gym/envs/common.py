@@ -328,14 +328,15 @@ def flat_observation(obs: dict) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def belief_image(belief: BeliefMap, inst: Instance, unc_scale: float) -> np.ndarray:
-    """The observation's uint8 (ny, nx, 3) image: mean, normalised uncertainty, obstacle mask."""
+def belief_image(belief: BeliefMap, inst: Instance, unc_scale: float, known: np.ndarray | None = None) -> np.ndarray:
+    """The observation's uint8 (ny, nx, 3) image: mean, normalised uncertainty, obstacle mask
+    (or ``known``, a uint8 (ny, nx) image of the known map, where obstacles are found in flight)."""
     mean = clip(belief.mean_image(), 0.0, 1.0)
     unc = clip(belief.uncertainty_image() / unc_scale, 0.0, 1.0)
     out = np.empty(mean.shape + (3,), dtype=np.uint8)
     out[..., 0] = np.rint(mean * 255.0)  # np.round(x) with no decimals is rint
     out[..., 1] = np.rint(unc * 255.0)
-    out[..., 2] = _mask_channel(inst)
+    out[..., 2] = _mask_channel(inst) if known is None else known
     return out
 
 

@@ -190,6 +190,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         self._objective = Objective.from_config(self._instance.config.objective)
         self._np_random, _ = seeding.np_random(None)
         self._belief = None
+        self._known = None
         ny, nx = self._instance.grid.shape
         self._dict_space = spaces.Dict({
             "belief": spaces.Box(0, 255, shape=(ny, nx, 3), dtype=np.uint8),
@@ -244,6 +245,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         self._paths = {a: [starts[i].copy()] for i, a in enumerate(self.possible_agents)}
         self._shot_poses: dict[str, list] = {a: [] for a in self.possible_agents}
         self._prior_uncertainty = max(float(self._belief.total_uncertainty()), 1e-300)
+        self._start_known_map(inst, starts)
         advance_to(self._belief, self._elapsed)  # a map that forgets is brought to the decision's time
         self._metrics = inst.metrics(self._belief, self._elapsed, self._found)
         sep = _start_separation(starts)
@@ -324,6 +326,8 @@ class MultiSearchEnv(Rendering, ParallelEnv):
                 rewards[a] = float(terms.pop("total"))
                 terms_of[a] = terms
             self._collisions[a] += int(contacts[a])
+            if self._known is not None:  # the shared obstacle map: each UAV's scans, on its own schedule
+                self._scan_phase[a] = self._known.scan_along(inst.world, t_stop, self._scan_phase[a], f.flown)
             self._states[a] = f.end_state
             self._phase[a] = f.next_phase_s
             self._shot_poses[a].extend(f.shot_poses)
@@ -378,6 +382,8 @@ class MultiSearchEnv(Rendering, ParallelEnv):
             times, self._phase[a] = measurement_times(d, inst.sensor.frequency_hz, self._phase[a])
             poses[a] = np.repeat(pos[None, :], len(times), axis=0)
             self._shot_poses[a].extend(poses[a])
+            if self._known is not None:
+                self._scan_phase[a] = self._known.scan_along(inst.world, d, self._scan_phase[a], at=pos)
             events += [(float(t), i, a, inst.sensor.shot(pos, inst.grid, inst.world, inst.obstacle_mask)) for t in times]
         events.sort(key=lambda e: (e[0], e[1]))
         times = [self._elapsed + t for t, _, _, _ in events] if timed(inst, self._belief) else None
@@ -394,7 +400,7 @@ class MultiSearchEnv(Rendering, ParallelEnv):
                   for b in self.possible_agents if b != agent]
         budget = np.clip((inst.budget_s - self._elapsed) / inst.budget_s, 0.0, 1.0)
         obs = {
-            "belief": belief_image(self._belief, inst, self._unc_scale),
+            "belief": belief_image(self._belief, inst, self._unc_scale, self._known_channel(own)),
             "pose": normalise_pose(own, self._pose_lo, self._pose_hi),
             "teammates": np.array(others, dtype=np.float32).reshape(self.n_uavs - 1, 3),
             "budget": np.array([budget], dtype=np.float32),
@@ -403,6 +409,43 @@ class MultiSearchEnv(Rendering, ParallelEnv):
 
     def observe(self, agent: str) -> dict:
         return self._observe(agent)
+
+    # ------------------------------------------------------------------ obstacles found in flight
+    def _start_known_map(self, inst: Instance, starts: np.ndarray) -> None:
+        """Where obstacles are found in flight: the team's shared known map at take-off (the
+        range sensors' noise from a generator drawn off the episode's after every other reset
+        draw), and every UAV's first scan at its start."""
+        self._known = None
+        self._scan_phase = {a: 0.0 for a in self.possible_agents}
+        if inst.finds_obstacles:
+            self._known = inst.new_known_map(np.random.default_rng(int(self._np_random.integers(2**63))))
+            for p in starts:
+                self._known.scan_from(inst.world, p)
+
+    @property
+    def known_map(self):
+        """The team's shared :class:`~ipp_gym.perception.KnownMap` where obstacles are found
+        in flight (``perception``), else None."""
+        return getattr(self, "_known", None)
+
+    def _known_channel(self, position) -> np.ndarray | None:
+        if getattr(self, "_known", None) is None:
+            return None
+        inst = self._instance
+        return inst.grid.to_image(self._known.slice_image(inst.grid.centers, float(np.asarray(position)[2])))
+
+    def _known_models(self):
+        """The world and obstacle mask planners see: the known map's where obstacles are found
+        in flight, else the true ones (the env's own flights always fly the true world)."""
+        inst = self._instance
+        km = getattr(self, "_known", None)
+        if km is None:
+            return inst.world, inst.obstacle_mask
+        if getattr(self, "_known_mask_version", None) != km.voxels.version:
+            self._known_mask = km.obstacle_mask(inst.grid.centers)
+            self._known_mask.setflags(write=False)
+            self._known_mask_version = km.voxels.version
+        return km.world(), self._known_mask
 
     def planning_context(self, agent: str, teammates: tuple = (), teammate_positions: tuple | None = None,
                          copy_belief: bool = True) -> TeamPlanningContext:
@@ -417,13 +460,14 @@ class MultiSearchEnv(Rendering, ParallelEnv):
         inst = self._instance
         if teammate_positions is None:
             teammate_positions = ()
+        world, mask = self._known_models()
         return TeamPlanningContext(
-            world=inst.world, grid=inst.grid, sensor=inst.sensor, objective=self._objective,
+            world=world, grid=inst.grid, sensor=inst.sensor, objective=self._objective,
             belief=self._belief.copy() if copy_belief else self._belief, state=self._states[agent],
             remaining_s=max(inst.budget_s - self._elapsed, 0.0), elapsed_s=self._elapsed,
             sensor_phase_s=self._phase[agent], n_waypoints=self.n_waypoints,
             speed_mps=inst.config.flight.speed_mps, accel_mps2=inst.config.flight.accel_mps2,
-            mapping=self._mapping, obstacle_mask=inst.obstacle_mask,
+            mapping=self._mapping, obstacle_mask=mask,
             teammates=tuple(teammates), teammate_positions=tuple(teammate_positions),
         )
 

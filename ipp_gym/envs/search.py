@@ -425,6 +425,7 @@ class SearchEnv(Rendering, gym.Env):
         self._define_spaces()
         self._episode_models()
         self._belief: BeliefMap | None = None
+        self._known = None
 
     @property
     def _base_config(self) -> ScenarioConfig:
@@ -489,6 +490,7 @@ class SearchEnv(Rendering, gym.Env):
         self._path = [inst.start_m.copy()]
         self._path_pending: list = []  # (flown trajectory, t_flown) of steps whose path is not drawn yet
         self._shot_poses: list[np.ndarray] = []
+        self._start_known_map(inst)
         self._unc_scale = self._belief.uncertainty_scale
         self._prior_uncertainty = max(float(self._belief.total_uncertainty()), 1e-300)
         info = {**self._step_info(inst.start_m[None, :].copy(), np.zeros((0, 3))), "action_clipped": False,
@@ -512,7 +514,7 @@ class SearchEnv(Rendering, gym.Env):
         inst, opts, rule = self._instance, self.options, self.options.contact_rule
         mapping = self._mapping.at(self._state.position)
         waypoints = mapping.with_min_leg(self._state.position, mapping.to_waypoints(a), opts.min_leg_m)
-        flight = self.planning_context(copy_belief=False).flight(waypoints)
+        flight = self.planning_context(copy_belief=False, true_world=True).flight(waypoints)
         contact = bool(flight.terminated)
         information = self._fuse(flight)
         self._advance(flight)
@@ -553,6 +555,30 @@ class SearchEnv(Rendering, gym.Env):
         self._collisions += int(flight.terminated)
         self._shot_poses.extend(flight.shot_poses)
         self._last_flight = flight
+        self._scan_along(flight.flown, flight.t_flown)
+
+    # ------------------------------------------------------------------ obstacles found in flight
+    def _start_known_map(self, inst: Instance) -> None:
+        """Where obstacles are found in flight: the known map at take-off (the range sensor's
+        noise from a generator drawn off the episode's, after every other reset draw), and
+        its first scan at the start."""
+        self._known = None
+        self._scan_phase = 0.0
+        if inst.finds_obstacles:
+            self._known = inst.new_known_map(np.random.default_rng(int(self.np_random.integers(2**63))))
+            self._known.scan_from(inst.world, inst.start_m)
+
+    def _scan_along(self, flown: Trajectory | None, duration_s: float, at: np.ndarray | None = None) -> None:
+        """The range sensor's scans over ``duration_s`` [s] of ``flown`` (or hovering at
+        ``at``) on its own schedule, fused into the known map."""
+        if self._known is not None:
+            self._scan_phase = self._known.scan_along(self._instance.world, duration_s, self._scan_phase, flown, at)
+
+    @property
+    def known_map(self):
+        """The episode's :class:`~ipp_gym.perception.KnownMap` where obstacles are found in
+        flight (``perception``), else None."""
+        return getattr(self, "_known", None)
 
     def _step_path(self, flight: Flight) -> np.ndarray | None:
         """The step's path for the info with ``trace_info`` (appended to the env's path now);
@@ -605,6 +631,7 @@ class SearchEnv(Rendering, gym.Env):
                           None if at is None else self._elapsed + d)
         self._elapsed += d
         self._phase = phase
+        self._scan_along(None, d, at=pos)
         poses = np.repeat(pos[None, :], len(times), axis=0)
         self._shot_poses.extend(poses)
         return poses, gain, bool(self._elapsed >= inst.budget_s - 1e-12)
@@ -629,26 +656,51 @@ class SearchEnv(Rendering, gym.Env):
         inst = self._instance
         budget = clip((inst.budget_s - self._elapsed) / inst.budget_s, 0.0, 1.0)
         obs = {
-            "belief": belief_image(self._belief, inst, self._unc_scale),
+            "belief": belief_image(self._belief, inst, self._unc_scale, self._known_channel()),
             "pose": normalise_pose(self._state.position, self._pose_lo, self._pose_hi),
             "budget": np.array([budget], dtype=np.float32),
         }
         return flat_observation(obs) if self.options.observation == "box" else obs
 
-    def planning_context(self, copy_belief: bool = True) -> PlanningContext:
+    def _known_channel(self) -> np.ndarray | None:
+        """Where obstacles are found in flight, the observation's third channel: the known
+        map at the UAV's height above each cell (0 free, 128 unknown, 255 occupied)."""
+        if self._known is None:
+            return None
+        inst = self._instance
+        return inst.grid.to_image(self._known.slice_image(inst.grid.centers, float(self._state.position[2])))
+
+    def _known_models(self, true_world: bool) -> tuple[World, np.ndarray]:
+        """The world and obstacle mask a flight is checked on: the true ones for the env's
+        own flight (its physics) or where the world is known; else the known map's."""
+        inst = self._instance
+        if true_world or self._known is None:
+            return inst.world, inst.obstacle_mask
+        km = self._known
+        if getattr(self, "_known_mask_version", None) != km.voxels.version:
+            self._known_mask = km.obstacle_mask(inst.grid.centers)
+            self._known_mask.setflags(write=False)
+            self._known_mask_version = km.voxels.version
+        return km.world(), self._known_mask
+
+    def planning_context(self, copy_belief: bool = True, *, true_world: bool = False) -> PlanningContext:
         """A read-only view of the episode for model-based planners (see the class doc).
         ``copy_belief=False`` hands over the env's own belief, uncopied, for callers that
-        only plan and check flights and never touch the belief (the env's own step)."""
+        only plan and check flights and never touch the belief (the env's own step).
+        Where obstacles are found in flight, ``world`` and ``obstacle_mask`` are what the
+        UAV knows (:class:`~ipp_gym.perception.KnownWorld`); ``true_world=True`` is the env's
+        own flight on the true world (its physics), not for planners."""
         if self._belief is None:
             raise RuntimeError("call reset() before planning_context()")
         inst = self._instance
+        world, mask = self._known_models(true_world)
         return PlanningContext(
-            world=inst.world, grid=inst.grid, sensor=inst.sensor, objective=self._objective,
+            world=world, grid=inst.grid, sensor=inst.sensor, objective=self._objective,
             belief=self._belief.copy() if copy_belief else self._belief, state=self._state,
             remaining_s=max(inst.budget_s - self._elapsed, 0.0), elapsed_s=self._elapsed,
             sensor_phase_s=self._phase, n_waypoints=self.n_waypoints,
             speed_mps=inst.config.flight.speed_mps, accel_mps2=inst.config.flight.accel_mps2,
-            mapping=self._mapping.at(self._state.position), obstacle_mask=inst.obstacle_mask,
+            mapping=self._mapping.at(self._state.position), obstacle_mask=mask,
             min_leg_m=float(self.options.min_leg_m),
         )
 
