@@ -989,6 +989,10 @@ class ScenarioConfig(StrictModel):
                                f"targets of {fmt(biggest)} do not fit in the region "
                                f"x {fmt(rx)}, y {fmt(ry)}", list(biggest)))
 
+        if self.perception is not None and self.perception.voxel_m > self.flight.min_height_m + _EPS_M:
+            errors.append((("perception", "voxel_m"), f"must be <= flight.min_height_m ({self.flight.min_height_m:g} "
+                           "m): the voxel map leaves its ground layer to the ground plane, which the UAV never flies "
+                           "below", self.perception.voxel_m))
         if self.target_motion is not None and self.truth_file is not None:
             errors.append((("target_motion",), "people move only as targets or random_targets (rectangles); a "
                            "truth_file grid has no people to walk: remove one of the two", self.target_motion.model_dump()))

@@ -286,11 +286,12 @@ class VoxelMap:
         r = np.linalg.norm(v, axis=1)
         # the farthest point of the cube from the sensor: what every ray through it must pass
         r_far = np.linalg.norm(np.abs(v) + self.voxel_m / 2, axis=1)
-        ok = r_far + margin < sensor.range_m
+        spacing = math.radians(sensor.resolution_deg)  # the arc between rays, per metre of range
+        ok = r_far * (1.0 + spacing) + margin < sensor.range_m
         near = ok & (r < 2 * h)
         far = ok & ~near
         free = np.zeros(len(r), dtype=bool)
-        free[near] = r_far[near] + margin < float(depth.min())
+        free[near] = r_far[near] * (1.0 + spacing) + margin < float(depth.min())
         if far.any():
             free[far] = self._carve_far(sensor, v[far], r[far], r_far[far], depth, h, margin)
         where = np.flatnonzero(cand.reshape(-1))[free]
@@ -314,7 +315,7 @@ class VoxelMap:
         full = k_az >= n_az // 2
         k_az = np.where(full, n_az // 2, k_az)
         code = k_el * (n_az + 1) + k_az
-        need = r_far + margin
+        need = r_far * (1.0 + step) + margin  # beyond the cube by the noise and a ray spacing's arc
         out = np.zeros(len(r), dtype=bool)
         by_rows: dict[int, np.ndarray] = {}
         counts = np.bincount(code)
@@ -490,7 +491,10 @@ class KnownMap:
         """Take one scan at ``origin`` in the true world and fuse it."""
         depth = self.sensor.scan(true_world, origin, self.rng)
         self.voxels.integrate(self.sensor, origin, depth)
-        radius = float(depth.min()) - _NOISE_SIGMAS * self.sensor.noise_std_m
+        # the nearest return, less its noise and the ray spacing's arc at its range (the
+        # nearest obstacle point may lie between rays)
+        step = math.radians(self.sensor.resolution_deg)
+        radius = float(depth.min()) * (1.0 - step) - _NOISE_SIGMAS * self.sensor.noise_std_m
         if radius > 0:
             o = np.asarray(origin, dtype=float).reshape(3)
             self._balls.append((o[0], o[1], o[2], radius))

@@ -10,12 +10,12 @@ import pytest
 pytest.importorskip("pettingzoo")
 from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test  # noqa: E402
 
-from ipp_gym import multi_search_moving_v0, multi_search_v0  # noqa: E402
+from ipp_gym import multi_search_moving_v0, multi_search_unknown_v0, multi_search_v0  # noqa: E402
 from ipp_gym.envs.multi import MultiSearchEnv  # noqa: E402
 
 
-#: the PettingZoo ids: the default one and people who walk (issue 30)
-MODULES = [multi_search_v0, multi_search_moving_v0]
+#: the PettingZoo ids: the default one, people who walk and obstacles found in flight (issue 30)
+MODULES = [multi_search_v0, multi_search_moving_v0, multi_search_unknown_v0]
 IDS = [m.__name__.rsplit(".", 1)[1] for m in MODULES]
 
 
