@@ -519,10 +519,13 @@ class KnownMap:
         """The :class:`KnownWorld` of the map now (rebuilt after a scan)."""
         if self._world is None or self._world_version != self.voxels.version:
             w = self._template
+            esdf, balls = self.voxels.esdf(), np.array(self._balls, dtype=float).reshape(-1, 4)
+            origin = self.voxels.origin.copy()
+            for a in (esdf, balls, origin):  # planners share this world with the env: read only
+                a.setflags(write=False)
             self._world = KnownWorld(w.bounds, tuple(self.voxels.occupied_boxes()) + self.declared, w.min_height_m,
-                                     w.max_height_m, w.uav_radius_m, esdf_m=self.voxels.esdf(),
-                                     voxel_origin=self.voxels.origin, voxel_m=self.voxels.voxel_m,
-                                     balls_m=np.array(self._balls, dtype=float).reshape(-1, 4))
+                                     w.max_height_m, w.uav_radius_m, esdf_m=esdf, voxel_origin=origin,
+                                     voxel_m=self.voxels.voxel_m, balls_m=balls)
             self._world_version = self.voxels.version
         return self._world
 

@@ -10,7 +10,7 @@
 #     benchmarked by its bare entry-point name; its source changed and reinstalled, the
 #     same run again must re-run exactly its trials (issue 14);
 #   - the quick leaderboard with that package's row (ipp-gym run leaderboard --quick --agent);
-#   - the quick moving_people experiment (issue 30);
+#   - the quick moving_people and unknown_obstacles experiments (issue 30);
 #   - ipp-gym run from inside the source checkout still runs the installed wheel;
 #   - import-linter's contracts (.importlinter) on the installed package.
 # Usage: bash scripts/wheel_check.sh [WORKDIR]   (default: a new temporary folder)
@@ -131,15 +131,29 @@ grep -q "^| varfrontier |" "$work/board/leaderboard_quick/leaderboard.md" \
   || { cat "$work/board.log"; echo "the quick leaderboard has no varfrontier row" >&2; exit 1; }
 echo "leaderboard --quick: every planner and policy, and varfrontier's row"
 
+# quick_rows NAME ROW...: run experiment NAME --quick from the installed wheel and check that
+# its report has each "scenario | agent" ROW
+quick_rows() {
+  local name=$1; shift
+  "$V/ipp-gym" run "$name" --quick --results "$work/$name" --workers 2 --no-progress \
+    > "$work/$name.log" 2>&1 || { cat "$work/$name.log"; echo "$name --quick failed" >&2; exit 1; }
+  for row in "$@"; do
+    grep -q "^| $row |" "$work/$name/${name}_quick/report/report.md" \
+      || { cat "$work/$name.log"; echo "$name --quick has no row '$row'" >&2; exit 1; }
+  done
+}
+
 # People who move (issue 30): the quick moving_people experiment, every planner at both speeds
 # and on the static map, from the installed wheel.
-"$V/ipp-gym" run moving_people --quick --results "$work/moving" --workers 2 --no-progress \
-  > "$work/moving.log" 2>&1 || { cat "$work/moving.log"; echo "moving_people --quick failed" >&2; exit 1; }
-for row in "walk_0.5 | lookahead" "walk_1.4 | ipp" "walk_0.5_static_map | coverage_repeated"; do
-  grep -q "^| $row |" "$work/moving/moving_people_quick/report/report.md" \
-    || { cat "$work/moving.log"; echo "moving_people --quick has no row '$row'" >&2; exit 1; }
-done
+quick_rows moving_people "walk_0.5 | lookahead" "walk_1.4 | ipp" "walk_0.5_static_map | coverage_repeated"
 echo "moving_people --quick: five planners, two walking speeds and the static map"
+
+# Obstacles found in flight (issue 30): the quick unknown_obstacles experiment, every planner
+# in the random tall worlds known and unknown, every leg audited against the true world.
+quick_rows unknown_obstacles "tall_5_unknown | ipp" "tall_15_unknown | coverage_10m" "tall_15_unknown | ppo_search_shielded"
+grep -q "^\*\*0 contacts and 0 band exits\*\*" "$work/unknown_obstacles/unknown_obstacles_quick/report/report.md" \
+  || { cat "$work/unknown_obstacles.log"; echo "unknown_obstacles --quick: a flight touched" >&2; exit 1; }
+echo "unknown_obstacles --quick: six planners, known and unknown worlds, 0 contacts"
 
 # From inside a source checkout (whose ipp_gym/ folder lacks the mapped subpackages) the
 # installed wheel must still be the ipp-gym that runs, in the spawned workers too.

@@ -217,6 +217,8 @@ def test_the_known_world_sees_only_what_was_seen():
     occ = vm.occupied.copy()
     occ[:, :, 0] = False
     assert sum(float(np.prod(np.round(b.size_m / vm.voxel_m))) for b in boxes) == pytest.approx(occ.sum())
+    with pytest.raises(ValueError):  # planners share the known world with the env
+        kw.esdf_m[0, 0, 0] = 1.0
     opt = kw.optimistic()
     assert type(opt) is World and opt.obstacles == kw.obstacles
     assert opt.signed_distance(np.array([[14.0, 14.0, 20.0]]))[0] > 0 > kw.signed_distance(np.array([[14.0, 14.0, 20.0]]))[0]
@@ -238,3 +240,74 @@ def test_a_known_world_scenario_dumps_as_before():
     """Fingerprints of the scenarios without ``perception`` are unchanged (no new key)."""
     assert "perception" not in load_scenario("random_tall_15").model_dump()
     assert load_scenario("random_tall_15_unknown").model_dump()["perception"]["voxel_m"] == 0.5
+
+
+# --------------------------------------------------------------------------- the envs
+def _unknown_env(**kw):
+    from ipp_gym.envs import SearchEnv
+
+    return SearchEnv("random_tall_5", overrides={"flight": {"budget_s": 40}, "perception": {}}, **kw)
+
+
+def test_planners_see_the_known_world_and_the_env_flies_the_true_one():
+    env = _unknown_env()
+    env.reset(seed=0)
+    inst = env.unwrapped.instance
+    ctx = env.planning_context()
+    assert isinstance(ctx.world, KnownWorld) and ctx.world is not inst.world
+    assert not np.asarray(ctx.obstacle_mask).any() or np.asarray(ctx.obstacle_mask).sum() < inst.obstacle_mask.sum()
+    # a leg into space no scan has reached: the planner's flight touches (unknown counts as
+    # occupied); the env's own flight of it, on the true world, does not
+    far = np.array([[12.0, 12.0, 13.0], [12.0, -12.0, 13.0]])
+    clear = inst.world.points_visible_from(ctx.position, far[:1])[0]
+    planned = ctx.flight(far)
+    true = env.planning_context(true_world=True).flight(far)
+    assert planned.terminated
+    if clear and inst.world.points_visible_from(far[0], far[1:])[0]:
+        assert not true.terminated
+    scans = env.known_map.scans
+    obs, _, _, _, info = env.step(env.action_space.sample() * 0)
+    assert env.known_map.scans > scans  # it scanned along the leg
+    assert set(np.unique(obs["belief"][..., 2]).tolist()) <= {0, 128, 255}
+
+
+def test_a_known_world_scenario_is_untouched():
+    """Without ``perception`` nothing changes: the planner's world is the instance's, no
+    known map, and the episode's draws are those of before (the same readings)."""
+    from ipp_gym.envs import SearchEnv
+
+    env = SearchEnv("random_tall_5", overrides={"flight": {"budget_s": 40}})
+    env.reset(seed=3)
+    assert env.known_map is None
+    assert env.planning_context().world is env.unwrapped.instance.world
+    assert env.planning_context().obstacle_mask is env.unwrapped.instance.obstacle_mask
+
+
+def test_random_flights_in_unknown_worlds_never_touch():
+    """Random sampling (the least careful planner) flies only legs the known world allows;
+    audited against the true world, none touches (the experiment flies 240 such flights)."""
+    from ipp_gym.agents.registry import make_agent
+    from ipp_gym.agents.rollout import run_episode
+    from ipp_gym.envs.audit import SafetyAudit
+
+    for seed in range(3):
+        env = SafetyAudit(_unknown_env())
+        out = run_episode(env, make_agent("random"), seed=seed)
+        s = env.summary()
+        assert s["contacts"] == 0 and s["band_exits"] == 0, s
+        assert out["steps"] >= 2  # it flew
+
+
+def test_the_team_shares_one_obstacle_map():
+    from ipp_gym import multi_search_unknown_v0
+
+    env = multi_search_unknown_v0.parallel_env(overrides={"flight": {"budget_s": 20}})
+    obs, _ = env.reset(seed=1)
+    km = env.known_map
+    assert km is not None and km.scans == env.n_uavs  # every UAV's scan at its start
+    worlds = [env.planning_context(a).world for a in env.agents]
+    assert all(isinstance(w, KnownWorld) for w in worlds) and all(w is worlds[0] for w in worlds)
+    env.step({a: np.zeros(env.action_space(a).shape, dtype=np.float32) for a in env.agents})
+    assert km.scans > env.n_uavs
+    for a in env.possible_agents:
+        assert set(np.unique(env.observe(a)["belief"][..., 2]).tolist()) <= {0, 128, 255}

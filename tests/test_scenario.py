@@ -21,8 +21,10 @@ def test_every_scenario_builds(name):
     assert isinstance(belief, expect)
     # nothing to find under a building, and the prior is low there
     assert not (inst.truth[inst.obstacle_mask] > 0).any()
-    if inst.obstacle_mask.any():
+    if inst.obstacle_mask.any() and not inst.finds_obstacles:
         assert belief.mean[inst.obstacle_mask].max() < belief.mean[~inst.obstacle_mask].max()
+    if inst.finds_obstacles:  # the UAV knows no building at take-off: the prior is flat
+        assert np.ptp(belief.mean) == pytest.approx(0.0, abs=1e-12)
     m = inst.metrics(belief)
     assert m["rse"] == pytest.approx(rse(belief.mean, inst.truth))
     assert m["targets_found"] == 0
