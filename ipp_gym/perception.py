@@ -222,12 +222,6 @@ class VoxelMap:
     def half_diagonal_m(self) -> float:
         return self.voxel_m * math.sqrt(3) / 2
 
-    def copy(self) -> "VoxelMap":
-        out = VoxelMap.__new__(VoxelMap)
-        out.__dict__.update(self.__dict__)
-        out.logodds = self.logodds.copy()
-        return out
-
     @property
     def free(self) -> np.ndarray:
         return self.logodds < FREE_BELOW
@@ -354,38 +348,32 @@ class VoxelMap:
         if not occ.any():
             return []
         runs = {}
-        nx, ny, nz = self.shape
         for ix, iy in zip(*np.nonzero(occ.any(axis=2))):
-            col = occ[ix, iy]
-            z = np.flatnonzero(np.diff(np.concatenate([[0], col.astype(np.int8), [0]])))
-            for z0, z1 in zip(z[::2], z[1::2]):
-                runs.setdefault((int(iy), int(z0), int(z1)), []).append(int(ix))
+            for z0, z1 in _runs(np.flatnonzero(occ[ix, iy])):
+                runs.setdefault((int(iy), z0, z1), []).append(int(ix))
         strips = {}
         for (iy, z0, z1), xs in runs.items():
-            xs = sorted(xs)
-            start = prev = xs[0]
-            for x in xs[1:] + [None]:
-                if x is not None and x == prev + 1:
-                    prev = x
-                    continue
-                strips.setdefault((start, prev + 1, z0, z1), []).append(iy)
-                if x is not None:
-                    start = prev = x
+            for x0, x1 in _runs(xs):
+                strips.setdefault((x0, x1, z0, z1), []).append(iy)
         boxes = []
         v = self.voxel_m
         for (x0, x1, z0, z1), ys in strips.items():
-            ys = sorted(ys)
-            start = prev = ys[0]
-            for y in ys[1:] + [None]:
-                if y is not None and y == prev + 1:
-                    prev = y
-                    continue
-                lo = self.origin + v * np.array([x0, start, z0])
-                hi = self.origin + v * np.array([x1, prev + 1, z1])
+            for y0, y1 in _runs(ys):
+                lo = self.origin + v * np.array([x0, y0, z0])
+                hi = self.origin + v * np.array([x1, y1, z1])
                 boxes.append(Box(center_m=(lo + hi) / 2, size_m=hi - lo))
-                if y is not None:
-                    start = prev = y
         return boxes
+
+
+def _runs(indices) -> list[tuple[int, int]]:
+    """The runs of consecutive integers in ``indices`` as half-open ``(start, end)``, in order."""
+    idx = np.unique(np.asarray(indices, dtype=np.int64))
+    if idx.size == 0:
+        return []
+    breaks = np.flatnonzero(np.diff(idx) != 1)
+    starts = np.concatenate([[idx[0]], idx[breaks + 1]])
+    ends = np.concatenate([idx[breaks] + 1, [idx[-1] + 1]])
+    return [(int(a), int(b)) for a, b in zip(starts, ends)]
 
 
 # --------------------------------------------------------------------------- the known world
@@ -485,6 +473,7 @@ class KnownMap:
         self._world: KnownWorld | None = None
         self._world_version = -1
         self._balls: list[tuple[float, float, float, float]] = []
+        self._mask: tuple[int, np.ndarray] | None = None
         self.scans = 0
 
     def scan_from(self, true_world: World, origin: np.ndarray) -> None:
@@ -530,9 +519,23 @@ class KnownMap:
         return self._world
 
     def obstacle_mask(self, cell_centers_xy: np.ndarray) -> np.ndarray:
-        """Cells whose voxel of the first layer above the ground is known occupied (the
-        known buildings' footprints as the sensor has seen them)."""
-        return self.slice_image(cell_centers_xy, 1.5 * self.voxels.voxel_m) == 255
+        """(n,) read-only: cells whose voxel of the first layer above the ground is known
+        occupied (the known buildings' footprints as the sensor has seen them); cached until
+        the next scan (the cells are the episode's grid's)."""
+        if self._mask is None or self._mask[0] != self.voxels.version:
+            mask = self.slice_image(cell_centers_xy, 1.5 * self.voxels.voxel_m) == 255
+            mask.setflags(write=False)
+            self._mask = (self.voxels.version, mask)
+        return self._mask[1]
+
+    def planning_models(self, grid) -> tuple[KnownWorld, np.ndarray]:
+        """What a planner is handed: the known world and the known obstacle mask of ``grid``."""
+        return self.world(), self.obstacle_mask(grid.centers)
+
+    def channel_image(self, grid, z: float) -> np.ndarray:
+        """The observation image's third channel, (ny, nx) uint8: :meth:`slice_image` at
+        height ``z`` [m] over ``grid``."""
+        return grid.to_image(self.slice_image(grid.centers, z))
 
     def slice_image(self, cell_centers_xy: np.ndarray, z: float) -> np.ndarray:
         """(n,) uint8 code of the voxel at height ``z`` above each cell: 0 free, 128 unknown,
@@ -541,10 +544,3 @@ class KnownMap:
         idx = self.voxels.index_of(np.concatenate([c, np.full((len(c), 1), float(z))], axis=1))
         lo = self.voxels.logodds[idx[:, 0], idx[:, 1], idx[:, 2]]
         return np.where(lo < FREE_BELOW, 0, np.where(lo > OCCUPIED_ABOVE, 255, 128)).astype(np.uint8)
-
-    def copy(self) -> "KnownMap":
-        out = KnownMap.__new__(KnownMap)
-        out.__dict__.update(self.__dict__)
-        out.voxels = self.voxels.copy()
-        out._balls = list(self._balls)
-        return out

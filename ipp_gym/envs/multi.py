@@ -431,21 +431,15 @@ class MultiSearchEnv(Rendering, ParallelEnv):
     def _known_channel(self, position) -> np.ndarray | None:
         if getattr(self, "_known", None) is None:
             return None
-        inst = self._instance
-        return inst.grid.to_image(self._known.slice_image(inst.grid.centers, float(np.asarray(position)[2])))
+        return self._known.channel_image(self._instance.grid, float(np.asarray(position)[2]))
 
     def _known_models(self):
         """The world and obstacle mask planners see: the known map's where obstacles are found
         in flight, else the true ones (the env's own flights always fly the true world)."""
         inst = self._instance
-        km = getattr(self, "_known", None)
-        if km is None:
+        if getattr(self, "_known", None) is None:
             return inst.world, inst.obstacle_mask
-        if getattr(self, "_known_mask_version", None) != km.voxels.version:
-            self._known_mask = km.obstacle_mask(inst.grid.centers)
-            self._known_mask.setflags(write=False)
-            self._known_mask_version = km.voxels.version
-        return km.world(), self._known_mask
+        return self._known.planning_models(inst.grid)
 
     def planning_context(self, agent: str, teammates: tuple = (), teammate_positions: tuple | None = None,
                          copy_belief: bool = True) -> TeamPlanningContext:

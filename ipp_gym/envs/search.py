@@ -667,8 +667,7 @@ class SearchEnv(Rendering, gym.Env):
         map at the UAV's height above each cell (0 free, 128 unknown, 255 occupied)."""
         if self._known is None:
             return None
-        inst = self._instance
-        return inst.grid.to_image(self._known.slice_image(inst.grid.centers, float(self._state.position[2])))
+        return self._known.channel_image(self._instance.grid, float(self._state.position[2]))
 
     def _known_models(self, true_world: bool) -> tuple[World, np.ndarray]:
         """The world and obstacle mask a flight is checked on: the true ones for the env's
@@ -676,12 +675,7 @@ class SearchEnv(Rendering, gym.Env):
         inst = self._instance
         if true_world or self._known is None:
             return inst.world, inst.obstacle_mask
-        km = self._known
-        if getattr(self, "_known_mask_version", None) != km.voxels.version:
-            self._known_mask = km.obstacle_mask(inst.grid.centers)
-            self._known_mask.setflags(write=False)
-            self._known_mask_version = km.voxels.version
-        return km.world(), self._known_mask
+        return self._known.planning_models(inst.grid)
 
     def planning_context(self, copy_belief: bool = True, *, true_world: bool = False) -> PlanningContext:
         """A read-only view of the episode for model-based planners (see the class doc).
