@@ -227,10 +227,31 @@ def main(argv: list[str] | None = None) -> int:
                     "on the first --ids id and save it in --out (train_default)")
     ap.add_argument("--steps", type=int, default=200_000, help="(--train) total timesteps")
     ap.add_argument("--out", type=Path, help="(--train) output folder (model.zip, record.json)")
+    ap.add_argument("--envs", type=int, default=1,
+                    help="(--train ppo) SubprocVecEnv workers; above 1 (or with --segment-s/--resume) the run "
+                         "is segmented (ipp_gym.agents.long_run: checkpoint.zip, curve.csv, record.json)")
+    ap.add_argument("--segment-s", type=float, default=None,
+                    help="(--train ppo) stop this sitting at the first rollout boundary after S seconds")
+    ap.add_argument("--resume", action="store_true", help="(--train ppo) go on with the run in --out")
     args = ap.parse_args(argv)
     if args.train:
         if args.out is None or args.steps < 1:
             ap.error("--train needs --out and a positive --steps")
+        if args.envs < 1:
+            ap.error("--envs must be at least 1")
+        if args.envs > 1 or args.segment_s is not None or args.resume:
+            from ipp_gym.agents.long_run import RunFolderError, train_segment
+
+            if args.train != "ppo":
+                ap.error("a segmented run (--envs > 1, --segment-s, --resume) is PPO only")
+            command = "python -m ipp_gym.experiments.yardstick " + " ".join(sys.argv[1:] if argv is None else argv)
+            try:
+                record = train_segment(args.ids[0], args.out, args.steps, n_envs=args.envs,
+                                       segment_s=args.segment_s, resume=args.resume, command=command)
+            except RunFolderError as exc:
+                ap.error(str(exc))
+            print(json.dumps({k: v for k, v in record.items() if k != "segments"}, indent=1))
+            return 0
         print(json.dumps(train_default(args.ids[0], args.out, args.steps, args.train), indent=1))
         return 0
     if args.seeds < 2:
