@@ -120,10 +120,12 @@ def _save_atomic(model, path: Path) -> None:
 def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *, algo: str = "ppo",
                   n_envs: int = 2, seed: int | None = None, segment_s: float | None = None,
                   checkpoint_s: float = 600.0, resume: bool = False, command: str | None = None,
-                  log=print) -> dict:
+                  ppo_kwargs: dict | None = None, log=print) -> dict:
     """Train (or, with ``resume``, go on training) SB3's ``algo`` with its defaults on
     ``env_id`` toward ``total_steps`` in ``out``, for at most ``segment_s`` of wall time
-    (``None``: to the end), stopping at a rollout boundary. Returns the record."""
+    (``None``: to the end), stopping at a rollout boundary. Returns the record.
+    ``ppo_kwargs`` overrides PPO's defaults (the tests' short rollouts); the record then
+    names them instead of "SB3 defaults"."""
     require_rl()
     import gymnasium as gym
     import stable_baselines3 as sb3
@@ -156,7 +158,8 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
     record: dict[str, Any]
     if resume:
         record = json.loads(rec_path.read_text())
-        asked = {"env_id": env_id, "algo": algo, "n_envs": int(n_envs), "seed": seed, "total_steps": int(total_steps)}
+        asked = {"env_id": env_id, "algo": algo, "n_envs": int(n_envs), "seed": seed, "total_steps": int(total_steps),
+                 "hyperparameters": dict(ppo_kwargs) if ppo_kwargs else "SB3 defaults"}
         differ = {k: (record.get(k), v) for k, v in asked.items() if record.get(k) != v}
         if differ:
             raise RunFolderError(f"{out}: the run was started with other settings: "
@@ -166,7 +169,8 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
             return record
     else:
         out.mkdir(parents=True, exist_ok=True)
-        record = {"env_id": env_id, "algo": algo, "policy": "MultiInputPolicy", "hyperparameters": "SB3 defaults",
+        record = {"env_id": env_id, "algo": algo, "policy": "MultiInputPolicy",
+                  "hyperparameters": dict(ppo_kwargs) if ppo_kwargs else "SB3 defaults",
                   "n_envs": int(n_envs), "vec_env": "SubprocVecEnv", "seed": seed, "total_steps": int(total_steps),
                   "timesteps": 0, "wall_s": 0.0, "complete": False, "segments": [],
                   "command": command,
@@ -187,7 +191,7 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
             model.set_random_seed(seg_seed)
             rows = [r for r in rows if r["timesteps"] <= model.num_timesteps]
         else:
-            model = cls("MultiInputPolicy", venv, seed=seed, device="cpu", verbose=0)
+            model = cls("MultiInputPolicy", venv, seed=seed, device="cpu", verbose=0, **(ppo_kwargs or {}))
         start_steps = int(model.num_timesteps)
         wall_before = float(record["wall_s"])
         t0 = time.perf_counter()
@@ -215,7 +219,7 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
                 past = deadline is not None and now >= deadline
                 if steps > start_steps and (past or now - self.last_save >= checkpoint_s):
                     self.checkpoint(steps, now)
-                self.stop = past
+                self.stop = past and steps > start_steps  # a sitting always does one rollout and its update
 
             def checkpoint(self, steps: int, now: float) -> None:
                 _save_atomic(self.model, ckpt)

@@ -161,6 +161,19 @@ def evaluate(env_id: str, make: Callable[[], BaseAgent], seeds, env_kwargs: dict
     return out
 
 
+def prior_rse(env_id: str, seeds, env_kwargs: dict | None = None) -> list[float]:
+    """The RSE of the map at reset (no flight) on each seed: the bar every flight is read
+    against, since the worlds' priors differ by seed (a flight that sees nothing new ends
+    at its own seed's prior, not at the mean's)."""
+    import gymnasium as gym
+
+    env = gym.make(env_id, **(env_kwargs or {}))
+    try:
+        return [float(env.reset(seed=int(s))[1]["rse"]) for s in seeds]
+    finally:
+        env.close()
+
+
 def best_coverage_height(env_id: str, seeds=SELECTION_SEEDS, heights=COVERAGE_HEIGHTS_M) -> tuple[float, dict]:
     """The lawnmower height of ``heights`` with the highest mean return on ``seeds`` (training seeds)."""
     means = {h: float(np.mean([e.ret for e in evaluate(env_id, lambda h=h: _coverage(h), seeds)])) for h in heights}
@@ -188,7 +201,7 @@ def yardstick(env_ids=LEARNABLE_IDS, seeds=None, ppo: dict | None = None, progre
                 r = [e["return"] for e in res[name]]
                 print(f"{env_id} {name}: return {np.mean(r):.3f} ± {np.std(r, ddof=1):.3f}", file=sys.stderr)
         out[env_id] = {"coverage_height_m": h, "selection": {f"{k:g}": v for k, v in means.items()},
-                       "seeds": list(seeds), "policies": res}
+                       "seeds": list(seeds), "prior_rse": prior_rse(env_id, seeds), "policies": res}
     return out
 
 
@@ -206,6 +219,8 @@ def markdown(result: dict) -> str:
         lines += [f"**`{env_id}`** — {n} held-out seeds ({r['seeds'][0]}–{r['seeds'][-1]}); coverage height "
                   f"{r['coverage_height_m']:g} m, chosen on training seeds {SELECTION_SEEDS[0]}–{SELECTION_SEEDS[-1]}",
                   "", "| policy | return | people found | false alarms | RSE | contacts |", "|---|---|---|---|---|---|"]
+        if r.get("prior_rse"):
+            lines.append(f"| *prior* (no flight) | – | – | – | {_ms(r['prior_rse'])} | – |")
         for name, eps in r["policies"].items():
             total = eps[0]["total"] if eps else 0
             lines.append(f"| {name} | {_ms([e['return'] for e in eps])} | {_ms([e['found'] for e in eps])} of {total} "

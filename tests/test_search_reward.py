@@ -232,11 +232,13 @@ def test_yardstick_cli_writes_the_table(tmp_path, capsys):
     js = tmp_path / "yardstick.json"
     assert ys.main(["--ids", "ipp_gym/SearchSafeOG-v1", "--seeds", "2", "--markdown", str(out), "--json", str(js)]) == 0
     text = out.read_text()
-    for name in ("uniform_random", "hover", "blind_lawnmower", "coverage_"):
+    for name in ("*prior* (no flight)", "uniform_random", "hover", "blind_lawnmower", "coverage_"):
         assert f"| {name}" in text
     import json
 
     res = json.loads(js.read_text())["ipp_gym/SearchSafeOG-v1"]
+    # the prior row is each seed's map at reset: where every flown episode of that seed starts
+    assert len(res["prior_rse"]) == 2 and f"| {np.mean(res['prior_rse']):.2f} ± " in text
     assert res["seeds"] == [0, 1] and res["coverage_height_m"] in ys.COVERAGE_HEIGHTS_M
     assert set(res["selection"]) == {f"{h:g}" for h in ys.COVERAGE_HEIGHTS_M}
     for bad, msg in ((["--seeds", "1"], "at least 2"), (["--ids", "ipp_gym/Nope-v0"], "unknown env ids"),
@@ -244,6 +246,24 @@ def test_yardstick_cli_writes_the_table(tmp_path, capsys):
         with pytest.raises(SystemExit):
             ys.main(bad)
         assert msg in capsys.readouterr().err
+
+
+def test_the_prior_row_is_the_map_the_flights_start_from():
+    """prior_rse reads the same seeded world the yardstick's policies fly: the first curve
+    row of an episode on that seed; and a procedural id's priors differ by seed."""
+    import gymnasium as gym
+
+    from ipp_gym.agents.rollout import run_episode
+
+    env_id = "ipp_gym/SearchSafeProcedural-v2"
+    priors = ys.prior_rse(env_id, [0, 1, 2])
+    env = gym.make(env_id)
+    try:
+        starts = [run_episode(env, ys.policy("hover"), s, max_steps=1)["curve"][0]["rse"] for s in (0, 1, 2)]
+    finally:
+        env.close()
+    assert starts == pytest.approx(priors, abs=0, rel=0)
+    assert len(set(np.round(priors, 6))) == 3
 
 
 def test_search_ids_state_a_reward_threshold_from_the_yardstick():
