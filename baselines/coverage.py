@@ -212,7 +212,8 @@ class _Polygons:
             return np.zeros(len(a), dtype=bool)
         t0, t1 = self.cut_intervals(a, b)
         length = np.linalg.norm(b - a, axis=1)[:, None]
-        cut = (t1 - t0) * length > _EPS
+        with np.errstate(invalid="ignore"):  # −inf · 0 (an empty interval, a zero-length segment) is nan: not cut
+            cut = (t1 - t0) * length > _EPS
         cut &= ~self.strictly_inside(a) & ~self.strictly_inside(b)
         return cut.any(axis=1)
 

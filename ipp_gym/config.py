@@ -131,6 +131,17 @@ def _check_range(value: Range2, what: str) -> Range2:
     return value
 
 
+def _drop_unset(out, *keys: str):
+    """A dump (``model_serializer`` wrap mode) without ``keys`` whose value is None: fields
+    added after results were fingerprinted from these dumps stay out while unset, so older
+    configs keep their trials' resume fingerprints."""
+    if isinstance(out, dict):
+        for key in keys:
+            if key in out and out[key] is None:
+                del out[key]
+    return out
+
+
 # --------------------------------------------------------------------------- field
 
 
@@ -448,10 +459,7 @@ class RandomTargets(StrictModel):
     def _dump(self, handler):
         # ``half`` came after results were fingerprinted from these dumps: left out while
         # unset, so a scenario without it keeps its trials' resume fingerprints
-        out = handler(self)
-        if isinstance(out, dict) and out.get("half") is None:
-            out.pop("half", None)
-        return out
+        return _drop_unset(handler(self), "half")
 
     @model_validator(mode="after")
     def _sizes(self) -> RandomTargets:
@@ -729,9 +737,7 @@ class MapConfig(StrictModel):
         lg = out.get("local_gp") if isinstance(out, dict) else None
         if isinstance(lg, dict) and lg.get("compute") == "float64":  # (issue 29) likewise, at its default
             lg.pop("compute")
-        if isinstance(out, dict) and out.get("time_constant_s") is None:  # (issue 30) likewise, unset
-            out.pop("time_constant_s", None)
-        return out
+        return _drop_unset(out, "time_constant_s")  # (issue 30) likewise, unset
 
     @model_validator(mode="after")
     def _map_type_rules(self) -> MapConfig:
@@ -812,12 +818,7 @@ class ScenarioConfig(StrictModel):
     def _dump(self, handler):
         # ``target_motion`` came after results were fingerprinted from these dumps (issue 30):
         # left out while unset, so a static scenario keeps its trials' resume fingerprints
-        out = handler(self)
-        if isinstance(out, dict):
-            for key in ("target_motion", "perception"):  # (perception: issue 30, part 2, the same)
-                if out.get(key) is None:
-                    out.pop(key, None)
-        return out
+        return _drop_unset(handler(self), "target_motion", "perception")  # (perception: issue 30, part 2, the same)
 
     def random_obstacle_groups(self) -> tuple[RandomObstacles, ...]:
         """The groups of :attr:`random_obstacles`, in drawing order (none, one, or several)."""

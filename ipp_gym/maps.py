@@ -91,6 +91,20 @@ __all__ = [
 ]
 
 
+
+def _elapse_interval(belief, dt_s: float) -> float | None:
+    """Both maps' ``elapse`` preamble: ``dt_s`` checked (finite, >= 0, named in the error by
+    the map's class); ``None`` once the clock has moved when nothing decays (no time
+    constant, or ``dt_s`` 0), else the interval, the map then decaying and moving its clock."""
+    dt = float(dt_s)
+    if not (np.isfinite(dt) and dt >= 0):
+        raise ValueError(f"{type(belief).__name__}.elapse: dt_s must be finite and >= 0, got {dt_s!r}")
+    if belief.time_constant_s is None or dt == 0.0:
+        belief.time_s = belief.time_s + dt
+        return None
+    return dt
+
+
 @runtime_checkable
 class BeliefMap(Protocol):
     """Everything the env, the metrics, the objectives and the planners call on a map.
@@ -376,11 +390,8 @@ class GaussianProcessMap:
         """Predict the belief ``dt_s`` seconds on (module docstring, "Time"): with
         a = e^(−Δt/τ), μ ← μ₀ + a(μ − μ₀) and P ← a²P + (1 − a²)P₀. Without a time
         constant only the clock moves."""
-        dt = float(dt_s)
-        if not (np.isfinite(dt) and dt >= 0):
-            raise ValueError(f"GaussianProcessMap.elapse: dt_s must be finite and >= 0, got {dt_s!r}")
-        if self.time_constant_s is None or dt == 0.0:
-            self.time_s = self.time_s + dt
+        dt = _elapse_interval(self, dt_s)
+        if dt is None:
             return
         a = float(np.exp(-dt / self.time_constant_s))
         self._mean = self._prior_mean + a * (self._mean - self._prior_mean)
@@ -627,11 +638,8 @@ class OccupancyGridMap:
         """Predict the cells ``dt_s`` seconds on (module docstring, "Time"): with
         a = e^(−Δt/τ), p ← p₀ + a(p − p₀), each cell's two-state Markov chain. Without a
         time constant only the clock moves."""
-        dt = float(dt_s)
-        if not (np.isfinite(dt) and dt >= 0):
-            raise ValueError(f"OccupancyGridMap.elapse: dt_s must be finite and >= 0, got {dt_s!r}")
-        if self.time_constant_s is None or dt == 0.0:
-            self.time_s = self.time_s + dt
+        dt = _elapse_interval(self, dt_s)
+        if dt is None:
             return
         a = float(np.exp(-dt / self.time_constant_s))
         p = self._prior_p + a * (self._derived("mean") - self._prior_p)

@@ -150,15 +150,19 @@ class RangeSensor:
     _dirs: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        for name in ("range_m", "resolution_deg", "rate_hz"):
-            v = getattr(self, name)
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-                raise ValueError(f"RangeSensor.{name} must be a positive finite number, got {v!r}")
-        if not (math.isfinite(self.noise_std_m) and self.noise_std_m >= 0):
-            raise ValueError(f"RangeSensor.noise_std_m must be >= 0, got {self.noise_std_m!r}")
-        n_el = 180.0 / self.resolution_deg
-        if abs(n_el - round(n_el)) > 1e-9 or round(n_el) < 2:
-            raise ValueError(f"RangeSensor.resolution_deg must divide 180 (got {self.resolution_deg!r})")
+        # one constrained type: the scenario config's fields are the sensor's checks
+        from pydantic import ValidationError
+
+        from ipp_gym.config import RangeSensorConfig
+
+        try:
+            RangeSensorConfig(range_m=self.range_m, resolution_deg=self.resolution_deg, rate_hz=self.rate_hz,
+                              noise_std_m=self.noise_std_m)
+        except ValidationError as exc:
+            err = exc.errors()[0]
+            msg = err["msg"].removeprefix("Value error, ")
+            got = "" if "got" in msg else f" (got {err.get('input')!r})"
+            raise ValueError(f"RangeSensor.{err['loc'][0]}: {msg}{got}") from None
         el, az = self.angles
         ee, aa = np.meshgrid(el, az, indexing="ij")
         dirs = np.stack([np.cos(ee) * np.cos(aa), np.cos(ee) * np.sin(aa), np.sin(ee)], axis=-1)
