@@ -48,7 +48,7 @@ import numpy as np
 from ipp_gym.agents.rl import require_rl
 from ipp_gym.parallel import single_threaded_workers
 
-__all__ = ["train_segment", "read_curve", "CURVE_FIELDS", "RunFolderError"]
+__all__ = ["train_segment", "read_curve", "export_policy", "CURVE_FIELDS", "RunFolderError"]
 
 #: the columns of ``curve.csv``
 CURVE_FIELDS = ("timesteps", "wall_s", "episodes", "return_mean", "found_mean", "rse_mean", "length_mean",
@@ -109,6 +109,35 @@ def _episode_summary(buffer) -> dict:
     return {"episodes": len(eps), "return_mean": mean("r"), "found_mean": mean("targets_found"),
             "rse_mean": mean("rse"), "length_mean": mean("l"),
             "contact_share": float(np.mean([float(e.get("collisions", 0)) > 0 for e in eps]))}
+
+
+def _action_settings(env_id: str) -> dict:
+    """What the project's SB3 agents need to fly a policy of ``env_id``: the env's own action
+    in its frame (``ipp_gym.agents.rl``; a relative-frame policy flown in an absolute-frame
+    env is converted)."""
+    import gymnasium as gym
+
+    return {"action": "native", "min_leg_m": 0.0, "env_id": env_id,
+            "frame": gym.spec(env_id).kwargs.get("action_frame", "absolute")}
+
+
+def export_policy(out: str | os.PathLike[str], dest: str | os.PathLike[str]) -> dict:
+    """The run's latest checkpoint as a policy file the project's agents fly (``--ppo
+    ID=dest`` in the yardstick, agent type ``ppo``): a run not yet complete can be evaluated
+    where it stands. Returns ``{"timesteps", "path"}``."""
+    require_rl()
+    from stable_baselines3 import PPO
+
+    out = Path(out)
+    ckpt = out / "checkpoint.zip"
+    if not ckpt.is_file():
+        raise RunFolderError(f"{out}: no {ckpt.name} to export")
+    record = json.loads((out / "record.json").read_text())
+    model = PPO.load(ckpt, device="cpu")
+    model.ipp_gym_action = _action_settings(record["env_id"])
+    Path(dest).parent.mkdir(parents=True, exist_ok=True)
+    model.save(dest)
+    return {"timesteps": int(model.num_timesteps), "path": str(dest)}
 
 
 def _save_atomic(model, path: Path) -> None:
@@ -192,6 +221,7 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
             rows = [r for r in rows if r["timesteps"] <= model.num_timesteps]
         else:
             model = cls("MultiInputPolicy", venv, seed=seed, device="cpu", verbose=0, **(ppo_kwargs or {}))
+        model.ipp_gym_action = _action_settings(env_id)  # every checkpoint flies as the env's own action
         start_steps = int(model.num_timesteps)
         wall_before = float(record["wall_s"])
         t0 = time.perf_counter()
@@ -257,8 +287,6 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
                          **_episode_summary(model.ep_info_buffer)})
             _save_atomic(model, ckpt)
             _write_curve(out, rows)
-            frame = gym.spec(env_id).kwargs.get("action_frame", "absolute")
-            model.ipp_gym_action = {"action": "native", "min_leg_m": 0.0, "env_id": env_id, "frame": frame}
             model.save(out / "model.zip")
             _write_record(steps, now, complete=True)
             log(f"{out}: complete at {steps:,} steps")

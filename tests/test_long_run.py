@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("stable_baselines3")
 
-from ipp_gym.agents.long_run import CURVE_FIELDS, RunFolderError, read_curve, train_segment  # noqa: E402
+from ipp_gym.agents.long_run import CURVE_FIELDS, RunFolderError, export_policy, read_curve, train_segment  # noqa: E402
 
 ENV = "ipp_gym/SearchSafeProcedural-v2"
 #: short rollouts (2 envs x 16 steps) so a test trains in seconds; the real run uses SB3's defaults
@@ -30,6 +30,22 @@ def test_a_run_in_three_sittings_is_one_contiguous_run(tmp_path):
     assert (out / "checkpoint.zip").is_file() and not (out / "model.zip").exists()
     r1 = train_segment(ENV, out, 96, n_envs=2, segment_s=1e-3, resume=True, ppo_kwargs=SMALL, log=_quiet)
     assert r1["timesteps"] == 64
+    # a run not yet complete is flown where it stands, as the env's own relative action
+    exported = export_policy(out, tmp_path / "at_64.zip")
+    assert exported["timesteps"] == 64
+    import gymnasium as gym
+
+    from ipp_gym.agents.rollout import run_episode
+    from ipp_gym.experiments.yardstick import policy
+
+    agent = policy("ppo", ppo_path=exported["path"])
+    env = gym.make(ENV)
+    try:
+        res = run_episode(env, agent, 0, max_steps=3)
+    finally:
+        env.close()
+    assert agent.action_settings["action"] == "native" and agent.action_settings["frame"] == "relative"
+    assert res["steps"] >= 1
     r2 = train_segment(ENV, out, 96, n_envs=2, resume=True, ppo_kwargs=SMALL, log=_quiet)
     assert r2["complete"] and r2["timesteps"] == 96 and (out / "model.zip").is_file()
     segs = r2["segments"]
@@ -64,6 +80,8 @@ def test_resume_drops_curve_rows_past_the_checkpoint(tmp_path):
 
 def test_a_run_folder_is_never_overwritten_nor_mixed(tmp_path):
     out = tmp_path / "run"
+    with pytest.raises(RunFolderError, match="no checkpoint.zip to export"):
+        export_policy(out, tmp_path / "x.zip")
     with pytest.raises(RunFolderError, match="nothing to resume"):
         train_segment(ENV, out, 64, resume=True, ppo_kwargs=SMALL, log=_quiet)
     train_segment(ENV, out, 64, n_envs=2, segment_s=1e-3, ppo_kwargs=SMALL, log=_quiet)
