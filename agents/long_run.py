@@ -265,7 +265,7 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
             seg = {"segment": k, "first_step": start_steps, "last_step": steps, "wall_s": now - t0,
                    "steps_per_s": (steps - start_steps) / max(now - t0, 1e-9), "worker_seed": seg_seed,
                    "git_commit": _git_commit(), "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-                   "host_cpus": os.cpu_count()}
+                   "host_cpus": os.cpu_count(), "command": command}
             segs = record["segments"][:k] + [seg]
             record.update(segments=segs, timesteps=int(steps), wall_s=wall_before + now - t0, complete=complete,
                           steps_per_s=int(steps) / max(wall_before + now - t0, 1e-9))

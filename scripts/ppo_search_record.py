@@ -61,12 +61,16 @@ def main(argv: list[str] | None = None) -> int:
     for p in (args.run / "model.zip", args.run / "record.json", args.yardstick):
         if not p.is_file():
             ap.error(f"no file {p}")
+    record = json.loads((args.run / "record.json").read_text())
+    if record.get("segments") and not record.get("complete"):
+        ap.error(f"{args.run}: the segmented run is not complete ({record['timesteps']:,} of "
+                 f"{record['total_steps']:,} steps); resume it first")
     dest = ROOT / "models" / f"{args.name}.zip"
     shutil.copyfile(args.run / "model.zip", dest)
-    record = json.loads((args.run / "record.json").read_text())
-    record.update(file=dest.name, sha256=hashlib.sha256(dest.read_bytes()).hexdigest(),
-                  command=(f"python -m ipp_gym.experiments.yardstick --train {record['algo']} --ids {args.env_id} "
-                           f"--steps {record['total_timesteps']} --out {args.run.name}"),
+    # a segmented run (ipp_gym.agents.long_run) records its own command and total_steps
+    command = record.get("command") or (f"python -m ipp_gym.experiments.yardstick --train {record['algo']} "
+                                        f"--ids {args.env_id} --steps {record['total_timesteps']} --out {args.run.name}")
+    record.update(file=dest.name, sha256=hashlib.sha256(dest.read_bytes()).hexdigest(), command=command,
                   evaluation=summary(json.loads(args.yardstick.read_text()), args.env_id, record["algo"]))
     (ROOT / "models" / f"{args.name}.json").write_text(json.dumps(record, indent=1) + "\n")
     print(json.dumps(record["evaluation"], indent=1))
