@@ -223,6 +223,7 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
             model = cls("MultiInputPolicy", venv, seed=seed, device="cpu", verbose=0, **(ppo_kwargs or {}))
         model.ipp_gym_action = _action_settings(env_id)  # every checkpoint flies as the env's own action
         start_steps = int(model.num_timesteps)
+        commit = _git_commit()  # the code this sitting runs (HEAD may move while it trains)
         wall_before = float(record["wall_s"])
         t0 = time.perf_counter()
         deadline = None if segment_s is None else t0 + float(segment_s)
@@ -264,7 +265,7 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
         def _write_record(steps: int, now: float, complete: bool) -> None:
             seg = {"segment": k, "first_step": start_steps, "last_step": steps, "wall_s": now - t0,
                    "steps_per_s": (steps - start_steps) / max(now - t0, 1e-9), "worker_seed": seg_seed,
-                   "git_commit": _git_commit(), "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                   "git_commit": commit, "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
                    "host_cpus": os.cpu_count(), "command": command}
             segs = record["segments"][:k] + [seg]
             record.update(segments=segs, timesteps=int(steps), wall_s=wall_before + now - t0, complete=complete,

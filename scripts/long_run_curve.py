@@ -63,7 +63,7 @@ def plot(rows: list[dict], record: dict, png: Path, lawnmower: float | None, law
         ax.grid(alpha=0.3)
     fig.suptitle(f"{record.get('algo', '').upper()} ({record.get('hyperparameters')}, {record.get('n_envs')} envs) on "
                  f"{record.get('env_id')}: {int(record.get('timesteps', 0)):,} of {int(record.get('total_steps', 0)):,} "
-                 f"steps, {len(record.get('segments', []))} sittings (dotted)", fontsize=10)
+                 f"steps, {len(record.get('segments', []))} sitting(s), later ones dotted", fontsize=10)
     png.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(png, dpi=110)
     plt.close(fig)
