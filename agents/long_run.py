@@ -48,7 +48,7 @@ import numpy as np
 from ipp_gym.agents.rl import require_rl
 from ipp_gym.parallel import single_threaded_workers
 
-__all__ = ["train_segment", "read_curve", "export_policy", "CURVE_FIELDS", "RunFolderError"]
+__all__ = ["train_segment", "read_curve", "export_policy", "native_action_settings", "CURVE_FIELDS", "RunFolderError"]
 
 #: the columns of ``curve.csv``
 CURVE_FIELDS = ("timesteps", "wall_s", "episodes", "return_mean", "found_mean", "rse_mean", "length_mean",
@@ -111,7 +111,7 @@ def _episode_summary(buffer) -> dict:
             "contact_share": float(np.mean([float(e.get("collisions", 0)) > 0 for e in eps]))}
 
 
-def _action_settings(env_id: str) -> dict:
+def native_action_settings(env_id: str) -> dict:
     """What the project's SB3 agents need to fly a policy of ``env_id``: the env's own action
     in its frame (``ipp_gym.agents.rl``; a relative-frame policy flown in an absolute-frame
     env is converted)."""
@@ -134,7 +134,7 @@ def export_policy(out: str | os.PathLike[str], dest: str | os.PathLike[str]) -> 
         raise RunFolderError(f"{out}: no {ckpt.name} to export")
     record = json.loads((out / "record.json").read_text())
     model = PPO.load(ckpt, device="cpu")
-    model.ipp_gym_action = _action_settings(record["env_id"])
+    model.ipp_gym_action = native_action_settings(record["env_id"])
     Path(dest).parent.mkdir(parents=True, exist_ok=True)
     model.save(dest)
     return {"timesteps": int(model.num_timesteps), "path": str(dest)}
@@ -221,7 +221,7 @@ def train_segment(env_id: str, out: str | os.PathLike[str], total_steps: int, *,
             rows = [r for r in rows if r["timesteps"] <= model.num_timesteps]
         else:
             model = cls("MultiInputPolicy", venv, seed=seed, device="cpu", verbose=0, **(ppo_kwargs or {}))
-        model.ipp_gym_action = _action_settings(env_id)  # every checkpoint flies as the env's own action
+        model.ipp_gym_action = native_action_settings(env_id)  # every checkpoint flies as the env's own action
         start_steps = int(model.num_timesteps)
         commit = _git_commit()  # the code this sitting runs (HEAD may move while it trains)
         wall_before = float(record["wall_s"])

@@ -92,10 +92,10 @@ def train_default(env_id: str, out: Path, steps: int = 200_000, algo: str = "ppo
     t0 = time.perf_counter()
     model.learn(total_timesteps=int(steps))
     wall = time.perf_counter() - t0
-    # the env's own action: the project's SB3 agents (ipp_gym.agents.rl) fly it as it is
-    # (and its frame: a relative-frame policy flown in an absolute-frame env is converted)
-    frame = gym.spec(env_id).kwargs.get("action_frame", "absolute")
-    model.ipp_gym_action = {"action": "native", "min_leg_m": 0.0, "env_id": env_id, "frame": frame}
+    # the env's own action, in its frame (the one rule long runs use too)
+    from ipp_gym.agents.long_run import native_action_settings
+
+    model.ipp_gym_action = native_action_settings(env_id)
     model.save(out / "model.zip")
     venv.close()
     record = {"env_id": env_id, "algo": algo, "policy": "MultiInputPolicy", "hyperparameters": "SB3 defaults",
