@@ -18,6 +18,7 @@ agents:
   - random                # random sampling (Alg. 7)
   - ppo                   # PPO, people_one_side (models/ppo_people_one_side.zip)
   - ppo_search            # PPO, SB3 defaults, SearchSafeProcedural-v1
+  - ppo_search_v2         # PPO, SB3 defaults, 1M steps on SearchSafeProcedural-v2 (issue 29)
   - sac_search            # SAC, SB3 defaults, SearchSafeProcedural-v1
 entries:
   - {scenario: people_one_side, label: default, trials: 25, budget_s: 150, quick_budget_s: 20}       # Fig. 6.11's world and budget
@@ -33,6 +34,6 @@ entries:
   - scenario: large_field                                                            # 300 m x 300 m, local_gp
     label: large_field
     trials: 10
-    skip: [ppo, ppo_search, sac_search]   # the policies see a 40 x 40 field; this one is 400 x 400
+    skip: [ppo, ppo_search, ppo_search_v2, sac_search]   # the policies see a 40 x 40 field; this one is 400 x 400
     quick_budget_s: 20
     quick_skip: [coverage_best, ipp_bo, ipp_60evals]   # their set-up on 160,000 cells: ~25-45 s (coverage, since issue 29) to minutes
