@@ -343,82 +343,79 @@ def test_the_chapter_2_policies_are_shipped_recorded_and_fly_an_unseen_world(con
     assert res["curve"][-1]["rse"] < 7.0
 
 
+def _check_shipped_policy(root: Path, stem: str, env_id: str, config: str, frame: str) -> dict:
+    """What every shipped search policy must hold: the file its record hashes, the command
+    that made it, the held-out evaluation's seeds and tests, its name in models/README, and
+    its agent config flying seed 0 of its env in its frame. Returns the record."""
+    import hashlib
+
+    import gymnasium as gym
+
+    from ipp_gym.agents.config import agent_from_config, load_agent_config
+    from ipp_gym.agents.rollout import run_episode
+
+    path = root / "models" / f"{stem}.zip"
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    assert meta["command"].startswith(f"python -m ipp_gym.experiments.yardstick --train ppo --ids {env_id}")
+    assert meta["hyperparameters"] == "SB3 defaults"
+    ev = meta["evaluation"]
+    assert ev["seeds"] == list(range(10)) and set(ev["tests"]) == {"ppo finds more people than uniform_random",
+                                                                  "ppo finds more people than hover"}
+    assert f"{stem}.zip" in (root / "models" / "README.md").read_text()
+    agent = agent_from_config(load_agent_config(config))
+    assert agent.action_settings["action"] == "native"
+    assert agent.action_settings.get("frame", "absolute") == frame
+    env = gym.make(env_id)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)  # v0 is out of date, on purpose
+            res = run_episode(env, agent, seed=0)
+    finally:
+        env.close()
+    assert res["terminated"] and res["steps"] < 200
+    return meta
+
+
 def test_the_default_ppo_search_policy_is_shipped_with_its_record():
     """Issue 26, point 5: SB3's default PPO, 200k steps on the procedural search ids, is
     shipped with its record: the file its record hashes, the command that made it, the
     held-out evaluation the README quotes; each flies a held-out world through its agent
     config (``ppo_search``: v1, the env's own relative action; ``ppo_search_v0``: v0)."""
     pytest.importorskip("stable_baselines3")
-    import hashlib
-
-    import gymnasium as gym
-
-    from ipp_gym.agents.config import agent_from_config, load_agent_config
-    from ipp_gym.agents.rollout import run_episode
-
     root = Path(__file__).resolve().parents[1]
     for stem, env_id, config, frame in (("ppo_search_procedural_v1", "ipp_gym/SearchSafeProcedural-v1", "ppo_search",
                                          "relative"),
                                         ("ppo_search_procedural", "ipp_gym/SearchSafeProcedural-v0", "ppo_search_v0",
                                          "absolute")):
-        path = root / "models" / f"{stem}.zip"
-        meta = json.loads(path.with_suffix(".json").read_text())
-        assert meta["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
-        assert meta["command"].startswith(f"python -m ipp_gym.experiments.yardstick --train ppo --ids {env_id}")
-        assert meta["total_timesteps"] == 200_000 and meta["hyperparameters"] == "SB3 defaults"
-        ev = meta["evaluation"]
-        assert ev["seeds"] == list(range(10)) and set(ev["tests"]) == {"ppo finds more people than uniform_random",
-                                                                      "ppo finds more people than hover"}
-        assert f"{stem}.zip" in (root / "models" / "README.md").read_text()
-        agent = agent_from_config(load_agent_config(config))
-        assert agent.action_settings["action"] == "native"
-        assert agent.action_settings.get("frame", "absolute") == frame
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", DeprecationWarning)  # v0 is out of date, on purpose
-            res = run_episode(gym.make(env_id), agent, seed=0)
-        assert res["terminated"] and res["steps"] < 200
+        meta = _check_shipped_policy(root, stem, env_id, config, frame)
+        assert meta["total_timesteps"] == 200_000
     v1 = json.loads((root / "models" / "ppo_search_procedural_v1.json").read_text())["evaluation"]
     assert all(t["holds"] for t in v1["tests"].values()) and v1["ppo_rank_by_return"] == v1["ppo_rank_by_found"]
 
 
 def test_the_million_step_policy_is_shipped_with_its_record():
     """Issue 29, point 3: the million-step PPO run on the learning id is shipped with its
-    record: the file its record hashes, one contiguous run of sittings to at least 10^6
-    steps with SB3's defaults, the curve of every rollout up to the shipped model, the
-    held-out evaluation the README quotes; it flies a held-out world through its config."""
+    record (as the 200k policies above), one contiguous run of sittings to at least 10^6
+    steps with SB3's defaults in 2 workers, and the curve of every rollout up to the
+    shipped model."""
     pytest.importorskip("stable_baselines3")
-    import hashlib
-
-    import gymnasium as gym
-
-    from ipp_gym.agents.config import agent_from_config, load_agent_config
     from ipp_gym.agents.long_run import read_curve
-    from ipp_gym.agents.rollout import run_episode
 
     root = Path(__file__).resolve().parents[1]
     env_id = "ipp_gym/SearchSafeProcedural-v2"
-    path = root / "models" / "ppo_search_procedural_v2_1m.zip"
-    meta = json.loads(path.with_suffix(".json").read_text())
-    assert meta["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    meta = _check_shipped_policy(root, "ppo_search_procedural_v2_1m", env_id, "ppo_search_v2", "relative")
     assert meta["command"].startswith(f"python -m ipp_gym.experiments.yardstick --train ppo --ids {env_id} "
                                       "--steps 1000000 --envs 2")
-    assert meta["env_id"] == env_id and meta["hyperparameters"] == "SB3 defaults" and meta["n_envs"] == 2
+    assert meta["env_id"] == env_id and meta["n_envs"] == 2
     assert meta["complete"] and meta["timesteps"] >= 1_000_000 and meta["total_steps"] == 1_000_000
     segs = meta["segments"]
     assert segs[0]["first_step"] == 0 and segs[-1]["last_step"] == meta["timesteps"]
     assert all(a["last_step"] == b["first_step"] for a, b in zip(segs, segs[1:]))
-    assert abs(sum(s["wall_s"] for s in segs) - meta["wall_s"]) < 1.0
+    assert abs(sum(sg["wall_s"] for sg in segs) - meta["wall_s"]) < 1.0
     curve = read_curve(root / "models" / "training" / "ppo_search_procedural_v2_1m")
     steps = [row["timesteps"] for row in curve]
     assert steps[-1] == meta["timesteps"] and np.all(np.diff(steps) == 4096)   # one row per rollout of 2 x 2,048
-    ev = meta["evaluation"]
-    assert ev["seeds"] == list(range(10)) and set(ev["tests"]) == {"ppo finds more people than uniform_random",
-                                                                  "ppo finds more people than hover"}
-    assert "ppo_search_procedural_v2_1m.zip" in (root / "models" / "README.md").read_text()
-    agent = agent_from_config(load_agent_config("ppo_search_v2"))
-    assert agent.action_settings["action"] == "native" and agent.action_settings["frame"] == "relative"
-    res = run_episode(gym.make(env_id), agent, seed=0)
-    assert (res["terminated"] or res["truncated"]) and res["steps"] < 500
 
 
 def test_a_policy_flies_the_same_waypoints_in_either_action_frame():
