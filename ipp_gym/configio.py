@@ -80,6 +80,17 @@ PositiveVec3 = tuple[PositiveFloat, PositiveFloat, PositiveFloat]
 FovAngle = Annotated[float, Field(gt=0, lt=180)]
 
 
+def _positive3(v: tuple) -> bool:
+    return len(v) == 3 and all(type(x) is float and x > 0 for x in v)
+
+
+#: the rules :func:`check` reads without pydantic when the value is already a float (tuple)
+#: that meets them; gt/ge comparisons are False for NaN, so NaN still gets pydantic's error
+_FAST_CHECKS = {PositiveFloat: lambda v: type(v) is float and v > 0,
+                NonNegativeFloat: lambda v: type(v) is float and v >= 0,
+                PositiveVec3: lambda v: type(v) is tuple and _positive3(v)}
+
+
 @lru_cache(maxsize=None)
 def _adapter(tp: Any) -> TypeAdapter:
     return TypeAdapter(tp)
@@ -87,7 +98,15 @@ def _adapter(tp: Any) -> TypeAdapter:
 
 def check(value: Any, tp: Any, what: str) -> Any:
     """``value`` validated against the constrained type ``tp`` (the one a config field of
-    the same parameter uses); a ValueError naming ``what`` and the rule when it breaks it."""
+    the same parameter uses); a ValueError naming ``what`` and the rule when it breaks it.
+
+    A plain ``float`` already within a positive/non-negative rule (and a tuple of three
+    floats within :data:`PositiveVec3`) is returned as is, without pydantic: what it would
+    return for them (obstacles and worlds check these on every reset, issue 29); every other
+    value goes through pydantic, its errors included."""
+    fast = _FAST_CHECKS.get(tp) if type(value) is float or type(value) is tuple else None
+    if fast is not None and fast(value):
+        return value
     try:
         return _adapter(tp).validate_python(value)
     except ValidationError as exc:

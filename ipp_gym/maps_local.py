@@ -66,6 +66,9 @@ _FRESH_CACHE_WINDOWS = 48
 
 
 _LAYOUTS: dict = {}
+#: the largest field whose layout keeps a cell -> windows table for :meth:`TileLayout.split`
+#: (2 int32 tables of n x K, K <= 9: 72 MB at this size); larger fields scan
+_TABLE_MAX_CELLS = 1_000_000
 
 
 class TileLayout:
@@ -99,6 +102,11 @@ class TileLayout:
                 _LAYOUTS.clear()
             _LAYOUTS[key] = hit
         return hit
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        state.pop("_table", None)  # rebuilt on the first split after unpickling
+        return state
 
     @property
     def n_tiles(self) -> int:
@@ -137,7 +145,63 @@ class TileLayout:
 
     def split(self, cells: np.ndarray) -> dict[int, tuple[np.ndarray, np.ndarray]]:
         """For every window that ``cells`` fall into: (positions into ``cells``, local
-        indices into that window), tiles in increasing order, positions in input order."""
+        indices into that window), tiles in increasing order, positions in input order.
+
+        Read from a per-cell table of the windows each cell falls into (built once per layout
+        by :meth:`_split_scan` over every cell; at most 9 windows a cell, 4 when halo ≤ tile/2),
+        so a look's split is a gather and one stable sort (issue 29: the scan cost ~0.5 ms a
+        call on the learning map, this ~0.05 ms). Fields above :data:`_TABLE_MAX_CELLS` scan."""
+        cells = np.asarray(cells, dtype=np.intp)
+        if cells.size == 0:
+            return {}
+        table = self._membership()
+        if table is None:
+            return self._split_scan(cells)
+        tab_t, tab_l = table
+        tt = tab_t[cells]
+        valid = tt >= 0
+        where, col = np.nonzero(valid)  # row-major: by position, then column
+        tiles = tt[where, col]
+        local = tab_l[cells[where], col]
+        order = np.argsort(tiles, kind="stable")  # by tile; positions stay in input order
+        tiles, where, local = tiles[order], where[order], local[order].astype(np.intp)
+        cuts = (np.flatnonzero(tiles[1:] != tiles[:-1]) + 1).tolist()
+        out = {}
+        for i0, i1 in zip([0, *cuts], [*cuts, tiles.size]):
+            out[int(tiles[i0])] = (where[i0:i1], local[i0:i1])
+        return out
+
+    def _membership(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(tiles (n, K), local indices (n, K)) of the windows each cell falls into, int32,
+        -1 past a cell's last window; None above :data:`_TABLE_MAX_CELLS` cells."""
+        table = getattr(self, "_table", False)
+        if table is not False:
+            return table
+        n = self.grid.n
+        if n > _TABLE_MAX_CELLS:
+            self._table = None
+            return None
+        parts = self._split_scan(np.arange(n))
+        tiles = np.concatenate([np.full(p.size, t, dtype=np.int32) for t, (p, _) in parts.items()])
+        cells = np.concatenate([p for p, _ in parts.values()])
+        local = np.concatenate([li for _, li in parts.values()]).astype(np.int32)
+        order = np.argsort(cells, kind="stable")  # by cell, tiles increasing within one
+        tiles, cells, local = tiles[order], cells[order], local[order]
+        counts = np.bincount(cells, minlength=n)
+        first = np.concatenate(([0], np.cumsum(counts)[:-1]))
+        col = np.arange(cells.size) - first[cells]
+        k = int(counts.max())
+        tab_t = np.full((n, k), -1, dtype=np.int32)
+        tab_l = np.full((n, k), -1, dtype=np.int32)
+        tab_t[cells, col] = tiles
+        tab_l[cells, col] = local
+        for a in (tab_t, tab_l):
+            a.setflags(write=False)
+        self._table = (tab_t, tab_l)
+        return self._table
+
+    def _split_scan(self, cells: np.ndarray) -> dict[int, tuple[np.ndarray, np.ndarray]]:
+        """:meth:`split` by scanning the 3 × 3 tiles around each cell (no table)."""
         cells = np.asarray(cells, dtype=np.intp)
         if cells.size == 0:
             return {}

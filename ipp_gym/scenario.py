@@ -139,13 +139,13 @@ def make_sensor(cfg: ScenarioConfig) -> Sensor:
 def rect_cells(grid: Grid, lo_xy, hi_xy) -> np.ndarray:
     """Cells whose centres lie in the half-open rectangle [lo, hi): a w × h m target covers
     exactly (w/res) × (h/res) cells wherever it sits on the cell lattice."""
-    c = grid.centers
-    eps = 1e-9
-    inside = (
-        (c[:, 0] >= lo_xy[0] - eps) & (c[:, 0] < hi_xy[0] - eps)
-        & (c[:, 1] >= lo_xy[1] - eps) & (c[:, 1] < hi_xy[1] - eps)
-    )
-    return np.flatnonzero(inside)
+    c = grid.centers  # a lattice (a meshgrid): the test is a column test times a row test,
+    eps = 1e-9  # the same comparisons on the same centre values, the cells in flat order
+    xs = c[:grid.nx, 0]
+    ys = c[::grid.nx, 1]
+    cols = np.flatnonzero((xs >= lo_xy[0] - eps) & (xs < hi_xy[0] - eps))
+    rows = np.flatnonzero((ys >= lo_xy[1] - eps) & (ys < hi_xy[1] - eps))
+    return (rows[:, None] * grid.nx + cols[None, :]).ravel()
 
 
 def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None = None) -> Instance:
@@ -189,7 +189,7 @@ def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None
     if cfg.random_start is not None:  # then the start, clear of everything drawn so far
         rs = cfg.random_start
         start = random_start(world, rng, rs.clearance_m, tuple(rs.height_m) if rs.height_m else None)
-    obstacle_mask = world.obstacle_mask(grid.centers)
+    obstacle_mask = world.grid_obstacle_mask(grid)
 
     truth = np.zeros(grid.n)
     target_cells: list[np.ndarray] = []

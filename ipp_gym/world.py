@@ -331,6 +331,30 @@ class World:
         pts = np.concatenate([c, np.full((len(c), 1), height)], axis=1)
         return self.sight_distance(pts) < 0
 
+    def grid_obstacle_mask(self, grid, height: float = 0.01) -> np.ndarray:
+        """:meth:`obstacle_mask` of ``grid``'s cell centres, the same booleans. In a world of
+        boxes the centres' lattice is used: a point is inside a box (signed distance < 0)
+        exactly when |p − c| − h < 0 on all three axes, which per box is a row test times
+        a column test, the same IEEE operations as :func:`_box_distance` on those
+        coordinates (issue 29: a reset's mask in ~0.1 ms instead of ~1 ms). Otherwise (or
+        off the lattice) it is :meth:`obstacle_mask` itself."""
+        centers = grid.centers
+        if not self._boxes_only:
+            return self.obstacle_mask(centers, height)
+        boxes = self._boxes[1]
+        mask = np.zeros((grid.ny, grid.nx), dtype=bool)
+        if boxes is not None:
+            xs = centers[:grid.nx, 0]  # the centres are a lattice (Grid.centers: a meshgrid)
+            ys = centers[::grid.nx, 1]
+            for (cx, cy, cz), (hx, hy, hz) in zip(boxes[0].tolist(), boxes[1].tolist()):
+                if not abs(float(height) - cz) - hz < 0:
+                    continue
+                cols = np.abs(xs - cx) - hx < 0
+                rows = np.abs(ys - cy) - hy < 0
+                if cols.any() and rows.any():
+                    mask |= rows[:, None] & cols[None, :]
+        return mask.ravel()
+
     def with_obstacles(self, extra: Sequence[Obstacle]) -> "World":
         return World(self.bounds, self.obstacles + tuple(extra), self.min_height_m, self.max_height_m, self.uav_radius_m)
 

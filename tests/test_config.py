@@ -615,3 +615,21 @@ def test_a_height_weight_too_narrow_to_compute_is_refused():
     objective overflowed (OverflowError) in the first plan."""
     with pytest.raises(ValueError, match=r"objective\.height_weight\.width_m"):
         with_overrides(load_scenario("people_one_side"), {"objective": {"height_weight": {"width_m": 1e-300}}})
+
+
+def test_check_without_pydantic_returns_and_raises_what_pydantic_does():
+    # check()'s fast path for plain floats must not change a returned value or an error
+    from ipp_gym.configio import NonNegativeFloat, PositiveFloat, PositiveVec3, _adapter, check
+
+    values = [1.5, 0.0, -0.0, -2.0, float("nan"), float("inf"), float("-inf"), 3, True, np.float64(2.0),
+              (1.0, 2.0, 3.0), (1.0, 0.0, 3.0), (1.0, 2.0), (1.0, float("nan"), 2.0), (1, 2, 3), "1.0"]
+    for tp in (PositiveFloat, NonNegativeFloat, PositiveVec3):
+        for v in values:
+            try:
+                want = _adapter(tp).validate_python(v)
+            except Exception:  # noqa: BLE001 (pydantic's ValidationError)
+                with pytest.raises(ValueError, match="got"):
+                    check(v, tp, "x")
+                continue
+            got = check(v, tp, "x")
+            assert type(got) is type(want) and repr(got) == repr(want), (tp, v)

@@ -199,6 +199,30 @@ def test_layout_splits_cells_into_every_window_they_fall_in():
     assert counts.min() == 1 and counts.max() <= 4
 
 
+@pytest.mark.parametrize("tile,halo", [(8, 2), (8, 3), (5, 4), (4, 0), (6, 6)])
+def test_layout_split_matches_every_windows_own_cells(tile, halo):
+    # the definition, window by window: a cell is in window t where layout.window(t) lists it;
+    # the split (a per-cell table) must give those windows, their local indices, tiles in
+    # increasing order and positions in input order, repeated cells included
+    grid = Grid(0.0, 0.0, 1.0, 23, 17)
+    lay = TileLayout(grid, tile, halo)
+    rng = np.random.default_rng(tile * 10 + halo)
+    cells = np.concatenate([rng.integers(0, grid.n, 200), [0, grid.n - 1, 5, 5]])
+    want = {}
+    for t in range(lay.n_tiles):
+        win = lay.window(t)[4]
+        where = np.flatnonzero(np.isin(cells, win))
+        if where.size:
+            want[t] = (where, np.searchsorted(win, cells[where]))
+    got = lay.split(cells)
+    assert list(got) == sorted(want)
+    for t, (pos, local) in want.items():
+        np.testing.assert_array_equal(got[t][0], pos)
+        np.testing.assert_array_equal(got[t][1], local)
+    assert got.keys() == lay._split_scan(cells).keys()
+    assert lay.split(np.array([], dtype=int)) == {}
+
+
 def test_bad_window_settings_are_named():
     cfg = load_scenario("people_one_side")
     with pytest.raises(ConfigError, match="halo_cells"):

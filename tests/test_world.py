@@ -319,3 +319,40 @@ def test_slab_interval_on_rows_is_the_plain_slab_formula():
                 got0, got1 = _slab_interval(a, d, lo, hi, closed=closed, clip=clip)
                 np.testing.assert_array_equal(got0, want0)
                 np.testing.assert_array_equal(got1, want1)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_grid_obstacle_mask_is_the_signed_distance_mask_cell_for_cell(seed):
+    # the lattice form (a row test times a column test per box) against the definition,
+    # sight_distance(centres at 1 cm) < 0, on random boxes, see-through ones and boxes whose
+    # faces lie exactly on cell centres or whose base sits above the test height
+    rng = np.random.default_rng(seed)
+    bounds = Bounds(-15.0, 15.0, -15.0, 15.0, 30.0)
+    grid = Grid(-15.0, -15.0, 0.75, 40, 40)
+    boxes = list(random_boxes(bounds, 8, (3.0, 4.5), 10.0, rng))
+    boxes.append(Box(center_m=[0.375, 0.375, 5.0], size_m=[1.5, 3.0, 10.0]))  # faces on centres
+    boxes.append(Box(center_m=[-6.0, 6.0, 8.0], size_m=[4.0, 4.0, 2.0]))  # floating: no footprint
+    boxes.append(Box(center_m=[6.0, -6.0, 5.0], size_m=[4.0, 4.0, 10.0], opaque=False))
+    for obstacles in (boxes, boxes[:1], [boxes[-1]], []):
+        w = World(bounds, tuple(obstacles))
+        np.testing.assert_array_equal(w.grid_obstacle_mask(grid), w.obstacle_mask(grid.centers))
+    w = World(bounds, tuple(boxes) + (Sphere(center_m=[3.0, 3.0, 0.0], radius_m=2.0),))  # not boxes only
+    np.testing.assert_array_equal(w.grid_obstacle_mask(grid), w.obstacle_mask(grid.centers))
+    assert w.grid_obstacle_mask(grid)[grid.cell_of(np.array([[3.0, 3.0]]))[0]]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_rect_cells_are_the_cells_whose_centres_lie_in_the_rectangle(seed):
+    from ipp_gym.scenario import rect_cells
+
+    rng = np.random.default_rng(seed)
+    grid = Grid(-15.0, -10.0, 0.75, 40, 27)
+    c = grid.centers
+    for _ in range(50):
+        lo = rng.uniform([-16.0, -11.0], [14.0, 9.0])
+        if rng.random() < 0.5:  # on the lattice, as the scenario's people are
+            lo = np.array([grid.x_min, grid.y_min]) + np.round((lo - [grid.x_min, grid.y_min]) / 0.75) * 0.75
+        hi = lo + rng.uniform(0.0, 6.0, 2)
+        want = np.flatnonzero((c[:, 0] >= lo[0] - 1e-9) & (c[:, 0] < hi[0] - 1e-9)
+                              & (c[:, 1] >= lo[1] - 1e-9) & (c[:, 1] < hi[1] - 1e-9))
+        np.testing.assert_array_equal(rect_cells(grid, lo, hi), want)
