@@ -386,7 +386,9 @@ def measure_ppo_defaults_steps_per_s(env_id: str | None = None, n_envs: int = 2,
     ``env_id`` (default :data:`ipp_gym.LEARNING_ENV_ID`) in ``n_envs`` ``SubprocVecEnv``
     workers (one BLAS and one torch thread each, as in training), learning included:
     ``rollouts`` whole rollouts and their updates over their wall time (start-up excluded);
-    ``ppo_rollout_share_{n}w`` the rollouts' share of it (SB3's own timer of collection)."""
+    ``ppo_rollout_share_{n}w`` the rollouts' share of it (SB3's own timer of collection);
+    ``ppo_update_s_{n}w`` the rest (the updates) and ``ppo_update_ceiling_steps_per_s_{n}w``
+    the steps over it: what the figure would be with an env that cost nothing."""
     require_rl()
     import torch
     from stable_baselines3 import PPO
@@ -426,5 +428,8 @@ def measure_ppo_defaults_steps_per_s(env_id: str | None = None, n_envs: int = 2,
         dt = time.perf_counter() - t0
     finally:
         venv.close()
+    update_s = max(dt - clock.rollout_s, 1e-9)
     return {f"ppo_steps_per_s_{n_envs}w": model.num_timesteps / dt, f"ppo_rollout_share_{n_envs}w": clock.rollout_s / dt,
-            f"ppo_wall_s_{n_envs}w": dt}
+            f"ppo_wall_s_{n_envs}w": dt, f"ppo_update_s_{n_envs}w": update_s,
+            # the rate an infinitely fast env would give: the steps over the update's time alone
+            f"ppo_update_ceiling_steps_per_s_{n_envs}w": model.num_timesteps / update_s}

@@ -129,7 +129,8 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   from 1 as ``learning_map_vs_dense_final_rse_ratio`` (target within 2 %). Group ``ppo``:
   ``ppo_steps_per_s_2w`` — SB3 PPO with its defaults on the learning id in 2 ``SubprocVecEnv``
   workers, one rollout and its update over their wall time (``ppo_rollout_share_2w``,
-  ``ppo_wall_s_2w``). A group that fails is reported and the others' figures still written.
+  ``ppo_wall_s_2w``; ``ppo_update_s_2w`` the update's part and
+  ``ppo_update_ceiling_steps_per_s_2w`` the steps over it, the figure with a free env). A group that fails is reported and the others' figures still written.
 """
 
 from __future__ import annotations
