@@ -74,6 +74,13 @@ class Grid:
         return out
 
     @cached_property
+    def center_axes(self) -> tuple[np.ndarray, np.ndarray]:
+        """(xs (nx,), ys (ny,)): the column and row centre coordinates, the very values of
+        :attr:`centers` (a lattice), for tests that factor into a row test times a column test."""
+        c = self.centers
+        return c[:self.nx, 0], c[::self.nx, 1]
+
+    @cached_property
     def centers3d(self) -> np.ndarray:
         """(n, 3) cell centres on the ground (z = 0)."""
         out = np.concatenate([self.centers, np.zeros((self.n, 1))], axis=1)

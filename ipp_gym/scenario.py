@@ -139,10 +139,10 @@ def make_sensor(cfg: ScenarioConfig) -> Sensor:
 def rect_cells(grid: Grid, lo_xy, hi_xy) -> np.ndarray:
     """Cells whose centres lie in the half-open rectangle [lo, hi): a w × h m target covers
     exactly (w/res) × (h/res) cells wherever it sits on the cell lattice."""
-    c = grid.centers  # a lattice (a meshgrid): the test is a column test times a row test,
-    eps = 1e-9  # the same comparisons on the same centre values, the cells in flat order
-    xs = c[:grid.nx, 0]
-    ys = c[::grid.nx, 1]
+    # the centres are a lattice: a column test times a row test, the same comparisons on the
+    # same centre values, the cells in flat order
+    eps = 1e-9
+    xs, ys = grid.center_axes
     cols = np.flatnonzero((xs >= lo_xy[0] - eps) & (xs < hi_xy[0] - eps))
     rows = np.flatnonzero((ys >= lo_xy[1] - eps) & (ys < hi_xy[1] - eps))
     return (rows[:, None] * grid.nx + cols[None, :]).ravel()

@@ -336,18 +336,17 @@ class World:
         boxes the centres' lattice is used: a point is inside a box (signed distance < 0)
         exactly when |p − c| − h < 0 on all three axes, which per box is a row test times
         a column test, the same IEEE operations as :func:`_box_distance` on those
-        coordinates (issue 29: a reset's mask in ~0.1 ms instead of ~1 ms). Otherwise (or
-        off the lattice) it is :meth:`obstacle_mask` itself."""
-        centers = grid.centers
+        coordinates (issue 29: a reset's mask in ~0.1 ms instead of ~1 ms). In any other
+        world it is :meth:`obstacle_mask` itself."""
         if not self._boxes_only:
-            return self.obstacle_mask(centers, height)
+            return self.obstacle_mask(grid.centers, height)
         boxes = self._boxes[1]
         mask = np.zeros((grid.ny, grid.nx), dtype=bool)
         if boxes is not None:
-            xs = centers[:grid.nx, 0]  # the centres are a lattice (Grid.centers: a meshgrid)
-            ys = centers[::grid.nx, 1]
+            xs, ys = grid.center_axes
+            z = float(height)
             for (cx, cy, cz), (hx, hy, hz) in zip(boxes[0].tolist(), boxes[1].tolist()):
-                if not abs(float(height) - cz) - hz < 0:
+                if not abs(z - cz) - hz < 0:
                     continue
                 cols = np.abs(xs - cx) - hx < 0
                 rows = np.abs(ys - cy) - hy < 0
