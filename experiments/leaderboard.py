@@ -31,11 +31,11 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
 from ipp_gym import configio
 from ipp_gym.config import ConfigError, StrictModel, load_scenario, raise_errors, with_overrides
-from ipp_gym.configio import name_problem
+from ipp_gym.configio import format_validation_error, name_problem
 from ipp_gym.experiments.config import ExperimentConfig
 
 __all__ = ["LeaderboardConfig", "LeaderboardEntry", "coverage_best_height", "entry_experiments", "is_leaderboard",
@@ -172,8 +172,11 @@ def entry_experiments(lb: LeaderboardConfig, quick: bool = False) -> list[tuple[
             data["budget_s"] = budget
         try:
             exp = ExperimentConfig.model_validate(data)
-        except Exception as exc:
-            raise ConfigError(f"leaderboard {lb.name!r}, entry {e.label!r}: {exc}") from exc
+        except (ValidationError, ConfigError) as exc:
+            where = f"leaderboard {lb.name!r}, entry {e.label!r}"
+            lines = (format_validation_error(exc, ExperimentConfig) if isinstance(exc, ValidationError)
+                     else exc.errors)
+            raise ConfigError([f"{where}, {line}" for line in lines]) from None
         out.append((e, exp))
     return out
 

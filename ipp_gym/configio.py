@@ -117,13 +117,15 @@ def check(value: Any, tp: Any, what: str) -> Any:
 class ConfigError(ValueError):
     """A config could not be loaded or is invalid.
 
+    ``errors`` is one string per problem (a single string is one problem).
+
     Attributes:
         errors: one string per problem, ``dotted.path: message``.
         path: the file concerned, if any.
     """
 
-    def __init__(self, errors: list[str], path: str | os.PathLike[str] | None = None):
-        self.errors = list(errors)
+    def __init__(self, errors: list[str] | str, path: str | os.PathLike[str] | None = None):
+        self.errors = [errors] if isinstance(errors, str) else list(errors)
         self.path = None if path is None else str(path)
         where = f" {self.path}" if self.path else ""
         lines = "\n".join(f"  {e}" for e in self.errors)

@@ -81,6 +81,22 @@ def test_a_bad_entry_or_agent_is_named_at_load(tmp_path):
         load_leaderboard(str(bad))
 
 
+def test_a_bad_agent_s_message_reads_as_written(tmp_path):
+    """The entry's experiment error reaches the user as its own lines (it was once printed one
+    character at a time, each joined by '; ')."""
+    bad = tmp_path / "lb.yaml"
+    bad.write_text("kind: leaderboard\nname: x\nagents: [random, no_such_agent_xyz]\n"
+                   "entries: [{scenario: people_one_side, label: d, trials: 1}]\n")
+    with pytest.raises(ConfigError) as info:
+        load_leaderboard(str(bad))
+    text = str(info.value)
+    assert "unknown agent 'no_such_agent_xyz'" in text and "entries.0" in text, text
+    assert "entry 'd'" in text and "agents.1" in text, text
+    assert "; ;" not in text and len(info.value.errors) == 1, text
+    one = ConfigError("a single problem")
+    assert one.errors == ["a single problem"]
+
+
 def test_the_board_s_cells_ranks_and_tests_are_the_trials(tmp_path):
     (tmp_path / "tiny.yaml").write_text(TINY)
     env = dict(os.environ, MPLBACKEND="Agg")
