@@ -107,10 +107,24 @@ class LeaderboardConfig(StrictModel):
         return self
 
     def with_agents(self, extra: list[str]) -> "LeaderboardConfig":
-        """The board with ``extra`` agents (names, paths, entry points) added to every entry."""
+        """The board with ``extra`` agents (names, paths, entry points) added to every entry;
+        ConfigError naming each one that is no agent (once, not once per entry)."""
+        from ipp_gym.agents.config import resolve_agent_ref
+
+        problems = []
+        for a in extra:  # each named once, not once per entry
+            try:
+                resolve_agent_ref(a)
+            except ConfigError as exc:
+                problems += [f"--agent {a!r}: {line}" for line in exc.errors]
+        if problems:
+            raise ConfigError(problems)
         data = self.model_dump()
         data["agents"] = list(self.agents) + list(extra)
-        return LeaderboardConfig.model_validate(data)
+        try:
+            return LeaderboardConfig.model_validate(data)
+        except ValidationError as exc:
+            raise ConfigError(format_validation_error(exc, LeaderboardConfig)) from None
 
 
 def is_leaderboard(name_or_path: str | os.PathLike[str]) -> bool:

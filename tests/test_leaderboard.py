@@ -97,6 +97,16 @@ def test_a_bad_agent_s_message_reads_as_written(tmp_path):
     assert one.errors == ["a single problem"]
 
 
+def test_an_unknown_agent_row_is_named_once_as_a_config_error(tmp_path):
+    lb = LeaderboardConfig.model_validate({"name": "x", "agents": ["random"], "entries": [
+        {"scenario": "people_one_side", "label": "a", "trials": 1},
+        {"scenario": "people_scattered", "label": "b", "trials": 1}]})
+    with pytest.raises(ConfigError) as info:
+        lb.with_agents(["greedy", "no_such_agent_xyz"])
+    assert len(info.value.errors) == 1 and info.value.errors[0].startswith("--agent 'no_such_agent_xyz': unknown agent")
+    assert [a for a in lb.with_agents(["greedy"]).agents] == ["random", "greedy"]
+
+
 def test_the_board_s_cells_ranks_and_tests_are_the_trials(tmp_path):
     (tmp_path / "tiny.yaml").write_text(TINY)
     env = dict(os.environ, MPLBACKEND="Agg")
