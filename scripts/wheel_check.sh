@@ -13,11 +13,16 @@
 #   - the quick moving_people and unknown_obstacles experiments (issue 30);
 #   - ipp-gym run from inside the source checkout still runs the installed wheel;
 #   - import-linter's contracts (.importlinter) on the installed package.
-# Usage: bash scripts/wheel_check.sh [WORKDIR]   (default: a new temporary folder)
+# Usage: bash scripts/wheel_check.sh [WORKDIR]   (default: a new temporary folder, removed if the check passes)
 set -euo pipefail
 repo=$(cd "$(dirname "$0")/.." && pwd)
 PY=${PYTHON:-python3}
-work=${1:-$(mktemp -d -t ipp-gym-wheel.XXXXXX)}
+if [ -n "${1:-}" ]; then
+  work=$1
+else  # a temporary folder (~1.6 GB: the venv with torch): removed when the check passes, kept when it fails
+  work=$(mktemp -d -t ipp-gym-wheel.XXXXXX)
+  trap 'rc=$?; if [ "$rc" -eq 0 ]; then rm -rf "$work"; else echo "wheel check failed: its folder is kept, $work" >&2; fi' EXIT
+fi
 mkdir -p "$work"
 echo "wheel check in $work"
 
