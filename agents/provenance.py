@@ -37,7 +37,8 @@ from typing import Any
 
 from ipp_gym.agents.registry import resolve_agent_class
 
-__all__ = ["agent_provenance", "class_provenance", "ipp_gym_provenance", "source_record", "clear_cache"]
+__all__ = ["agent_provenance", "class_provenance", "ipp_gym_provenance", "source_record", "source_digest",
+           "clear_cache"]
 
 #: the subpackages the ipp-gym build maps under ipp_gym from other folders (pyproject.toml)
 _IPP_GYM_MAPPED = ("ipp_gym.agents", "ipp_gym.baselines", "ipp_gym.experiments")
@@ -64,6 +65,19 @@ def _hash_files(files: list[tuple[str, Path]]) -> str:
     return h.hexdigest()
 
 
+def source_digest(top: str, module_file: str | None = None) -> str | None:
+    """The ``source_sha256`` of a top-level package (every ``.py`` file of it, for ipp_gym its
+    mapped folders too) or, when ``top`` is a bare module, of ``module_file``; read from disk
+    now (not cached, and without the distribution lookup that :func:`source_record` does)."""
+    dirs = _package_dirs(top)
+    if dirs:  # a package: every .py file of it
+        files = [(f"{i}/{p.relative_to(d).as_posix()}", p) for i, d in enumerate(dirs)
+                 for p in d.rglob("*.py") if "__pycache__" not in p.parts]
+        return _hash_files(files)
+    path = Path(module_file) if module_file else None  # a bare module: its file
+    return hashlib.sha256(path.read_bytes()).hexdigest() if path and path.is_file() else None
+
+
 @functools.lru_cache(maxsize=None)
 def _top_record(top: str, module_file: str | None) -> dict[str, Any]:
     """The source record of a top-level package (or of a bare module's file)."""
@@ -76,14 +90,8 @@ def _top_record(top: str, module_file: str | None) -> dict[str, Any]:
         except md.PackageNotFoundError:  # pragma: no cover - listed but gone
             dist = None
     dirs = _package_dirs(top)
-    if dirs:  # a package: every .py file of it
-        files = [(f"{i}/{p.relative_to(d).as_posix()}", p) for i, d in enumerate(dirs)
-                 for p in d.rglob("*.py") if "__pycache__" not in p.parts]
-        digest, where = _hash_files(files), str(dirs[0])
-    else:  # a bare module: its file
-        path = Path(module_file) if module_file else None
-        digest = hashlib.sha256(path.read_bytes()).hexdigest() if path and path.is_file() else None
-        where = str(path) if path else None
+    digest = source_digest(top, module_file)
+    where = str(dirs[0]) if dirs else module_file
     record = {"distribution": dist, "version": version, "source": "distribution" if dist else "unpackaged",
               "source_sha256": digest}
     if not dist:

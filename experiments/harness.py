@@ -32,7 +32,10 @@ Robustness:
   module file's hash when it is not packaged), the files it loads (a policy's checkpoint)
   and ipp-gym's version and source hash. A re-run skips complete trials and re-runs the
   rest (errored ones, other configs, changed code), saying how many and why
-  (:attr:`RunSummary.rerun`); ``force=True`` re-runs every trial.
+  (:attr:`RunSummary.rerun`); ``force=True`` re-runs every trial. A local worker checks the
+  trial's code record against the sources on disk before and after the trial
+  (:func:`code_drift`): a source saved during a sweep makes the trials it touches errors
+  (not flown, or the curve kept as a partial one), never results under the old key.
 * **Errors.** An exception in a trial (the agent's ``act``, a bad config) is caught in the
   worker; the sidecar gets ``status: error``, the message and the traceback; the sweep goes on
   and :func:`run_experiment` reports the failures.
@@ -68,7 +71,7 @@ from typing import Any, Iterator
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ipp_gym.agents.provenance import class_provenance, ipp_gym_provenance
+from ipp_gym.agents.provenance import class_provenance, ipp_gym_provenance, source_digest
 from ipp_gym.agents.registry import make_agent, resolve_agent_class
 from ipp_gym.agents.rollout import EpisodeFailed, run_episode
 from ipp_gym.agents.team import TeamAgent, run_team_episode
@@ -95,6 +98,7 @@ __all__ = [
     "trial_status",
     "trial_state",
     "code_record",
+    "code_drift",
     "atomic_write",
     "read_curve",
     "default_workers",
@@ -195,6 +199,27 @@ def code_record(agent_type: str, params: dict) -> dict:
             "ipp_gym": {"version": lib.get("version"), "source_sha256": lib.get("source_sha256")}}
 
 
+def code_drift(code: dict) -> str | None:
+    """What of a trial's code record (:func:`code_record`) no longer matches the sources and
+    files on disk, in words, or None when all match. Reads ipp-gym's and the planner's
+    sources now (:func:`~ipp_gym.agents.provenance.source_digest`, ~10 ms) and the files the
+    agent loads; a file that is gone is left to the trial, which fails on it."""
+    parts = []
+    lib = code.get("ipp_gym") or {}
+    if lib.get("source_sha256") and source_digest("ipp_gym") != lib["source_sha256"]:
+        parts.append("ipp-gym's source")
+    planner = code.get("planner") or {}
+    module = str(planner.get("class") or "").partition(":")[0]
+    top = module.partition(".")[0]
+    if planner.get("source_sha256") and top and module != "__main__" and top != "ipp_gym":
+        if source_digest(top, planner.get("file")) != planner["source_sha256"]:
+            parts.append(f"the planner's source ({planner.get('file') or planner.get('distribution') or top})")
+    for f, sha in sorted((code.get("files") or {}).items()):
+        if sha is not None and Path(f).is_file() and _sha256(Path(f)) != sha:
+            parts.append(f"the file {f}")
+    return ", ".join(parts) or None
+
+
 def plan_trials(exp: ExperimentConfig) -> list[Trial]:
     """Every trial of ``exp``, seed by seed (so a partial sweep covers all agents evenly)."""
     scen = []
@@ -232,6 +257,14 @@ def run_trial(payload: dict) -> dict:
     out: dict[str, Any] = {"status": "error", "host": platform.node(), "pid": os.getpid()}
     audit = None
     install_from_env()  # the command line's working directory, when a finder serves it
+    code = payload.get("code")  # the local backend's workers check that what flies is what the trial is keyed on
+    if code:
+        drift = code_drift(code)
+        if drift:
+            out.update(error=f"the code changed after the sweep was planned ({drift} differs from what the trial "
+                             "is keyed on); not flown: run the experiment again", traceback=None,
+                       wall_s=time.perf_counter() - t0, versions=_versions())
+            return out
     try:
         cfg = ScenarioConfig.model_validate(payload["scenario_config"], context={"base_dir": Path.cwd()})
         acfg = payload["agent_config"]
@@ -269,6 +302,12 @@ def run_trial(payload: dict) -> dict:
             out.update(error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc())
     if audit is not None:  # what the audit saw, up to a failure too
         out["audit"] = audit.summary()
+    if code and out["status"] == "ok":
+        drift = code_drift(code)
+        if drift:  # modules imported during the trial may be the new ones: the result is not the key's
+            out.update(status="error", partial_curve=out.pop("curve"), traceback=None,
+                       error=f"the code changed while the trial ran ({drift}): its curve is kept as a partial "
+                             "curve, not as a result; run the experiment again")
     out["wall_s"] = time.perf_counter() - t0
     out["versions"] = _versions()
     return out
@@ -510,7 +549,10 @@ class _Worker:
 
     def give(self, trial: Trial) -> None:
         self.trial, self.started = trial, time.monotonic()
-        self.conn.send(trial.payload())
+        # with its code record: the worker checks the sources on disk against it before and after
+        # the trial (a source edited during a sweep would otherwise fly under the old key). Ray's
+        # workers are not sent it: a node's install may lay the same sources out differently.
+        self.conn.send(dict(trial.payload(), code=trial.code) if trial.code else trial.payload())
 
     def stop(self, kill: bool = False) -> None:
         with contextlib.suppress(Exception):

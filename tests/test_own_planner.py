@@ -113,6 +113,58 @@ def test_a_changed_planner_source_reruns_its_trials_and_force_reruns_all(own_mod
     assert forced.ran == 4 and forced.rerun == {"--force": 4}
 
 
+EDITING = PLANNER + '''
+
+import pathlib
+
+
+class Editing(Planner):
+    """Saves an edit to its own module at its first decision (a researcher changing the
+    planner while a sweep runs)."""
+
+    def act(self, observation, context):
+        path, mark = pathlib.Path(__file__), "# " + "edited"  # (the mark is not in this text itself)
+        if mark not in path.read_text():
+            path.write_text(path.read_text() + "\\n" + mark + "\\n")
+        return super().act(observation, context)
+'''
+
+
+def test_a_source_edited_during_a_sweep_is_not_recorded_under_the_old_key(own_module, tmp_path):
+    """The trial during which the planner's file changed, and the one after it (planned with
+    the old source), are failures, not results; the next run flies both on the new source."""
+    own_module.write_text(EDITING)
+    provenance.clear_cache()
+    exp = _exp(["myplanner:Editing"])
+    first = run_experiment(exp, tmp_path / "res", workers=1, progress=False, log=_quiet)
+    assert first.ran == 2 and len(first.failed) == 2
+    errors = {json.loads(side.read_text())["seed"]: json.loads(side.read_text())["error"] for _, _, side in first.failed}
+    assert "changed while the trial ran (the planner's source" in errors[0] and str(own_module.resolve()) in errors[0]
+    assert "changed after the sweep was planned" in errors[1] and "not flown" in errors[1]
+    folder = tmp_path / "res/own/people_one_side_og/Editing"
+    assert not (folder / "seed_0000.csv").exists() and (folder / "seed_0000.partial.csv").exists()
+    assert own_module.read_text().endswith("\n# edited\n")
+
+    provenance.clear_cache()  # (a new command reads the sources again)
+    again = run_experiment(exp, tmp_path / "res", workers=1, progress=False, log=_quiet)
+    assert again.ran == 2 and not again.failed
+    side = json.loads((folder / "seed_0000.json").read_text())
+    assert side["status"] == "ok" and side["code"]["planner"]["source_sha256"] == provenance.source_digest(
+        "myplanner", str(own_module.resolve()))
+
+
+def test_code_drift_names_what_changed_on_disk(tmp_path):
+    from ipp_gym.experiments.harness import code_drift, code_record
+
+    code = code_record("random", {})
+    assert code_drift(code) is None
+    assert code_drift({**code, "ipp_gym": {**code["ipp_gym"], "source_sha256": "0" * 64}}) == "ipp-gym's source"
+    weights = tmp_path / "weights.bin"
+    weights.write_bytes(b"1")
+    assert code_drift({**code, "files": {str(weights): "0" * 64}}) == f"the file {weights}"
+    assert code_drift({**code, "files": {str(tmp_path / "gone.bin"): "0" * 64}}) is None  # left to the trial
+
+
 def test_a_sidecar_without_a_code_key_is_rerun(tmp_path):
     exp = _exp(["random"], seeds=[0])
     run_experiment(exp, tmp_path, workers=1, progress=False, log=_quiet)
