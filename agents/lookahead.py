@@ -64,7 +64,7 @@ from ipp_gym.agents.base import BaseAgent, straight_leg_action
 from ipp_gym.agents.safety import flies_safely, safe_hover_action
 from ipp_gym.trajectory import nfabian_time
 
-__all__ = ["LookaheadPlanner", "look_quality", "look_heights"]
+__all__ = ["LookaheadPlanner", "look_quality", "look_heights", "detection_rates", "squared_error_fall"]
 
 #: the rest-to-rest minimum-snap profile of one straight segment (value, velocity,
 #: acceleration and jerk zero at both ends): s(τ) = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷
@@ -111,6 +111,60 @@ def look_heights(sensor: Any, lo: float, hi: float, prior_var: float, step: floa
     return float(hs[int(np.argmax(per_look))]), float(hs[int(np.argmax(q))])
 
 
+#: a false box's ground size when the detector names none [m]: the released code's person
+#: (0.75 m x 2 m, tmplanner_discrete grid_map.cpp), as ObjectDetector.false_box_size_m's default
+_PERSON_BOX_M = (0.75, 2.0)
+
+
+def detection_rates(sensor: Any, heights: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, float] | None:
+    """The detector as choice 5 sees it, per look height: ``(R, F, z_hit, z_miss)`` with R(h)
+    the chance a cell holding a person reads a detection, F(h) the chance an empty cell in
+    the footprint does, and the two readings the map fuses (a box pixel reads 1, a cell
+    without a detection ``sensor.miss_reading``). None for continuous readings.
+
+    Object detector: R = its recall; F = the false boxes a picture (person-sized, plus giant
+    ones when the size filter is off) times a box's area over the footprint's area, capped
+    at 1. Per-cell detector: its forward rates (a(h), b(h))."""
+    h = np.asarray(heights, dtype=float).reshape(-1)
+    z_miss = float(getattr(sensor, "miss_reading", 0.0))
+    obj = getattr(sensor, "objects", None)
+    if obj is not None:
+        tx, ty = sensor.camera._tan_half
+        area = (2 * h * tx) * (2 * h * ty)
+        bx, by = obj.false_box_size_m or _PERSON_BOX_M
+        giant = 0.25 * (obj.giant_size_m[0] + obj.giant_size_m[1]) ** 2
+        boxes = np.array([obj.false_rate(x) * bx * by + obj.giant_rate(x) * giant for x in h])
+        rec = np.array([float(obj.recall(x)) for x in h])
+        return rec, np.minimum(boxes / np.maximum(area, 1e-12), 1.0), 1.0, z_miss
+    if getattr(sensor, "measurement", None) == "detections":
+        model = getattr(sensor, "drawing_model", None)
+        if model is not None:
+            ab = np.array([[float(v) for v in model.forward_rates(x)] for x in h]).reshape(-1, 2)
+            return ab[:, 0], ab[:, 1], 1.0, z_miss
+    return None
+
+
+def squared_error_fall(mean, gain, recall, false_rate, z_hit: float, z_miss: float) -> np.ndarray:
+    """Choice 5: the expected fall of a cell's squared error (M − T)² after one look, for a
+    0/1 truth T with P(T = 1) = p = clip(μ, 0, 1), the look reading ``z_hit`` with chance
+    R (T = 1) or F (T = 0) and ``z_miss`` otherwise, fused by the Kalman update
+    μ' = μ + K(z − μ) with gain K = σ²/(σ² + r²):
+
+        S − E[(μ' − T)²],  S = p(1 − μ)² + (1 − p)μ².
+
+    0 for K = 0; for R = 1, F = 0 and z_miss = 0 it is (2K − K²)·μ(1 − μ). Negative where a
+    look is likelier to mislead than to correct (a high F, a low R)."""
+    mu = np.asarray(mean, dtype=float)
+    k = np.asarray(gain, dtype=float)
+    p = np.clip(mu, 0.0, 1.0)
+    m = (1.0 - k) * mu
+    hit, miss = m + k * z_hit, m + k * z_miss
+    before = p * (1.0 - mu) ** 2 + (1.0 - p) * mu * mu
+    after = (p * (recall * (hit - 1.0) ** 2 + (1.0 - recall) * (miss - 1.0) ** 2)
+             + (1.0 - p) * (false_rate * hit * hit + (1.0 - false_rate) * miss * miss))
+    return before - after
+
+
 class LookaheadPlanner(BaseAgent):
     """The reference planner of issue 28 (see the module docstring)."""
 
@@ -120,8 +174,12 @@ class LookaheadPlanner(BaseAgent):
         model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
         depth: int = Field(3, ge=1, le=6, description="legs a path looks ahead")
         beam: int = Field(4, ge=1, le=32, description="paths kept at each depth")
+        value: Literal["variance", "squared_error"] = Field(
+            "variance", description="variance: q(h)·(1 + confirm_weight·μ)·σ⁴/(σ² + r²) (choices 1-2); squared_error: "
+                                    "the expected fall of the cell's squared error against a 0/1 truth (choice 5)")
         confirm_weight: float = Field(4.0, ge=0, le=100,
-                                      description="a cell of mean μ counts 1 + confirm_weight·μ times (choice 2)")
+                                      description="value variance: a cell of mean μ counts 1 + confirm_weight·μ times "
+                                                  "(choice 2)")
         max_leg_periods: float = Field(2.0, gt=0, le=10,
                                        description="the longest leg, in shot periods of flight at the reference speed")
         max_candidates: int = Field(400, ge=8, le=20000, description="viewpoints tried per expansion (nearest first)")
@@ -156,6 +214,7 @@ class LookaheadPlanner(BaseAgent):
         self._heights = np.array(heights)
         self._quality = look_quality(sensor, self._heights)
         self._r2 = np.asarray(sensor.noise.variance(self._heights), dtype=float).reshape(-1)
+        self._rates = detection_rates(sensor, self._heights)
         tx, ty = sensor.camera._tan_half
         self._half = np.stack([self._heights * tx, self._heights * ty], axis=1)   # (H, 2) footprint half sides
         pts = []
@@ -212,9 +271,22 @@ class LookaheadPlanner(BaseAgent):
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]) if len(cells) else np.zeros(0, int)
         return (np.concatenate(cells) if cells else np.zeros(0, int)), starts
 
-    def _look_values(self, context: Any, var: np.ndarray, weight: np.ndarray, poses: np.ndarray) -> np.ndarray:
-        """Each shot pose's value (choices 1 and 2) on the map ``var``: the quality-weighted
-        gain summed over the exact footprint of the look-lattice node it snaps to."""
+    def _cell_gain(self, k, var: np.ndarray, mean: np.ndarray) -> np.ndarray:
+        """Per cell, the value of one look from look height ``k`` (an index, or one per cell)
+        on a cell of variance ``var`` and mean ``mean``: choices 1-2 (``value: variance``) or
+        choice 5 (``value: squared_error``)."""
+        r2 = self._r2[k]
+        if self.params.value == "variance":
+            w = 1.0 + self.params.confirm_weight * np.clip(mean, 0.0, 1.0)
+            return self._quality[k] * w * var * var / (var + r2)
+        rates = self._rates
+        if rates is None:                       # continuous readings: the Gaussian truth's fall, σ²K
+            return var * var / (var + r2)
+        return squared_error_fall(mean, var / (var + r2), rates[0][k], rates[1][k], rates[2], rates[3])
+
+    def _look_values(self, context: Any, var: np.ndarray, mean: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Each shot pose's value on the map (``var``, ``mean``): the per-cell value
+        (:meth:`_cell_gain`) summed over the exact footprint of the look-lattice node it snaps to."""
         if len(poses) == 0:
             return np.zeros(0)
         keys = self._snap(poses)
@@ -223,12 +295,10 @@ class LookaheadPlanner(BaseAgent):
         nx, ny = self._look_n
         k = uniq // (nx * ny)
         seg = np.repeat(np.arange(len(uniq)), np.diff(np.append(starts, len(cells))))
-        v = var[cells]
-        r2 = self._r2[k][seg]
-        g = self._quality[k][seg] * weight[cells] * v * v / (v + r2)
+        g = self._cell_gain(k[seg], var[cells], mean[cells])
         return np.bincount(seg, weights=g, minlength=len(uniq))[inv]
 
-    def _rect_values(self, context: Any, var: np.ndarray, weight: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    def _rect_values(self, context: Any, var: np.ndarray, mean: np.ndarray, poses: np.ndarray) -> np.ndarray:
         """``footprints: rectangle``: each shot pose's value over the camera rectangle at the
         pose itself (no occlusion; the obstacle mask's cells count 0), four lookups in an
         integral image of the per-cell gain per look height."""
@@ -236,14 +306,14 @@ class LookaheadPlanner(BaseAgent):
             return np.zeros(0)
         grid = context.grid
         kidx = np.abs(poses[:, 2][:, None] - self._heights[None, :]).argmin(axis=1)
-        ii = self._integral(var, weight, grid)
+        ii = self._integral(var, mean, grid)
         ix0, ix1, iy0, iy1 = self._rect(poses, kidx, grid)
         return ii[kidx, iy1, ix1] - ii[kidx, iy0, ix1] - ii[kidx, iy1, ix0] + ii[kidx, iy0, ix0]
 
-    def _integral(self, var: np.ndarray, weight: np.ndarray, grid) -> np.ndarray:
+    def _integral(self, var: np.ndarray, mean: np.ndarray, grid) -> np.ndarray:
         out = []
         for k in range(len(self._heights)):
-            g = np.where(self._mask, 0.0, self._quality[k] * weight * var * var / (var + self._r2[k]))
+            g = np.where(self._mask, 0.0, self._cell_gain(k, var, mean))
             img = grid.to_image(g)
             ii = np.zeros((img.shape[0] + 1, img.shape[1] + 1))
             ii[1:, 1:] = img.cumsum(0).cumsum(1)
@@ -333,7 +403,7 @@ class LookaheadPlanner(BaseAgent):
         grid = context.grid
         belief = context.belief
         var0 = np.asarray(belief.uncertainty, dtype=float).copy()
-        weight = 1.0 + p.confirm_weight * np.clip(np.asarray(belief.mean, dtype=float), 0.0, 1.0)
+        mean = np.asarray(belief.mean, dtype=float)
         period = 1.0 / float(context.sensor.frequency_hz)
         start = np.asarray(context.position, dtype=float)
         # a path: (score, gain, time, position, phase, variance, first end)
@@ -351,7 +421,7 @@ class LookaheadPlanner(BaseAgent):
                     finished.append((gain / max(time, period), gain, time, pos, phase, var, first))
                     continue
                 value_of = self._rect_values if p.footprints == "rectangle" else self._look_values
-                vals = np.bincount(leg_of, weights=value_of(context, var, weight, shots), minlength=len(ends))
+                vals = np.bincount(leg_of, weights=value_of(context, var, mean, shots), minlength=len(ends))
                 tot_gain = gain + vals
                 tot_time = time + dur
                 score = tot_gain / np.maximum(tot_time, period)

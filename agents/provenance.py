@@ -18,8 +18,10 @@ ipp-gym's own agents are a distribution like any other: their source is ipp-gym'
 (``ipp_gym`` and the folders the build maps under it). :func:`ipp_gym_provenance` is that
 record for the library itself, which flies every trial.
 
-Hashes are computed once per process and top-level package (reading a package's sources
-takes milliseconds); :func:`clear_cache` forgets them (tests that edit a planner).
+The source hashes are read from disk at every call (~10 ms a package), so a long-lived process
+(a notebook that edits its planner between sweeps) keys each sweep on the code as it is then.
+Only the distribution lookup (``packages_distributions``, ~0.4 s) is cached per process;
+:func:`clear_cache` forgets it (a distribution installed or removed since).
 """
 
 from __future__ import annotations
@@ -79,16 +81,26 @@ def source_digest(top: str, module_file: str | None = None) -> str | None:
 
 
 @functools.lru_cache(maxsize=None)
-def _top_record(top: str, module_file: str | None) -> dict[str, Any]:
-    """The source record of a top-level package (or of a bare module's file)."""
-    dists = md.packages_distributions().get(top) or []
+def _distributions() -> dict[str, list[str]]:
+    return md.packages_distributions()
+
+
+@functools.lru_cache(maxsize=None)
+def _distribution(top: str) -> tuple[str | None, str | None]:
+    """(distribution, version) that provides the top-level package ``top``, or (None, None)."""
+    dists = _distributions().get(top) or []
     dist = sorted(set(dists))[0] if dists else None
-    version = None
-    if dist is not None:
-        try:
-            version = md.version(dist)
-        except md.PackageNotFoundError:  # pragma: no cover - listed but gone
-            dist = None
+    if dist is None:
+        return None, None
+    try:
+        return dist, md.version(dist)
+    except md.PackageNotFoundError:  # pragma: no cover - listed but gone
+        return None, None
+
+
+def _top_record(top: str, module_file: str | None) -> dict[str, Any]:
+    """The source record of a top-level package (or of a bare module's file); its hash read now."""
+    dist, version = _distribution(top)
     dirs = _package_dirs(top)
     digest = source_digest(top, module_file)
     where = str(dirs[0]) if dirs else module_file
@@ -136,5 +148,6 @@ def ipp_gym_provenance() -> dict[str, Any]:
 
 
 def clear_cache() -> None:
-    """Forget the computed hashes (the next call reads the sources again)."""
-    _top_record.cache_clear()
+    """Forget the cached distribution lookup (the source hashes are never cached)."""
+    _distributions.cache_clear()
+    _distribution.cache_clear()

@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ipp_gym.agents.lookahead import LookaheadPlanner, _profile, look_heights, look_quality
+from ipp_gym.agents.lookahead import (LookaheadPlanner, _profile, detection_rates, look_heights, look_quality,
+                                      squared_error_fall)
 from ipp_gym.agents.registry import make_agent
 from ipp_gym.agents.rollout import run_episode
 from ipp_gym.envs import SearchEnv
@@ -52,14 +53,15 @@ def test_a_look_is_valued_as_the_closed_form_over_its_exact_footprint():
     var = np.asarray(ctx.belief.uncertainty, dtype=float).copy()
     rng = np.random.default_rng(1)
     var *= rng.uniform(0.2, 1.0, var.size)
-    weight = 1.0 + 4.0 * rng.uniform(0, 1, var.size)
+    mean = rng.uniform(0, 1, var.size)
+    weight = 1.0 + 4.0 * mean
     key = int(agent._snap(agent._lattice[len(agent._lattice) // 2, None, :3])[0])
     pose, k = agent._node(key)
     cells = ctx.sensor.shot(pose, ctx.grid, ctx.world, ctx.obstacle_mask).cells
     r2 = float(ctx.sensor.noise.variance(pose[2]))
     q = float(look_quality(ctx.sensor, np.array([pose[2]]))[0])
     want = float(np.sum(q * weight[cells] * var[cells] ** 2 / (var[cells] + r2)))
-    got = agent._look_values(ctx, var, weight, pose[None])[0]          # footprints: exact
+    got = agent._look_values(ctx, var, mean, pose[None])[0]          # footprints: exact
     assert k in (0, 1) and got == pytest.approx(want, rel=1e-12)
     # footprints: rectangle (the default): the same sum over the camera rectangle at the pose,
     # the obstacle mask's cells excluded, through the integral image
@@ -70,12 +72,59 @@ def test_a_look_is_valued_as_the_closed_form_over_its_exact_footprint():
     q_k = agent._quality[k]
     r2_k = agent._r2[k]
     want_rect = float(np.sum(q_k * weight[inside] * var[inside] ** 2 / (var[inside] + r2_k)))
-    assert agent._rect_values(ctx, var, weight, pose[None])[0] == pytest.approx(want_rect, rel=1e-9)
+    assert agent._rect_values(ctx, var, mean, pose[None])[0] == pytest.approx(want_rect, rel=1e-9)
     agent.params = agent.params.model_copy(update={"footprints": "exact"})
     after = agent._apply_looks(ctx, var, pose[None])
     assert np.allclose(after[cells], var[cells] * r2 / (var[cells] + r2))   # the diagonal Kalman update
     untouched = np.setdiff1d(np.arange(var.size), cells)
     assert np.array_equal(after[untouched], var[untouched])
+
+
+def test_the_squared_error_fall_is_the_expectation_over_truth_and_reading():
+    rng = np.random.default_rng(7)
+    mu, k = rng.uniform(-0.1, 1.1, 200), rng.uniform(0, 1, 200)
+    rec, fal, z0 = rng.uniform(0, 1, 200), rng.uniform(0, 0.3, 200), 12 / 255
+    got = squared_error_fall(mu, k, rec, fal, 1.0, z0)
+    p = np.clip(mu, 0, 1)
+    want = np.zeros_like(mu)
+    for t, pt in ((1.0, p), (0.0, 1 - p)):                      # every (truth, reading) case, enumerated
+        for z, pz in ((1.0, rec if t else fal), (z0, 1 - rec if t else 1 - fal)):
+            post = mu + k * (z - mu)                            # the Kalman update of the cell
+            want += pt * pz * ((mu - t) ** 2 - (post - t) ** 2)
+    assert np.allclose(got, want, atol=1e-12)
+    assert np.allclose(squared_error_fall(mu, 0.0, rec, fal, 1.0, z0), 0.0)             # no gain, no change
+    m = np.clip(mu, 0, 1)
+    assert np.allclose(squared_error_fall(m, k, 1.0, 0.0, 1.0, 0.0), (2 * k - k * k) * m * (1 - m))
+    assert np.all(squared_error_fall(m, k, 0.0, 1.0, 1.0, 0.0) <= 1e-12)                # a look that lies
+
+
+def test_the_squared_error_value_counts_the_detector_s_rates_over_the_footprint():
+    env, agent, ctx = _planner()
+    agent.params = agent.params.model_copy(update={"value": "squared_error"})
+    agent._setup(ctx)
+    det = ctx.sensor.objects
+    rec, fal, z1, z0 = detection_rates(ctx.sensor, agent._heights)
+    assert np.allclose(rec, [det.recall(h) for h in agent._heights]) and z1 == 1 and z0 == ctx.sensor.miss_reading
+    area = np.prod(2 * agent._half, axis=1)
+    assert np.allclose(fal, det.false_boxes_per_image * 0.75 * 2.0 / area)            # one person-sized box a picture
+    assert detection_rates(ctx.sensor, np.array([det.h_sat_m]))[0][0] == 0           # blind from h_sat up
+    rng = np.random.default_rng(2)
+    var = np.asarray(ctx.belief.uncertainty, dtype=float) * rng.uniform(0.2, 1.0, ctx.grid.n)
+    mean = rng.uniform(0, 1, ctx.grid.n)
+    pose = agent._lattice[len(agent._lattice) // 3, :3]
+    k = int(np.abs(agent._heights - pose[2]).argmin())
+    hx, hy = ctx.sensor.camera.half_extent(agent._heights[k])
+    c = ctx.grid.centers
+    inside = ((np.abs(c[:, 0] - pose[0]) <= hx) & (np.abs(c[:, 1] - pose[1]) <= hy)
+              & ~np.asarray(ctx.obstacle_mask, bool))
+    gain = var[inside] / (var[inside] + agent._r2[k])
+    want = float(np.sum(squared_error_fall(mean[inside], gain, rec[k], fal[k], 1.0, z0)))
+    assert agent._rect_values(ctx, var, mean, pose[None])[0] == pytest.approx(want, rel=1e-9)
+    # a cell already seen that may hold a person is worth more than a fresh one at the prior
+    # (the variance value says the opposite: σ⁴/(σ² + r²) falls with σ²)
+    fresh = squared_error_fall(0.1, 1.82 / (1.82 + agent._r2[k]), rec[k], fal[k], 1.0, z0)
+    seen = squared_error_fall(0.4, 0.5 / (0.5 + agent._r2[k]), rec[k], fal[k], 1.0, z0)
+    assert seen > 1.5 * fresh
 
 
 def test_the_legs_shoot_on_the_env_s_clock():
@@ -106,4 +155,6 @@ def test_every_leg_it_flies_is_clear_and_it_plans_the_same_way_twice():
 def test_parameters_are_validated():
     with pytest.raises(Exception, match="depth"):
         make_agent("lookahead", depth=0)
+    with pytest.raises(Exception, match="value"):
+        make_agent("lookahead", value="entropy")
     assert isinstance(make_agent("lookahead", footprints="rectangle"), LookaheadPlanner)

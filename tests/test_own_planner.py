@@ -210,8 +210,10 @@ def test_a_packaged_planner_is_recorded_by_distribution_and_version(tmp_path, mo
         assert rec["distribution"] == "fakeplanner" and rec["version"] == "0.3.1" and rec["source"] == "distribution"
         before = rec["source_sha256"]
         (pkg / "helpers.py").write_text("X = 1\n")  # any file of the package counts
-        provenance.clear_cache()
-        assert provenance.agent_provenance("fakeplanner")["source_sha256"] != before
+        # read again at once, in the same process, with no cache to clear (a notebook's next sweep)
+        after = provenance.agent_provenance("fakeplanner")["source_sha256"]
+        assert after != before
+        assert plan_trials(exp)[0].code["planner"]["source_sha256"] == after   # the sweep plans on it
     finally:
         provenance.clear_cache()
         sys.modules.pop("fakeplanner", None)
