@@ -35,6 +35,30 @@ detector's height trade-off at once. This planner is built on four choices:
    with the env's own flight (:func:`ipp_gym.agents.safety.flies_safely`), the next best
    path's leg otherwise, then :func:`~ipp_gym.agents.safety.safe_hover_action`.
 
+5. **The squared-error value** (``value: squared_error``; not the default, the leaderboard's
+   row ``lookahead_se``). Choices 1-2 value a look by the fall of the cell's variance, which
+   is the expected fall of its squared error if the truth were Gaussian about the map's
+   mean; it shrinks with σ², so a second look at a likely person is worth less than any
+   patch not yet seen (on ``large_field`` the planner had seen 99.9 % of the cells by
+   3,000 s and confirmed nobody). The truth is 0 or 1, so this value reads the map's mean as
+   the chance of a person, p = clip(μ, 0, 1), takes the detector's chance of a detection on
+   a person cell R(h) and on an empty one F(h) (:func:`detection_rates`: its recall; its
+   false boxes a picture times a box's area over the footprint's) and the two readings the
+   map fuses, and counts the expected fall of (μ − T)² under the Kalman update
+   (:func:`squared_error_fall`). At 10 m it weighs a cell seen once that may hold a person
+   (μ 0.4, σ² 0.5) at 0.17 and a fresh one at the prior (μ 0.1, σ² 1.82) at 0.076; choices
+   1-2 weigh them 0.63 and 1.8. Expected effect: second looks at possible detections, so
+   people confirmed sooner, and the GP's raised halo around a detection looked at again.
+   The rule (the one the footprints were chosen by) was written down when 29 of the
+   development sweep's 48 trials had flown and been read, not before: the default if its
+   mean RSE AUC over seeds 1000-1005 is lower on at least 3 of the 4 small entries. Measured
+   (variance / squared_error, RSE AUC; people found): people_one_side 785.8 / 770.3 (5.33 /
+   4.50), people_scattered 755.8 / 791.4 (6.50 / 4.33), random_tall_15 1182.6 / 1182.5
+   (4.33 / 4.83), procedural_search 766.8 / 750.4 (3.17 / 4.67). That is 3 of 4, but
+   random_tall's margin is 0.1 in 1183, a tie, and it finds fewer people on two entries, so
+   the rule is met by noise: the default stays ``variance`` (the board's published row) and
+   the new value is a row of its own.
+
 Each shot pose is valued over its camera footprint rectangle at the pose itself
 (``footprints: rectangle``, the default): the per-cell gain summed with four lookups in an
 integral image per look height, the obstacle mask's cells counting 0, occlusion by
