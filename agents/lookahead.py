@@ -8,7 +8,8 @@ information of that plan by its duration, which favours short legs. Its camera s
 a clock (every 1/f s, ``sensor.frequency_hz``; 6.7 s at the scenarios' 0.15 Hz), not at the
 waypoints, so what a plan is worth is where the UAV is *at the shot times*. None of the
 anchors (ipp-rl's MCTS, CAtNIPP's attention policy) is obstacle-aware in 3D and aware of the
-detector's height trade-off at once. This planner is built on four choices:
+detector's height trade-off at once. This planner is built on four choices (a fifth, an
+alternative to the first two, is an option):
 
 1. **Looks, valued by what the detector can do from there.** A shot from height h covers
    the camera footprint (half sides h·tan(θ/2)) and, per cell, lowers the GP variance from
