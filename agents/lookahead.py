@@ -296,22 +296,30 @@ class LookaheadPlanner(BaseAgent):
         starts = np.concatenate([[0], np.cumsum(lengths)[:-1]]) if len(cells) else np.zeros(0, int)
         return (np.concatenate(cells) if cells else np.zeros(0, int)), starts
 
-    def _cell_gain(self, k, var: np.ndarray, mean: np.ndarray) -> np.ndarray:
+    def _cell_terms(self, mean: np.ndarray) -> np.ndarray:
+        """What the per-cell value needs of the map's mean, computed once a decision: the
+        confirmation weight 1 + confirm_weight·clip(μ, 0, 1) (``value: variance``), or the mean
+        itself (``value: squared_error``)."""
+        if self.params.value == "variance":
+            return 1.0 + self.params.confirm_weight * np.clip(mean, 0.0, 1.0)
+        return np.asarray(mean, dtype=float)
+
+    def _cell_gain(self, k, var: np.ndarray, terms: np.ndarray) -> np.ndarray:
         """Per cell, the value of one look from look height ``k`` (an index, or one per cell)
-        on a cell of variance ``var`` and mean ``mean``: choices 1-2 (``value: variance``) or
-        choice 5 (``value: squared_error``)."""
+        on a cell of variance ``var`` and mean terms ``terms`` (:meth:`_cell_terms`): choices
+        1-2 (``value: variance``) or choice 5 (``value: squared_error``)."""
         r2 = self._r2[k]
         if self.params.value == "variance":
-            w = 1.0 + self.params.confirm_weight * np.clip(mean, 0.0, 1.0)
-            return self._quality[k] * w * var * var / (var + r2)
+            return self._quality[k] * terms * var * var / (var + r2)
         rates = self._rates
         if rates is None:                       # continuous readings: the Gaussian truth's fall, σ²K
             return var * var / (var + r2)
-        return squared_error_fall(mean, var / (var + r2), rates[0][k], rates[1][k], rates[2], rates[3])
+        return squared_error_fall(terms, var / (var + r2), rates[0][k], rates[1][k], rates[2], rates[3])
 
-    def _look_values(self, context: Any, var: np.ndarray, mean: np.ndarray, poses: np.ndarray) -> np.ndarray:
-        """Each shot pose's value on the map (``var``, ``mean``): the per-cell value
-        (:meth:`_cell_gain`) summed over the exact footprint of the look-lattice node it snaps to."""
+    def _look_values(self, context: Any, var: np.ndarray, terms: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Each shot pose's value on the map (``var``; ``terms`` of :meth:`_cell_terms`): the
+        per-cell value (:meth:`_cell_gain`) summed over the exact footprint of the look-lattice
+        node it snaps to."""
         if len(poses) == 0:
             return np.zeros(0)
         keys = self._snap(poses)
@@ -320,10 +328,10 @@ class LookaheadPlanner(BaseAgent):
         nx, ny = self._look_n
         k = uniq // (nx * ny)
         seg = np.repeat(np.arange(len(uniq)), np.diff(np.append(starts, len(cells))))
-        g = self._cell_gain(k[seg], var[cells], mean[cells])
+        g = self._cell_gain(k[seg], var[cells], terms[cells])
         return np.bincount(seg, weights=g, minlength=len(uniq))[inv]
 
-    def _rect_values(self, context: Any, var: np.ndarray, mean: np.ndarray, poses: np.ndarray) -> np.ndarray:
+    def _rect_values(self, context: Any, var: np.ndarray, terms: np.ndarray, poses: np.ndarray) -> np.ndarray:
         """``footprints: rectangle``: each shot pose's value over the camera rectangle at the
         pose itself (no occlusion; the obstacle mask's cells count 0), four lookups in an
         integral image of the per-cell gain per look height."""
@@ -331,14 +339,14 @@ class LookaheadPlanner(BaseAgent):
             return np.zeros(0)
         grid = context.grid
         kidx = np.abs(poses[:, 2][:, None] - self._heights[None, :]).argmin(axis=1)
-        ii = self._integral(var, mean, grid)
+        ii = self._integral(var, terms, grid)
         ix0, ix1, iy0, iy1 = self._rect(poses, kidx, grid)
         return ii[kidx, iy1, ix1] - ii[kidx, iy0, ix1] - ii[kidx, iy1, ix0] + ii[kidx, iy0, ix0]
 
-    def _integral(self, var: np.ndarray, mean: np.ndarray, grid) -> np.ndarray:
+    def _integral(self, var: np.ndarray, terms: np.ndarray, grid) -> np.ndarray:
         out = []
         for k in range(len(self._heights)):
-            g = np.where(self._mask, 0.0, self._cell_gain(k, var, mean))
+            g = np.where(self._mask, 0.0, self._cell_gain(k, var, terms))
             img = grid.to_image(g)
             ii = np.zeros((img.shape[0] + 1, img.shape[1] + 1))
             ii[1:, 1:] = img.cumsum(0).cumsum(1)
@@ -428,7 +436,7 @@ class LookaheadPlanner(BaseAgent):
         grid = context.grid
         belief = context.belief
         var0 = np.asarray(belief.uncertainty, dtype=float).copy()
-        mean = np.asarray(belief.mean, dtype=float)
+        terms = self._cell_terms(np.asarray(belief.mean, dtype=float))
         period = 1.0 / float(context.sensor.frequency_hz)
         start = np.asarray(context.position, dtype=float)
         # a path: (score, gain, time, position, phase, variance, first end)
@@ -446,7 +454,7 @@ class LookaheadPlanner(BaseAgent):
                     finished.append((gain / max(time, period), gain, time, pos, phase, var, first))
                     continue
                 value_of = self._rect_values if p.footprints == "rectangle" else self._look_values
-                vals = np.bincount(leg_of, weights=value_of(context, var, mean, shots), minlength=len(ends))
+                vals = np.bincount(leg_of, weights=value_of(context, var, terms, shots), minlength=len(ends))
                 tot_gain = gain + vals
                 tot_time = time + dur
                 score = tot_gain / np.maximum(tot_time, period)

@@ -61,7 +61,7 @@ def test_a_look_is_valued_as_the_closed_form_over_its_exact_footprint():
     r2 = float(ctx.sensor.noise.variance(pose[2]))
     q = float(look_quality(ctx.sensor, np.array([pose[2]]))[0])
     want = float(np.sum(q * weight[cells] * var[cells] ** 2 / (var[cells] + r2)))
-    got = agent._look_values(ctx, var, mean, pose[None])[0]          # footprints: exact
+    got = agent._look_values(ctx, var, agent._cell_terms(mean), pose[None])[0]          # footprints: exact
     assert k in (0, 1) and got == pytest.approx(want, rel=1e-12)
     # footprints: rectangle (the default): the same sum over the camera rectangle at the pose,
     # the obstacle mask's cells excluded, through the integral image
@@ -72,7 +72,7 @@ def test_a_look_is_valued_as_the_closed_form_over_its_exact_footprint():
     q_k = agent._quality[k]
     r2_k = agent._r2[k]
     want_rect = float(np.sum(q_k * weight[inside] * var[inside] ** 2 / (var[inside] + r2_k)))
-    assert agent._rect_values(ctx, var, mean, pose[None])[0] == pytest.approx(want_rect, rel=1e-9)
+    assert agent._rect_values(ctx, var, agent._cell_terms(mean), pose[None])[0] == pytest.approx(want_rect, rel=1e-9)
     agent.params = agent.params.model_copy(update={"footprints": "exact"})
     after = agent._apply_looks(ctx, var, pose[None])
     assert np.allclose(after[cells], var[cells] * r2 / (var[cells] + r2))   # the diagonal Kalman update
@@ -119,7 +119,7 @@ def test_the_squared_error_value_counts_the_detector_s_rates_over_the_footprint(
               & ~np.asarray(ctx.obstacle_mask, bool))
     gain = var[inside] / (var[inside] + agent._r2[k])
     want = float(np.sum(squared_error_fall(mean[inside], gain, rec[k], fal[k], 1.0, z0)))
-    assert agent._rect_values(ctx, var, mean, pose[None])[0] == pytest.approx(want, rel=1e-9)
+    assert agent._rect_values(ctx, var, agent._cell_terms(mean), pose[None])[0] == pytest.approx(want, rel=1e-9)
     # a cell already seen that may hold a person is worth more than a fresh one at the prior
     # (the variance value says the opposite: σ⁴/(σ² + r²) falls with σ²)
     fresh = squared_error_fall(0.1, 1.82 / (1.82 + agent._r2[k]), rec[k], fal[k], 1.0, z0)
