@@ -7,12 +7,15 @@ is ``iy * nx + ix``; as an image the field is ``(ny, nx)`` with row 0 at ``y_min
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
 __all__ = ["Grid"]
+
+_GRIDS: dict = {}
 
 
 @dataclass(frozen=True)
@@ -39,13 +42,23 @@ class Grid:
 
     @classmethod
     def from_extent(cls, x_range, y_range, resolution: float) -> "Grid":
-        """A grid covering ``x_range`` × ``y_range`` [m] with cells of ``resolution`` [m]."""
+        """A grid covering ``x_range`` × ``y_range`` [m] with cells of ``resolution`` [m].
+
+        Grids are immutable values: one instance per extent is kept in the process (a
+        procedural env's reset then reuses its cell centres instead of rebuilding them)."""
         (x0, x1), (y0, y1) = x_range, y_range
         if not resolution > 0:
             raise ValueError(f"resolution must be > 0, got {resolution}")
         nx = int(round((x1 - x0) / resolution))
         ny = int(round((y1 - y0) / resolution))
-        return cls(float(x0), float(y0), float(resolution), nx, ny)
+        key = (cls, float(x0), float(y0), float(resolution), nx, ny)
+        hit = _GRIDS.get(key)
+        if hit is None:
+            hit = cls(float(x0), float(y0), float(resolution), nx, ny)
+            if len(_GRIDS) > 64:
+                _GRIDS.clear()
+            _GRIDS[key] = hit
+        return hit
 
     @property
     def n(self) -> int:
@@ -79,6 +92,19 @@ class Grid:
         :attr:`centers` (a lattice), for tests that factor into a row test times a column test."""
         c = self.centers
         return c[:self.nx, 0], c[::self.nx, 1]
+
+    @cached_property
+    def _axis_lists(self) -> tuple[list, list]:
+        xs, ys = self.center_axes
+        return xs.tolist(), ys.tolist()
+
+    def lattice_span(self, lo: float, hi: float, axis: int) -> tuple[int, int]:
+        """[i0, i1): the columns (``axis`` 0) or rows (1) whose centre c has lo <= c < hi, the
+        same comparisons on the same centre values as a test of :attr:`center_axes` (the
+        centres increase, so the cells that pass are one run, found by bisection)."""
+        axis_values = self._axis_lists[axis]
+        i0 = bisect_left(axis_values, lo)
+        return i0, max(bisect_left(axis_values, hi), i0)
 
     @cached_property
     def centers3d(self) -> np.ndarray:

@@ -66,6 +66,10 @@ _FRESH_CACHE_WINDOWS = 48
 
 
 _LAYOUTS: dict = {}
+#: the pinned prior of a tile's core by its window's obstacle pattern (:meth:`LocalGPMap._pin_core`):
+#: (mean, variance) of the core's cells, read-only; ~1 KB each, least recently used dropped
+_PINNED: OrderedDict = OrderedDict()
+_PINNED_MAX = 8192
 #: the largest field whose layout keeps a cell -> windows table for :meth:`TileLayout.split`
 #: (2 int32 tables of n x K, K <= 9: 72 MB at this size); larger fields scan
 _TABLE_MAX_CELLS = 1_000_000
@@ -359,7 +363,18 @@ class LocalGPMap:
         on C (to rounding) for the core's columns alone: a reset of a world with new
         buildings costs a fraction of conditioning every window next to them."""
         _, _, wy, wx, cells, core_local, core_global = self.layout.window(t)
-        obst = np.flatnonzero(self._obstacles[cells])
+        here = self._obstacles[cells]
+        # the result depends only on the window's shape, where the core sits in it, where its
+        # obstacle cells are and the prior's constants: procedural worlds repeat these patterns
+        # (a 4 m building's edge or corner at the same cell offset), so a reset reads them back
+        key = (wy, wx, int(core_local[0]), core_local.size, np.packbits(here).tobytes(), self.length_cells,
+               self.signal_var, self.prior_mean, self.obstacle_prior, self.obstacle_noise_var)
+        hit = _PINNED.get(key)
+        if hit is not None:
+            _PINNED.move_to_end(key)
+            self._mean[core_global], self._var[core_global] = hit
+            return
+        obst = np.flatnonzero(here)
         cov = _prior_block(wy, wx, self.length_cells, self.signal_var)
         rows = cov.take(obst, axis=0)
         s = rows.take(obst, axis=1)
@@ -371,8 +386,15 @@ class LocalGPMap:
                                         f"definite (LAPACK dpotrf info={info})")
         w, _ = trtrs(chol, rows.take(core_local, axis=1), lower=1)  # (m_O, C)
         y, _ = trtrs(chol, np.full(obst.size, self.obstacle_prior - self.prior_mean), lower=1)
-        self._mean[core_global] = self.prior_mean + w.T @ y
-        self._var[core_global] = np.maximum(np.diagonal(cov)[core_local] - np.einsum("ij,ij->j", w, w), 0.0)
+        mean_c = self.prior_mean + w.T @ y
+        var_c = np.maximum(np.diagonal(cov)[core_local] - np.einsum("ij,ij->j", w, w), 0.0)
+        self._mean[core_global] = mean_c
+        self._var[core_global] = var_c
+        for a in (mean_c, var_c):
+            a.setflags(write=False)
+        _PINNED[key] = (mean_c, var_c)
+        if len(_PINNED) > _PINNED_MAX:
+            _PINNED.popitem(last=False)
 
     # ------------------------------------------------------------------ windows
     def _fresh(self, t: int) -> tuple[np.ndarray, np.ndarray]:

@@ -142,10 +142,9 @@ def rect_cells(grid: Grid, lo_xy, hi_xy) -> np.ndarray:
     # the centres are a lattice: a column test times a row test, the same comparisons on the
     # same centre values, the cells in flat order
     eps = 1e-9
-    xs, ys = grid.center_axes
-    cols = np.flatnonzero((xs >= lo_xy[0] - eps) & (xs < hi_xy[0] - eps))
-    rows = np.flatnonzero((ys >= lo_xy[1] - eps) & (ys < hi_xy[1] - eps))
-    return (rows[:, None] * grid.nx + cols[None, :]).ravel()
+    c0, c1 = grid.lattice_span(lo_xy[0] - eps, hi_xy[0] - eps, 0)
+    r0, r1 = grid.lattice_span(lo_xy[1] - eps, hi_xy[1] - eps, 1)
+    return (np.arange(r0, r1)[:, None] * grid.nx + np.arange(c0, c1)[None, :]).ravel()
 
 
 def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None = None) -> Instance:
@@ -240,27 +239,33 @@ def _random_rects(cfg: ScenarioConfig, grid: Grid, obstacle_mask: np.ndarray, rn
         side = int(rng.integers(4))
         mx, my = (rx[0] + rx[1]) / 2, (ry[0] + ry[1]) / 2
         rx, ry = [((rx[0], mx), ry), ((mx, rx[1]), ry), (rx, (ry[0], my)), (rx, (my, ry[1]))][side]
-    lo_size = np.asarray(rt.size_m, dtype=float)
-    hi_size = np.asarray(rt.max_size_m or rt.size_m, dtype=float)
-    res = grid.resolution
+    # the draws and the arithmetic of the numpy form, in Python floats (the same IEEE
+    # operations: round is half-to-even in both; issue 29: a reset tries ~10 rectangles)
+    lo_w, lo_h = (float(v) for v in rt.size_m)
+    hi_w, hi_h = (float(v) for v in (rt.max_size_m or rt.size_m))
+    res = float(grid.resolution)
+    x_min, y_min = float(grid.x_min), float(grid.y_min)
+    image = np.asarray(obstacle_mask).reshape(grid.ny, grid.nx)
     out = []
     tries = 0
     while len(out) < rt.count:
         tries += 1
         if tries > 10_000:
             raise ValueError(f"scenario {cfg.name!r}: could not place {rt.count} random targets clear of obstacles")
-        size = lo_size + rng.random(2) * (hi_size - lo_size)
-        size = np.maximum(np.round(size / res), 1) * res  # whole cells
-        cx = rng.uniform(rx[0] + size[0] / 2, rx[1] - size[0] / 2)
-        cy = rng.uniform(ry[0] + size[1] / 2, ry[1] - size[1] / 2)
-        lo = np.array([cx, cy]) - size / 2
+        u_w, u_h = rng.random(2).tolist()
+        w = max(float(round((lo_w + u_w * (hi_w - lo_w)) / res)), 1.0) * res  # whole cells
+        h = max(float(round((lo_h + u_h * (hi_h - lo_h)) / res)), 1.0) * res
+        cx = rng.uniform(rx[0] + w / 2, rx[1] - w / 2)
+        cy = rng.uniform(ry[0] + h / 2, ry[1] - h / 2)
         # snap to the cell lattice so a target covers whole cells
-        lo = np.array([grid.x_min, grid.y_min]) + np.round((lo - [grid.x_min, grid.y_min]) / res) * res
-        hi = lo + size
-        cells = rect_cells(grid, lo, hi)
-        if cells.size == 0 or obstacle_mask[cells].any():
+        lo_x = x_min + float(round((float(cx) - w / 2 - x_min) / res)) * res
+        lo_y = y_min + float(round((float(cy) - h / 2 - y_min) / res)) * res
+        hi_x, hi_y = lo_x + w, lo_y + h
+        c0, c1 = grid.lattice_span(lo_x - 1e-9, hi_x - 1e-9, 0)  # rect_cells' cells, as a block
+        r0, r1 = grid.lattice_span(lo_y - 1e-9, hi_y - 1e-9, 1)
+        if c1 == c0 or r1 == r0 or image[r0:r1, c0:c1].any():
             continue
-        out.append((lo, hi))
+        out.append((np.array([lo_x, lo_y]), np.array([hi_x, hi_y])))
     return out
 
 

@@ -348,10 +348,10 @@ class World:
             for (cx, cy, cz), (hx, hy, hz) in zip(boxes[0].tolist(), boxes[1].tolist()):
                 if not abs(z - cz) - hz < 0:
                     continue
-                cols = np.abs(xs - cx) - hx < 0
-                rows = np.abs(ys - cy) - hy < 0
-                if cols.any() and rows.any():
-                    mask |= rows[:, None] & cols[None, :]
+                cols = np.flatnonzero(np.abs(xs - cx) - hx < 0)
+                rows = np.flatnonzero(np.abs(ys - cy) - hy < 0)
+                if cols.size and rows.size:  # |x − c| − h is unimodal in x, so each test passes on one run
+                    mask[rows[0]:rows[-1] + 1, cols[0]:cols[-1] + 1] = True
         return mask.ravel()
 
     def with_obstacles(self, extra: Sequence[Obstacle]) -> "World":
@@ -361,6 +361,11 @@ class World:
 def _opaque_bounds(obstacles, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """(lo, hi), each (K, 3): the opaque obstacles' axis-aligned bounding boxes grown by
     ``margin`` on every side."""
+    opaque = [ob for ob in obstacles if ob.opaque]
+    if opaque and all(type(ob) is Box for ob in opaque):  # (lower − margin, upper + margin), as below, at once
+        c = np.stack([ob.center_m for ob in opaque])
+        s = np.stack([ob.size_m for ob in opaque])
+        return _readonly((c - s / 2) - margin), _readonly((c + s / 2) + margin)
     lo, hi = [], []
     for ob in obstacles:
         if not ob.opaque:
