@@ -120,9 +120,13 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   (``ipp_gym.LEARNING_ENV_ID``, ``SearchSafeProcedural-v2``: v1 on the learning map) beside
   ``learning_dense_env_steps_per_s_gp_random`` (v1, the dense map) and their ratio
   ``learning_vs_dense_steps_ratio``; ``vec_async_speedup_2w`` — ``gym.make_vec`` with 2 async
-  envs of the learning id (its own autoreset, batched random actions) over one env stepped as
-  above (``vec_sync_steps_per_s_1``, ``vec_async_steps_per_s_2w``; ``vec_cpu_parallel_ratio_2p``
-  the busy-loop yardstick of the cores free in the same run);
+  envs of the learning id (its own autoreset, batched random actions; transitions counted,
+  not the autoreset's reset calls) over one env stepped as above (``vec_sync_steps_per_s_1``,
+  ``vec_async_steps_per_s_2w``; ``vec_cpu_parallel_ratio_2p`` the busy-loop yardstick of the
+  cores free in the same run); ``vec_async_speedup_2w_pinned`` the same with each worker held
+  to its own CPU; ``vec_lockstep_ceiling_2w`` what lock-step stepping of 2 envs allows at
+  most, from one env's call times (``vec_call_ms_mean``, ``vec_call_cv``): each vector step
+  waits for the slower of two calls;
   ``learning_map_vs_dense_final_rse_ratio_{ipp,coverage,random}`` — Fig. 6.11's planners on
   ``people_one_side`` with the learning map (``ipp_gym.LEARNING_MAP``) against the dense GP,
   seeds :data:`LEARNING_ACCURACY_SEEDS`: the ratio of the mean final RSE, and the one farthest
@@ -640,24 +644,102 @@ def bench_train() -> dict:
 
 
 def _vec_steps_per_s(make, seconds: float = 6.0, seed: int = 0, windows: int = 3) -> float:
-    """Env steps per second of a Gymnasium vector env (``num_envs`` per call; its own
-    autoreset), random batched actions: the best of ``windows`` windows, as
-    :func:`_steps_per_s`."""
+    """Env transitions per second of a Gymnasium vector env (its own autoreset), random
+    batched actions: the best of ``windows`` windows, as :func:`_steps_per_s`.
+
+    Only transitions count. In Gymnasium 1.x's default autoreset (``NEXT_STEP``) the call
+    after an env's episode ends resets that env and ignores its action: that sub-env's
+    share of the call is a reset, as the one-env figure's explicit reset is, not a step
+    (issue 29: counting it as a step inflated the figure by a third on the learning id, whose
+    random episodes last ~3 steps)."""
     venv = make()
     try:
         venv.action_space.seed(seed)
         venv.reset(seed=seed)
+        step = _transition_counter(venv)
         best = 0.0
         for _ in range(windows):
             n = 0
             t0 = time.perf_counter()
             while time.perf_counter() - t0 < seconds / windows:
-                venv.step(venv.action_space.sample())
-                n += venv.num_envs
+                n += step()
             best = max(best, n / (time.perf_counter() - t0))
         return best
     finally:
         venv.close()
+
+
+def _transition_counter(venv) -> Callable[[], int]:
+    """A function that steps ``venv`` once with random actions and returns how many of its
+    sub-envs made a transition: all of them, less (in ``NEXT_STEP`` autoreset) those whose
+    episode ended at the call before, which this call only resets."""
+    next_step = _autoreset_mode(venv) == "NextStep"
+    ended = np.zeros(venv.num_envs, dtype=bool)
+
+    def step() -> int:
+        nonlocal ended
+        _, _, term, trunc, _ = venv.step(venv.action_space.sample())
+        n = venv.num_envs - int(ended.sum()) if next_step else venv.num_envs
+        ended = np.logical_or(term, trunc)
+        return n
+
+    return step
+
+
+def _autoreset_mode(venv) -> str:
+    mode = getattr(venv, "autoreset_mode", None) or getattr(venv, "metadata", {}).get("autoreset_mode")
+    return getattr(mode, "value", str(mode))
+
+
+def _lockstep_ceiling(make, seconds: float = 4.0, seed: int = 0) -> dict:
+    """What lock-step vectorisation of 2 envs could reach with free inter-process calls and
+    two free cores: one env's call times, each step and each reset its own call (as the
+    default autoreset makes them), paired with the same stream half a run later (an
+    independent stretch of episodes): 2·E[t] / E[max(t_a, t_b)], since each vector step waits
+    for the slower worker. ``vec_call_ms_mean``, ``vec_call_cv`` (the calls' spread) with it."""
+    env = make()
+    env.action_space.seed(seed)
+    env.reset(seed=seed)
+    times: list[float] = []
+    episode = 0
+    t_end = time.perf_counter() + seconds
+    while time.perf_counter() < t_end:
+        t0 = time.perf_counter()
+        _, _, term, trunc, _ = env.step(env.action_space.sample())
+        times.append(time.perf_counter() - t0)
+        if term or trunc:
+            episode += 1
+            t0 = time.perf_counter()
+            env.reset(seed=seed + episode)
+            times.append(time.perf_counter() - t0)
+    t = np.asarray(times)
+    return {"vec_lockstep_ceiling_2w": _lockstep_ratio(t),
+            "vec_call_ms_mean": float(1e3 * t.mean()), "vec_call_cv": float(t.std() / t.mean())}
+
+
+def _lockstep_ratio(times) -> float:
+    """2·E[t] / E[max(t, t')] with t' the same call times half the run later."""
+    t = np.asarray(times, dtype=float)
+    return float(2 * t.mean() / np.maximum(t, np.roll(t, t.size // 2)).mean())
+
+
+def _pinned_make(env_id: str, cpu: int):
+    """A sub-env factory whose worker process is held to one CPU (``os.sched_setaffinity``)."""
+    import gymnasium as gym
+
+    os.sched_setaffinity(0, {cpu})
+    return gym.make(env_id)
+
+
+def _pinned_async(env_id: str, num_envs: int = 2):
+    """``AsyncVectorEnv`` of ``env_id`` with worker i held to the i-th CPU this process may
+    use (round robin): the same envs as ``gym.make_vec(..., "async")``, the workers pinned."""
+    from functools import partial
+
+    import gymnasium as gym
+
+    cpus = sorted(os.sched_getaffinity(0))
+    return gym.vector.AsyncVectorEnv([partial(_pinned_make, env_id, cpus[i % len(cpus)]) for i in range(num_envs)])
 
 
 #: Fig. 6.11's planners and the seeds of the learning map's accuracy check (issue 29): the
@@ -682,6 +764,10 @@ def bench_learning() -> dict:
     two = _vec_steps_per_s(lambda: gym.make_vec(env_id, num_envs=2, vectorization_mode="async"), seconds=6.0)
     out.update(vec_sync_steps_per_s_1=one, vec_async_steps_per_s_2w=two, vec_async_speedup_2w=two / one,
                vec_cpu_parallel_ratio_2p=_cpu_parallel_ratio())
+    if hasattr(os, "sched_setaffinity"):
+        pinned = _vec_steps_per_s(lambda: _pinned_async(env_id), seconds=6.0)
+        out.update(vec_async_steps_per_s_2w_pinned=pinned, vec_async_speedup_2w_pinned=pinned / one)
+    out.update(_lockstep_ceiling(lambda: gym.make(env_id)))
     out.update(_learning_map_accuracy())
     return out
 

@@ -33,3 +33,60 @@ def test_a_failing_group_loses_no_other_groups_figures(monkeypatch, tmp_path, ca
     assert json.loads(out.read_text()) == {"good_figure": 1.5}
     err = capsys.readouterr().err
     assert "group 'bad' failed: RuntimeError: a worker died" in err
+
+
+class _Episodes:
+    """A toy env whose episodes last ``length`` steps; it counts the steps it really makes."""
+
+    def __new__(cls, length: int, counter: list):
+        import gymnasium as gym
+
+        class Toy(gym.Env):
+            observation_space = gym.spaces.Box(-1, 1, (1,), dtype=np.float32)
+            action_space = gym.spaces.Box(-1, 1, (1,), dtype=np.float32)
+
+            def reset(self, *, seed=None, options=None):
+                super().reset(seed=seed)
+                self.t = 0
+                return np.zeros(1, np.float32), {}
+
+            def step(self, action):
+                self.t += 1
+                counter.append(1)
+                return np.zeros(1, np.float32), 0.0, self.t >= length, False, {}
+
+        return Toy()
+
+
+def test_vector_figure_counts_transitions_not_the_autoresets_reset_calls():
+    """In NEXT_STEP autoreset a call after an episode's end only resets that env: with 1-step
+    episodes half the calls are resets. The counter counts exactly the env's real steps."""
+    import gymnasium as gym
+    from gymnasium.vector import AutoresetMode
+
+    for length in (1, 3):
+        for mode in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            real: list = []
+            venv = gym.vector.SyncVectorEnv([lambda: _Episodes(length, real)] * 2, autoreset_mode=mode)
+            venv.reset(seed=0)
+            step = speed._transition_counter(venv)
+            counted = sum(step() for _ in range(40))
+            assert counted == len(real)
+            # NEXT_STEP: each env's calls cycle through `length` steps and one reset
+            assert counted == (2 * (40 - 40 // (length + 1)) if mode == AutoresetMode.NEXT_STEP else 80)
+            venv.close()
+
+
+def test_lockstep_ceiling_closed_forms():
+    """Equal call times: two lock-stepped workers lose nothing (2). Calls of 1 and 5 units in
+    two halves: every vector step waits 5 for a mean of 3, so 2·3/5. Measured on an env, the
+    figure lies between 1 and 2."""
+    import gymnasium as gym
+
+    assert speed._lockstep_ratio([2.0] * 10) == 2.0
+    assert np.isclose(speed._lockstep_ratio([1.0] * 4 + [5.0] * 4), 2 * 3 / 5)
+
+    real: list = []
+    out = speed._lockstep_ceiling(lambda: gym.wrappers.TimeLimit(_Episodes(10**9, real), 10**9), seconds=0.3)
+    assert 1.0 <= out["vec_lockstep_ceiling_2w"] <= 2.0
+    assert out["vec_call_ms_mean"] > 0 and out["vec_call_cv"] >= 0
