@@ -380,7 +380,8 @@ def measure_train_steps_per_s(n_workers: int, steps: int = 128, env_id: str = "i
         venv.close()
 
 
-def measure_ppo_defaults_steps_per_s(env_id: str | None = None, n_envs: int = 2, rollouts: int = 1) -> dict:
+def measure_ppo_defaults_steps_per_s(env_id: str | None = None, n_envs: int = 2, rollouts: int = 1,
+                                     vec_env: str = "subproc") -> dict:
     """``ppo_steps_per_s_{n}w``: SB3 PPO with its defaults (``MultiInputPolicy``: SB3's
     ``CombinedExtractor``, 2048 steps per env per rollout, 10 epochs of batches of 64) on
     ``env_id`` (default :data:`ipp_gym.LEARNING_ENV_ID`) in ``n_envs`` ``SubprocVecEnv``
@@ -388,7 +389,10 @@ def measure_ppo_defaults_steps_per_s(env_id: str | None = None, n_envs: int = 2,
     ``rollouts`` whole rollouts and their updates over their wall time (start-up excluded);
     ``ppo_rollout_share_{n}w`` the rollouts' share of it (SB3's own timer of collection);
     ``ppo_update_s_{n}w`` the rest (the updates) and ``ppo_update_ceiling_steps_per_s_{n}w``
-    the steps over it: what the figure would be with an env that cost nothing."""
+    the steps over it: what the figure would be with an env that cost nothing.
+
+    ``vec_env="dummy"``: the envs stepped in the learner's own process (SB3's
+    ``DummyVecEnv``, ``make_vec_env``'s default), the keys named ``..._{n}env_dummy``."""
     require_rl()
     import torch
     from stable_baselines3 import PPO
@@ -415,11 +419,13 @@ def measure_ppo_defaults_steps_per_s(env_id: str | None = None, n_envs: int = 2,
         def _on_step(self) -> bool:
             return True
 
+    if vec_env not in ("subproc", "dummy"):
+        raise ValueError(f"vec_env must be 'subproc' or 'dummy', got {vec_env!r}")
     torch.set_num_threads(1)
     with single_threaded_workers():
         # "module:id": the workers (forkserver) import ipp_gym, which registers the ids
         venv = make_vec_env(env_id if ":" in env_id else f"ipp_gym:{env_id}", n_envs=n_envs,
-                            seed=ipp_gym.TRAIN_SEED_START, vec_env_cls=SubprocVecEnv)
+                            seed=ipp_gym.TRAIN_SEED_START, vec_env_cls=SubprocVecEnv if vec_env == "subproc" else None)
     try:
         model = PPO("MultiInputPolicy", venv, seed=0, device="cpu", verbose=0)
         clock = _Clock()
@@ -429,7 +435,8 @@ def measure_ppo_defaults_steps_per_s(env_id: str | None = None, n_envs: int = 2,
     finally:
         venv.close()
     update_s = max(dt - clock.rollout_s, 1e-9)
-    return {f"ppo_steps_per_s_{n_envs}w": model.num_timesteps / dt, f"ppo_rollout_share_{n_envs}w": clock.rollout_s / dt,
-            f"ppo_wall_s_{n_envs}w": dt, f"ppo_update_s_{n_envs}w": update_s,
+    tag = f"{n_envs}w" if vec_env == "subproc" else f"{n_envs}env_dummy"
+    return {f"ppo_steps_per_s_{tag}": model.num_timesteps / dt, f"ppo_rollout_share_{tag}": clock.rollout_s / dt,
+            f"ppo_wall_s_{tag}": dt, f"ppo_update_s_{tag}": update_s,
             # the rate an infinitely fast env would give: the steps over the update's time alone
-            f"ppo_update_ceiling_steps_per_s_{n_envs}w": model.num_timesteps / update_s}
+            f"ppo_update_ceiling_steps_per_s_{tag}": model.num_timesteps / update_s}

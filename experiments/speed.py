@@ -130,11 +130,15 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   ``learning_map_vs_dense_final_rse_ratio_{ipp,coverage,random}`` — Fig. 6.11's planners on
   ``people_one_side`` with the learning map (``ipp_gym.LEARNING_MAP``) against the dense GP,
   seeds :data:`LEARNING_ACCURACY_SEEDS`: the ratio of the mean final RSE, and the one farthest
-  from 1 as ``learning_map_vs_dense_final_rse_ratio`` (target within 2 %). Group ``ppo``:
+  from 1 as ``learning_map_vs_dense_final_rse_ratio`` (target within 2 %), and
+  ``..._{planner}_seed_se`` the standard error of the per-seed ratios' mean (how finely
+  the seeds resolve it). Group ``ppo``:
   ``ppo_steps_per_s_2w`` — SB3 PPO with its defaults on the learning id in 2 ``SubprocVecEnv``
   workers, one rollout and its update over their wall time (``ppo_rollout_share_2w``,
   ``ppo_wall_s_2w``; ``ppo_update_s_2w`` the update's part and
-  ``ppo_update_ceiling_steps_per_s_2w`` the steps over it, the figure with a free env). A group that fails is reported and the others' figures still written.
+  ``ppo_update_ceiling_steps_per_s_2w`` the steps over it, the figure with a free env);
+  ``ppo_steps_per_s_2env_dummy`` (and its companions) the same with the 2 envs stepped in the
+  learner's process (SB3's ``DummyVecEnv``, ``make_vec_env``'s default). A group that fails is reported and the others' figures still written.
 """
 
 from __future__ import annotations
@@ -781,14 +785,29 @@ def _learning_map_accuracy() -> dict:
     from ipp_gym.config import load_scenario, with_overrides
 
     base = load_scenario("people_one_side")
+    per_seed: dict = {}
     finals = _planner_finals({"gp": base, "learning": with_overrides(base, ipp_gym.LEARNING_MAP)},
-                             LEARNING_ACCURACY_SEEDS)
-    return _final_rse_ratios(finals, "learning", "learning_map_vs_dense_final_rse_ratio")
+                             LEARNING_ACCURACY_SEEDS, per_seed=per_seed)
+    out = _final_rse_ratios(finals, "learning", "learning_map_vs_dense_final_rse_ratio")
+    out.update(_seed_ratio_spread(per_seed, "learning", "learning_map_vs_dense_final_rse_ratio"))
+    return out
 
 
-def _planner_finals(maps: dict, seeds) -> dict:
+def _seed_ratio_spread(per_seed: dict, kind: str, key: str) -> dict:
+    """``{key}_{planner}_seed_se``: the standard error of the mean of the per-seed ratios
+    (map ``kind``'s final RSE over the dense map's on the same seed), how finely the seeds
+    resolve the planner's ratio: a planner whose flights differ between the maps spreads wide."""
+    out: dict = {}
+    for name in SCALABLE_AGENTS:
+        r = np.asarray(per_seed[(kind, name)]) / np.asarray(per_seed[("gp", name)])
+        out[f"{key}_{name}_seed_se"] = float(r.std(ddof=1) / np.sqrt(r.size)) if r.size > 1 else float("nan")
+    return out
+
+
+def _planner_finals(maps: dict, seeds, per_seed: dict | None = None) -> dict:
     """{(map kind, planner): mean final RSE} of Fig. 6.11's planners (:data:`SCALABLE_AGENTS`)
-    flown on each scenario config of ``maps`` over ``seeds``."""
+    flown on each scenario config of ``maps`` over ``seeds`` (each seed's final RSE into
+    ``per_seed`` under the same key, when given)."""
     from ipp_gym.agents.registry import make_agent
     from ipp_gym.agents.rollout import run_episode
     from ipp_gym.envs import SearchEnv
@@ -797,8 +816,10 @@ def _planner_finals(maps: dict, seeds) -> dict:
     for kind, cfg in maps.items():
         env = SearchEnv(cfg)
         for name in SCALABLE_AGENTS:
-            finals[(kind, name)] = float(np.mean([float(run_episode(env, make_agent(name), seed)["curve"][-1]["rse"])
-                                                  for seed in seeds]))
+            values = [float(run_episode(env, make_agent(name), seed)["curve"][-1]["rse"]) for seed in seeds]
+            finals[(kind, name)] = float(np.mean(values))
+            if per_seed is not None:
+                per_seed[(kind, name)] = values
     return finals
 
 
@@ -827,7 +848,9 @@ def bench_ppo() -> dict:
         from ipp_gym.agents.rl_train import measure_ppo_defaults_steps_per_s
     except ImportError:
         return {}
-    return measure_ppo_defaults_steps_per_s()
+    out = measure_ppo_defaults_steps_per_s()
+    out.update(measure_ppo_defaults_steps_per_s(vec_env="dummy"))
+    return out
 
 
 #: the growth table's field sizes [cells] (square fields at 0.75 m: 30, 75, 150, 300 m a side)

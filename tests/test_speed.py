@@ -90,3 +90,21 @@ def test_lockstep_ceiling_closed_forms():
     out = speed._lockstep_ceiling(lambda: gym.wrappers.TimeLimit(_Episodes(10**9, real), 10**9), seconds=0.3)
     assert 1.0 <= out["vec_lockstep_ceiling_2w"] <= 2.0
     assert out["vec_call_ms_mean"] > 0 and out["vec_call_cv"] >= 0
+
+
+def test_seed_ratio_spread_is_the_standard_error_of_the_paired_ratios(monkeypatch):
+    monkeypatch.setattr(speed, "SCALABLE_AGENTS", ("a", "b"))
+    per_seed = {("gp", "a"): [1.0, 2.0, 4.0], ("learning", "a"): [1.0, 2.0, 4.0],
+                ("gp", "b"): [1.0, 1.0, 1.0], ("learning", "b"): [0.9, 1.0, 1.1]}
+    out = speed._seed_ratio_spread(per_seed, "learning", "k")
+    assert out["k_a_seed_se"] == 0.0  # the same RSE on every seed: nothing to resolve
+    assert np.isclose(out["k_b_seed_se"], np.std([0.9, 1.0, 1.1], ddof=1) / np.sqrt(3))
+
+
+def test_ppo_figure_names_its_vector_env_or_refuses_it():
+    import pytest
+
+    rl_train = pytest.importorskip("ipp_gym.agents.rl_train")
+    pytest.importorskip("stable_baselines3")
+    with pytest.raises(ValueError, match="vec_env must be 'subproc' or 'dummy'"):
+        rl_train.measure_ppo_defaults_steps_per_s(vec_env="threads")
