@@ -371,7 +371,10 @@ class LocalGPMap:
                self.signal_var, self.prior_mean, self.obstacle_prior, self.obstacle_noise_var)
         hit = _PINNED.get(key)
         if hit is not None:
-            _PINNED.move_to_end(key)
+            try:
+                _PINNED.move_to_end(key)
+            except KeyError:  # dropped by another thread since the get: the values are still good
+                pass
             self._mean[core_global], self._var[core_global] = hit
             return
         obst = np.flatnonzero(here)
@@ -393,8 +396,11 @@ class LocalGPMap:
         for a in (mean_c, var_c):
             a.setflags(write=False)
         _PINNED[key] = (mean_c, var_c)
-        if len(_PINNED) > _PINNED_MAX:
-            _PINNED.popitem(last=False)
+        while len(_PINNED) > _PINNED_MAX:
+            try:
+                _PINNED.popitem(last=False)
+            except KeyError:  # emptied by another thread
+                break
 
     # ------------------------------------------------------------------ windows
     def _fresh(self, t: int) -> tuple[np.ndarray, np.ndarray]:

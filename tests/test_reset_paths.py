@@ -188,3 +188,13 @@ def test_world_shortcuts_match_their_direct_forms():
                    for ob in world.obstacles if ob.opaque]
         assert np.array_equal(lo, np.reshape(want_lo, (-1, 3))) and np.array_equal(hi, np.reshape(want_hi, (-1, 3)))
         assert np.array_equal(world.grid_obstacle_mask(inst.grid), world.obstacle_mask(inst.grid.centers))
+
+
+def test_pinned_prior_cache_stays_within_its_bound(monkeypatch):
+    monkeypatch.setattr(ml, "_PINNED_MAX", 10)
+    ml._PINNED.clear()
+    for seed in range(5):
+        inst = _procedural_learning(100 + seed)
+        type(inst.new_belief()).from_config(inst.config.map, inst.grid, inst.obstacle_mask)
+        assert len(ml._PINNED) <= 10
+    assert len(ml._PINNED) == 10
