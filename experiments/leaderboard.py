@@ -32,6 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from ipp_gym import configio
 from ipp_gym.config import ConfigError, StrictModel, load_scenario, raise_errors, with_overrides
@@ -92,6 +93,27 @@ class LeaderboardConfig(StrictModel):
     entries: tuple[LeaderboardEntry, ...] = Field(min_length=1)
     metrics: tuple[str, ...] = ("rse", "targets_found")
 
+    @model_validator(mode="wrap")
+    @classmethod
+    def _every_problem_at_once(cls, data: Any, handler):
+        """A field error (``trials: 0``) stops pydantic before the checks that need the whole
+        board: an unknown agent or scenario would surface only once that is fixed. On a field
+        error, the agents named by string and the entries' scenarios are checked too, and every
+        problem is reported at once."""
+        try:
+            return handler(data)
+        except ValidationError as exc:
+            extra = _reference_problems(data)
+            if not extra:
+                raise
+            details = [InitErrorDetails(type=e["type"], loc=e["loc"], input=e.get("input"),
+                                        **({"ctx": e["ctx"]} if e.get("ctx") else {}))
+                       for e in exc.errors(include_url=False)]
+            have = {tuple(e["loc"]) for e in exc.errors(include_url=False)}
+            details += [InitErrorDetails(type=PydanticCustomError("config", "{message}", {"message": msg}),
+                                         loc=loc, input=inp) for loc, msg, inp in extra if tuple(loc) not in have]
+            raise ValidationError.from_exception_data(cls.__name__, details) from None
+
     @model_validator(mode="after")
     def _entries_are_experiments(self) -> "LeaderboardConfig":
         """Each entry must make a valid experiment (its agents, scenario, env): checked at load."""
@@ -125,6 +147,36 @@ class LeaderboardConfig(StrictModel):
             return LeaderboardConfig.model_validate(data)
         except ValidationError as exc:
             raise ConfigError(format_validation_error(exc, LeaderboardConfig)) from None
+
+
+def _reference_problems(data: Any) -> list[tuple[tuple[str | int, ...], str, Any]]:
+    """(loc, message, input) for each agent named by a string that is no agent and each
+    entry's scenario that does not load, read from the raw config (nothing else checked)."""
+    if not isinstance(data, dict):
+        return []
+    from ipp_gym.agents.config import resolve_agent_ref
+
+    out: list = []
+    agents = data.get("agents")
+    for i, a in enumerate(agents if isinstance(agents, (list, tuple)) else ()):
+        if isinstance(a, str) and a != "coverage_best":
+            try:
+                resolve_agent_ref(a)
+            except ConfigError as exc:
+                out.append((("agents", i), "; ".join(exc.errors), a))
+            except Exception:  # noqa: BLE001  (best effort: the board's own check names it once the fields pass)
+                continue
+    entries = data.get("entries")
+    for i, e in enumerate(entries if isinstance(entries, (list, tuple)) else ()):
+        scen = e.get("scenario") if isinstance(e, dict) else None
+        if isinstance(scen, str) and scen:
+            try:
+                load_scenario(scen)
+            except ConfigError as exc:
+                out.append((("entries", i, "scenario"), "; ".join(getattr(exc, "errors", None) or [str(exc)]), scen))
+            except Exception:  # noqa: BLE001  (as above)
+                continue
+    return out
 
 
 def is_leaderboard(name_or_path: str | os.PathLike[str]) -> bool:

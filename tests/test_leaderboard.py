@@ -169,3 +169,25 @@ def test_a_one_waypoint_policy_flies_an_env_of_two_waypoints_as_a_straight_leg()
     start = ctx.position
     d1, d2 = wps[0] - start, wps[1] - start
     assert np.allclose(np.cross(d1, d2), 0, atol=1e-4) and np.allclose(d2, 2 * d1, atol=1e-4)   # evenly on one line
+
+
+def test_a_field_error_does_not_hide_an_unknown_agent_or_scenario(tmp_path):
+    """pydantic stops at a field error before the board-wide checks: every problem is named at once."""
+    from ipp_gym.config import ConfigError
+
+    path = tmp_path / "bad.yaml"
+    path.write_text("kind: leaderboard\nname: bad\nagents: [lookahead, no_such_agent]\nentries:\n"
+                    "  - {scenario: people_one_side, label: default, trials: 0}\n"
+                    "  - {scenario: no_such_scenario, label: other, trials: 2}\n")
+    with pytest.raises(ConfigError) as err:
+        load_leaderboard(path)
+    text = "\n".join(err.value.errors)
+    assert "entries.0.trials: must be >= 1 (got 0)" in text
+    assert "agents.1: unknown agent 'no_such_agent'" in text
+    assert "entries.1.scenario: unknown scenario 'no_such_scenario'" in text
+    # a board whose only problem is a field error reads as before
+    path.write_text("kind: leaderboard\nname: bad\nagents: [lookahead]\nentries:\n"
+                    "  - {scenario: people_one_side, label: default, trials: 0}\n")
+    with pytest.raises(ConfigError) as err:
+        load_leaderboard(path)
+    assert err.value.errors == ["entries.0.trials: must be >= 1 (got 0)"]
