@@ -106,10 +106,10 @@ class LeaderboardConfig(StrictModel):
             extra = _reference_problems(data)
             if not extra:
                 raise
+            found = exc.errors(include_url=False)
             details = [InitErrorDetails(type=e["type"], loc=e["loc"], input=e.get("input"),
-                                        **({"ctx": e["ctx"]} if e.get("ctx") else {}))
-                       for e in exc.errors(include_url=False)]
-            have = {tuple(e["loc"]) for e in exc.errors(include_url=False)}
+                                        **({"ctx": e["ctx"]} if e.get("ctx") else {})) for e in found]
+            have = {tuple(e["loc"]) for e in found}
             details += [InitErrorDetails(type=PydanticCustomError("config", "{message}", {"message": msg}),
                                          loc=loc, input=inp) for loc, msg, inp in extra if tuple(loc) not in have]
             raise ValidationError.from_exception_data(cls.__name__, details) from None

@@ -141,10 +141,16 @@ def rect_cells(grid: Grid, lo_xy, hi_xy) -> np.ndarray:
     exactly (w/res) × (h/res) cells wherever it sits on the cell lattice."""
     # the centres are a lattice: a column test times a row test, the same comparisons on the
     # same centre values, the cells in flat order
+    r0, r1, c0, c1 = _rect_block(grid, lo_xy, hi_xy)
+    return (np.arange(r0, r1)[:, None] * grid.nx + np.arange(c0, c1)[None, :]).ravel()
+
+
+def _rect_block(grid: Grid, lo_xy, hi_xy) -> tuple[int, int, int, int]:
+    """(r0, r1, c0, c1): the rows [r0, r1) and columns [c0, c1) of :func:`rect_cells`' cells."""
     eps = 1e-9
     c0, c1 = grid.lattice_span(lo_xy[0] - eps, hi_xy[0] - eps, 0)
     r0, r1 = grid.lattice_span(lo_xy[1] - eps, hi_xy[1] - eps, 1)
-    return (np.arange(r0, r1)[:, None] * grid.nx + np.arange(c0, c1)[None, :]).ravel()
+    return r0, r1, c0, c1
 
 
 def build(scenario: ScenarioConfig | str, seed: int | np.random.Generator | None = None) -> Instance:
@@ -261,8 +267,7 @@ def _random_rects(cfg: ScenarioConfig, grid: Grid, obstacle_mask: np.ndarray, rn
         lo_x = x_min + float(round((float(cx) - w / 2 - x_min) / res)) * res
         lo_y = y_min + float(round((float(cy) - h / 2 - y_min) / res)) * res
         hi_x, hi_y = lo_x + w, lo_y + h
-        c0, c1 = grid.lattice_span(lo_x - 1e-9, hi_x - 1e-9, 0)  # rect_cells' cells, as a block
-        r0, r1 = grid.lattice_span(lo_y - 1e-9, hi_y - 1e-9, 1)
+        r0, r1, c0, c1 = _rect_block(grid, (lo_x, lo_y), (hi_x, hi_y))  # rect_cells' cells, as a block
         if c1 == c0 or r1 == r0 or image[r0:r1, c0:c1].any():
             continue
         out.append((np.array([lo_x, lo_y]), np.array([hi_x, hi_y])))

@@ -72,7 +72,7 @@ class World:
             raise ValueError(f"World.min_height_m {problem}")
         check(self.uav_radius_m, PositiveFloat, "World.uav_radius_m")
         object.__setattr__(self, "_boxes", (_pack_boxes(self.obstacles, False), _pack_boxes(self.obstacles, True)))
-        object.__setattr__(self, "_sight_boxes", _opaque_bounds(self.obstacles, _CLEAR_MARGIN))
+        object.__setattr__(self, "_sight_boxes", _opaque_bounds(self.obstacles, _CLEAR_MARGIN, self._boxes[1]))
         object.__setattr__(self, "_boxes_only", all(isinstance(ob, Box) for ob in self.obstacles))
 
     # ------------------------------------------------------------------ distances
@@ -358,14 +358,13 @@ class World:
         return World(self.bounds, self.obstacles + tuple(extra), self.min_height_m, self.max_height_m, self.uav_radius_m)
 
 
-def _opaque_bounds(obstacles, margin: float) -> tuple[np.ndarray, np.ndarray]:
+def _opaque_bounds(obstacles, margin: float, opaque_boxes=None) -> tuple[np.ndarray, np.ndarray]:
     """(lo, hi), each (K, 3): the opaque obstacles' axis-aligned bounding boxes grown by
-    ``margin`` on every side."""
-    opaque = [ob for ob in obstacles if ob.opaque]
-    if opaque and all(type(ob) is Box for ob in opaque):  # (lower − margin, upper + margin), as below, at once
-        c = np.stack([ob.center_m for ob in opaque])
-        s = np.stack([ob.size_m for ob in opaque])
-        return _readonly((c - s / 2) - margin), _readonly((c + s / 2) + margin)
+    ``margin`` on every side. ``opaque_boxes``: their packed (centres, half sizes)
+    (:func:`_pack_boxes`), used at once when every opaque obstacle is a box."""
+    if opaque_boxes is not None and all(type(ob) is Box for ob in obstacles if ob.opaque):
+        c, half = opaque_boxes  # (lower − margin, upper + margin), as below: lower = c − size / 2
+        return _readonly((c - half) - margin), _readonly((c + half) + margin)
     lo, hi = [], []
     for ob in obstacles:
         if not ob.opaque:
