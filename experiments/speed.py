@@ -132,7 +132,7 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   seeds :data:`LEARNING_ACCURACY_SEEDS`: the ratio of the mean final RSE, and the one farthest
   from 1 as ``learning_map_vs_dense_final_rse_ratio`` (target within 2 %), and
   ``..._{planner}_seed_se`` the standard error of the per-seed ratios' mean (how finely
-  the seeds resolve it). Group ``ppo``:
+  the seeds resolve it; 52 seeds bring the IPP planner's to about 0.01). Group ``ppo``:
   ``ppo_steps_per_s_2w`` — SB3 PPO with its defaults on the learning id in 2 ``SubprocVecEnv``
   workers, one rollout and its update over their wall time (``ppo_rollout_share_2w``,
   ``ppo_wall_s_2w``; ``ppo_update_s_2w`` the update's part and
@@ -746,9 +746,14 @@ def _pinned_async(env_id: str, num_envs: int = 2):
     return gym.vector.AsyncVectorEnv([partial(_pinned_make, env_id, cpus[i % len(cpus)]) for i in range(num_envs)])
 
 
-#: Fig. 6.11's planners and the seeds of the learning map's accuracy check (issue 29): the
-#: scalable-vs-dense comparison's, so the two read alike
-LEARNING_ACCURACY_SEEDS = (0, 1, 2, 3)
+#: the seeds of the learning map's accuracy check (issue 29), Fig. 6.11's planners on each.
+#: The IPP planner plans on the map, so its flights differ between the two maps and its
+#: per-seed ratios spread: on 4 seeds (0-3, at 75d7183) their standard deviation was 0.072,
+#: a standard error of 0.036, wider than the 2 % target itself. The count is the one that
+#: brings that standard error to 0.01 (half the target's width), n = (0.072 / 0.01)^2 = 52,
+#: fixed before the 52 seeds were flown; the two map-blind planners fly the same paths on
+#: both maps and need no more. About 4 min of the ``learning`` group's run.
+LEARNING_ACCURACY_SEEDS = tuple(range(52))
 
 
 @benchmark("learning")

@@ -74,7 +74,7 @@ def test_the_learning_map_tracks_the_dense_map_after_30_looks():
 def test_a_flights_final_rse_on_the_learning_map_is_within_2_percent_of_the_dense_maps(agent):
     """Issue 29, point 1, on one seed of Fig. 6.11's map-blind planners (their paths do not
     depend on the map, so the two maps fuse the same readings): the final RSE of the learning
-    map within 2 % of the dense map's. (The speed script measures the three planners on four
+    map within 2 % of the dense map's. (The speed script measures the three planners on 52
     seeds: ``learning_map_vs_dense_final_rse_ratio``.)"""
     base = load_scenario("people_one_side")
     finals = []
