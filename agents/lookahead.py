@@ -8,8 +8,8 @@ information of that plan by its duration, which favours short legs. Its camera s
 a clock (every 1/f s, ``sensor.frequency_hz``; 6.7 s at the scenarios' 0.15 Hz), not at the
 waypoints, so what a plan is worth is where the UAV is *at the shot times*. None of the
 anchors (ipp-rl's MCTS, CAtNIPP's attention policy) is obstacle-aware in 3D and aware of the
-detector's height trade-off at once. This planner is built on four choices (a fifth, an
-alternative to the first two, is an option):
+detector's height trade-off at once. This planner is built on four choices and a sixth that
+widens the third (a fifth, an alternative to the first two, is an option):
 
 1. **Looks, valued by what the detector can do from there.** A shot from height h covers
    the camera footprint (half sides h·tan(θ/2)) and, per cell, lowers the GP variance from
@@ -60,6 +60,24 @@ alternative to the first two, is an option):
    the rule is met by noise: the default stays ``variance`` (the board's published row) and
    the new value is a row of its own.
 
+6. **A ladder of look heights** (``height_step_m``, default 1 m; written down before it was
+   flown, the default since 2026-12-25). Choice 3's two heights are the ends of a range:
+   the search height (most quality-weighted gain per look at the prior) and the confirm
+   height (best look quality). On the small entries' detector the per-look gain is flat
+   from 14 to 19 m (within 8 % of its peak at 17 m) while the recall falls from 0.78 to
+   0.46, so the two ends leave out the middle, where the thesis planner's strongest row
+   shoots (a median 14-15 m). The planner now looks from every ``height_step_m`` between
+   the two (both included; the lattice of each height spaced by its own footprint, as in
+   choice 3). Expected effect: shots at 12-16 m, people found sooner, RSE AUC lower on
+   the default world and the scattered people; planning time up (more lattice nodes, the
+   expansion still capped at ``max_candidates``). The rule, fixed before the development
+   flights: the default if its mean RSE AUC over seeds 1000-1011 is lower than choices
+   1-4's on at least 3 of the 4 small entries and lower on average by at least 1 %.
+   Measured (two heights / ladder, RSE AUC; people found): people_one_side 794.4 / 774.2
+   (5.33 / 5.17), people_scattered 764.1 / 764.2 (6.25 / 6.08), random_tall_15 1211.0 /
+   1201.0 (4.42 / 4.42), procedural_search 792.1 / 774.4 (3.17 / 4.67): lower on 3 of 4,
+   by 1.4 % on average, so it is the default; ``height_step_m: null`` flies choices 1-4.
+
 Each shot pose is valued over its camera footprint rectangle at the pose itself
 (``footprints: rectangle``, the default): the per-cell gain summed with four lookups in an
 integral image per look height, the obstacle mask's cells counting 0, occlusion by
@@ -89,7 +107,8 @@ from ipp_gym.agents.base import BaseAgent, straight_leg_action
 from ipp_gym.agents.safety import flies_safely, safe_hover_action
 from ipp_gym.trajectory import nfabian_time
 
-__all__ = ["LookaheadPlanner", "look_quality", "look_heights", "detection_rates", "squared_error_fall"]
+__all__ = ["LookaheadPlanner", "look_quality", "look_heights", "height_ladder", "detection_rates",
+           "squared_error_fall"]
 
 #: the rest-to-rest minimum-snap profile of one straight segment (value, velocity,
 #: acceleration and jerk zero at both ends): s(τ) = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷
@@ -134,6 +153,17 @@ def look_heights(sensor: Any, lo: float, hi: float, prior_var: float, step: floa
     if not np.any(per_look > 0):
         return float(hs[0]), float(hs[0])
     return float(hs[int(np.argmax(per_look))]), float(hs[int(np.argmax(q))])
+
+
+def height_ladder(search: float, confirm: float, step: float | None) -> list[float]:
+    """Choice 6: the look heights from the lower of ``search`` and ``confirm`` up every
+    ``step`` m, and the higher one (both ends included, sorted, distinct); ``step`` None:
+    the two alone (choices 1-4)."""
+    lo, hi = sorted((float(search), float(confirm)))
+    if step is None or hi - lo <= 1e-9:
+        return sorted({lo, hi})
+    n = int(np.floor((hi - lo) / step - 1e-9))          # rungs strictly below the top
+    return [lo + k * step for k in range(n + 1)] + [hi]
 
 
 #: a false box's ground size when the detector names none [m]: the released code's person
@@ -212,7 +242,11 @@ class LookaheadPlanner(BaseAgent):
             "rectangle", description="exact: each look's occlusion-aware footprint at the lattice point it snaps to; "
                                  "rectangle: the camera rectangle at the pose itself, no occlusion")
         heights_m: tuple[float, ...] | None = Field(
-            None, description="the look heights; null: the search and confirm heights of look_heights()")
+            None, description="the look heights; null: the search and confirm heights of look_heights() and the "
+                              "ladder between them (height_step_m)")
+        height_step_m: float | None = Field(
+            1.0, gt=0, le=50, description="choice 6: the look heights every height_step_m from the confirm height to "
+                                          "the search height (both included); null: those two alone (choices 1-4)")
 
     def __init__(self, params: Params | None = None) -> None:
         super().__init__()
@@ -235,7 +269,7 @@ class LookaheadPlanner(BaseAgent):
         if self.params.heights_m:
             heights = sorted({float(np.clip(h, low[2], high[2])) for h in self.params.heights_m})
         else:
-            heights = sorted(set(look_heights(sensor, low[2], high[2], max(var0, 1e-9))))
+            heights = height_ladder(*look_heights(sensor, low[2], high[2], max(var0, 1e-9)), self.params.height_step_m)
         self._heights = np.array(heights)
         self._quality = look_quality(sensor, self._heights)
         self._r2 = np.asarray(sensor.noise.variance(self._heights), dtype=float).reshape(-1)

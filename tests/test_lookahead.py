@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ipp_gym.agents.lookahead import (LookaheadPlanner, _profile, detection_rates, look_heights, look_quality,
-                                      squared_error_fall)
+from ipp_gym.agents.lookahead import (LookaheadPlanner, _profile, detection_rates, height_ladder, look_heights,
+                                      look_quality, squared_error_fall)
 from ipp_gym.agents.registry import make_agent
 from ipp_gym.agents.rollout import run_episode
 from ipp_gym.envs import SearchEnv
@@ -39,6 +39,27 @@ def test_look_quality_is_the_recall_over_one_plus_the_false_boxes_and_zero_when_
     assert confirm == pytest.approx(det.h_opt_m, abs=1.0)
 
 
+def test_the_height_ladder_runs_from_the_confirm_to_the_search_height_in_steps():
+    assert height_ladder(17.05, 10.05, 1.0) == pytest.approx([10.05 + k for k in range(8)])
+    assert height_ladder(12.0, 10.0, 0.5) == pytest.approx([10.0, 10.5, 11.0, 11.5, 12.0])
+    assert height_ladder(11.0, 10.0, 3.0) == pytest.approx([10.0, 11.0])       # the two ends are always rungs
+    assert height_ladder(9.0, 12.0, None) == [9.0, 12.0]                          # null: choices 1-4's two heights
+    assert height_ladder(10.0, 10.0, 1.0) == [10.0]
+    env = SearchEnv("people_one_side")
+    env.reset(seed=0)
+    ctx = env.planning_context()
+    h_sat = build("people_one_side", 0).sensor.objects.h_sat_m
+    var0 = float(np.max(ctx.belief.uncertainty))
+    search, confirm = look_heights(ctx.sensor, ctx.mapping.low[2], ctx.mapping.high[2], var0)
+    two, ladder = make_agent("lookahead", height_step_m=None), make_agent("lookahead")
+    two.reset(ctx, 0)
+    ladder.reset(ctx, 0)
+    assert list(two._heights) == sorted([search, confirm])
+    assert ladder._heights[0] == confirm and ladder._heights[-1] == search and len(ladder._heights) == 8
+    assert np.all(np.diff(ladder._heights) > 0) and ladder._heights.max() < h_sat
+    assert set(np.unique(ladder._lattice[:, 3]).astype(int)) == set(range(8))    # every rung has viewpoints
+
+
 def _planner(scenario="people_one_side", seed=0, **kw):
     env = SearchEnv(scenario, **kw)
     env.reset(seed=seed)
@@ -62,7 +83,7 @@ def test_a_look_is_valued_as_the_closed_form_over_its_exact_footprint():
     q = float(look_quality(ctx.sensor, np.array([pose[2]]))[0])
     want = float(np.sum(q * weight[cells] * var[cells] ** 2 / (var[cells] + r2)))
     got = agent._look_values(ctx, var, agent._cell_terms(mean), pose[None])[0]          # footprints: exact
-    assert k in (0, 1) and got == pytest.approx(want, rel=1e-12)
+    assert 0 <= k < len(agent._heights) and got == pytest.approx(want, rel=1e-12)
     # footprints: rectangle (the default): the same sum over the camera rectangle at the pose,
     # the obstacle mask's cells excluded, through the integral image
     hx, hy = ctx.sensor.camera.half_extent(agent._heights[k])
@@ -157,4 +178,6 @@ def test_parameters_are_validated():
         make_agent("lookahead", depth=0)
     with pytest.raises(Exception, match="value"):
         make_agent("lookahead", value="entropy")
+    with pytest.raises(Exception, match="height_step_m"):
+        make_agent("lookahead", height_step_m=0)
     assert isinstance(make_agent("lookahead", footprints="rectangle"), LookaheadPlanner)

@@ -9,7 +9,7 @@ name: leaderboard
 description: "The reference planner, the thesis planner and every baseline and policy on five search scenarios"
 agents:
   - lookahead             # the reference planner (ipp_gym.agents.lookahead)
-  - {config: lookahead, name: lookahead_se, params: {value: squared_error}}   # its squared-error look value (choice 5)
+  - {config: lookahead, name: lookahead_se, params: {value: squared_error, height_step_m: null}}   # its squared-error look value (choice 5), on choices 1-4's two heights as published
   - ipp                   # the thesis planner, its thesis settings (CMA-ES, 15 evaluations)
   - ipp_bo                # the thesis planner with Bayesian optimisation
   - {config: ipp, name: ipp_60evals, params: {max_evals: 60, popsize: 15}}   # the thesis planner, stronger settings (issue 28, point 4)

@@ -29,7 +29,9 @@ agents:
   - {config: coverage, name: coverage_repeated, params: {passes: null, return_to_start: false}}
   - random
   - greedy
-  - lookahead
+  # the reference planner as these rows were published (2026-12-23): its two look heights,
+  # choices 1-4 (agents/lookahead.py); its default since has the height ladder (choice 6)
+  - {config: lookahead, name: lookahead, params: {height_step_m: null}}
 trials: 25
 budget_s: 150
 metrics: [rse, targets_found, false_alarms]

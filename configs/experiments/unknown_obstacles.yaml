@@ -22,7 +22,9 @@ scenarios:
   - {name: random_tall_15, label: tall_15_unknown, overrides: {perception: {}}}
 agents:
   - ipp
-  - lookahead
+  # the reference planner as these rows were published (2026-12-23): its two look heights,
+  # choices 1-4 (agents/lookahead.py); its default since has the height ladder (choice 6)
+  - {config: lookahead, name: lookahead, params: {height_step_m: null}}
   - greedy
   - coverage
   - random
