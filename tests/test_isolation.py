@@ -45,8 +45,11 @@ BAD = textwrap.dedent("""\
 
         def act(self, observation, context):
             keep = []
-            while True:           # allocates without bound: MemoryError under --trial-memory-gb
-                keep.append(np.ones(2**24))
+            while True:           # reserves without bound: MemoryError under --trial-memory-gb
+                # np.empty reserves address space (what RLIMIT_AS counts) without writing it, so
+                # it meets the limit in milliseconds; np.ones wrote every page first and, on a host
+                # slow to fault pages in, ran into the 30-s trial timeout instead
+                keep.append(np.empty(2**24))
 
 
     class Sleeper(BaseAgent):
