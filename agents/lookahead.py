@@ -8,8 +8,9 @@ information of that plan by its duration, which favours short legs. Its camera s
 a clock (every 1/f s, ``sensor.frequency_hz``; 6.7 s at the scenarios' 0.15 Hz), not at the
 waypoints, so what a plan is worth is where the UAV is *at the shot times*. None of the
 anchors (ipp-rl's MCTS, CAtNIPP's attention policy) is obstacle-aware in 3D and aware of the
-detector's height trade-off at once. This planner is built on four choices and a sixth that
-widens the third (a fifth, an alternative to the first two, is an option):
+detector's height trade-off at once. This planner is built on four choices, a sixth that
+widens the third and a seventh that adds to the first two (a fifth, an alternative to the
+first two, is an option):
 
 1. **Looks, valued by what the detector can do from there.** A shot from height h covers
    the camera footprint (half sides h·tan(θ/2)) and, per cell, lowers the GP variance from
@@ -78,6 +79,30 @@ widens the third (a fifth, an alternative to the first two, is an option):
    1201.0 (4.42 / 4.42), procedural_search 792.1 / 774.4 (3.17 / 4.67): lower on 3 of 4,
    by 1.4 % on average, so it is the default; ``height_step_m: null`` flies choices 1-4.
 
+7. **A look is worth the people it finds** (``found_weight``, default 4; written down before
+   it was flown, the default since 2026-12-25, out/dev7/rule_choice7.md). Diagnosis of choice
+   6 on development seeds 1000-1011 of the default world: every person was inside 3-6
+   footprints, yet 20 of 84 ended unfound after a detection (their cells' mean had peaked at
+   0.3 or more). The map fuses a detection as reading 1 and a miss as ``miss_reading``, so a
+   person's mean drifts toward the recall of the heights it is seen from and a later miss
+   drops it under the found threshold; choices 1-2 weigh a possible person (μ 0.4, σ² 0.3)
+   at 0.29 a cell against 1.8 for a fresh cell, so the planner seldom goes back. A cell's
+   value now adds ``found_weight`` times the expected gain in its correct found / not-found
+   call after the look (:func:`classification_gain`: the chance of a person p = clip(μ, 0, 1),
+   the detector's R(h) and F(h), the Kalman update, the scenarios' found threshold 0.5):
+   per unit weight 0.36 for that possible person at the confirm height, 0.09 for a fresh cell.
+   Expected effect: second looks at possible people from low heights, more flights that find
+   everyone; RSE AUC within 1 %. The rule, fixed before the development flights: of weights
+   1 and 4, the one whose flights find everyone more often; the default if it finds everyone
+   in more flights than choice 6 and its RSE AUC is not higher by more than 1 % on average.
+   Measured (choice 6 / weight 1 / weight 4; RSE AUC, flights of 12 that find everyone):
+   people_one_side 774.2 / 748.9 / 754.8 (2 / 1 / 5), people_scattered 764.2 / 776.9 / 789.2
+   (5 / 2 / 1), random_tall_15 1201.0 / 1178.3 / 1191.8 (1 / 3 / 2), procedural_search 774.4 /
+   755.3 / 748.0 (1 / 2 / 4): weight 4 finds everyone in 12 flights of 48 against 9, at an
+   RSE AUC 0.85 % lower on average (worse on scattered, by 3.3 %), so it is the default;
+   ``found_weight: 0`` flies choice 6. It applies to ``value: variance`` and a detector
+   (continuous readings have no found call).
+
 Each shot pose is valued over its camera footprint rectangle at the pose itself
 (``footprints: rectangle``, the default): the per-cell gain summed with four lookups in an
 integral image per look height, the obstacle mask's cells counting 0, occlusion by
@@ -108,7 +133,7 @@ from ipp_gym.agents.safety import flies_safely, safe_hover_action
 from ipp_gym.trajectory import nfabian_time
 
 __all__ = ["LookaheadPlanner", "look_quality", "look_heights", "height_ladder", "detection_rates",
-           "squared_error_fall"]
+           "squared_error_fall", "classification_gain"]
 
 #: the rest-to-rest minimum-snap profile of one straight segment (value, velocity,
 #: acceleration and jerk zero at both ends): s(τ) = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷
@@ -220,6 +245,29 @@ def squared_error_fall(mean, gain, recall, false_rate, z_hit: float, z_miss: flo
     return before - after
 
 
+def classification_gain(mean, gain, recall, false_rate, z_hit: float, z_miss: float,
+                        threshold: float) -> np.ndarray:
+    """Choice 7: the expected gain in a cell's correct found / not-found call after one look.
+    The cell is called a person where its mean reaches ``threshold`` (the scenarios'
+    ``metrics.found_threshold``); its truth is 1 with chance p = clip(μ, 0, 1); the look reads
+    ``z_hit`` with chance R (truth 1) or F (truth 0) and ``z_miss`` otherwise, fused by the
+    Kalman update μ' = μ + K(z − μ):
+
+        p·(E[1(μ' ≥ θ) | T = 1] − 1(μ ≥ θ)) − (1 − p)·(E[1(μ' ≥ θ) | T = 0] − 1(μ ≥ θ)).
+
+    0 for K = 0 (nothing changes); at most p·R for a cell below θ whose hit would lift it."""
+    mu = np.asarray(mean, dtype=float)
+    k = np.asarray(gain, dtype=float)
+    p = np.clip(mu, 0.0, 1.0)
+    m = (1.0 - k) * mu
+    up_hit = (m + k * z_hit >= threshold).astype(float)
+    up_miss = (m + k * z_miss >= threshold).astype(float)
+    now = (mu >= threshold).astype(float)
+    person = recall * up_hit + (1.0 - recall) * up_miss - now
+    empty = false_rate * up_hit + (1.0 - false_rate) * up_miss - now
+    return p * person - (1.0 - p) * empty
+
+
 class LookaheadPlanner(BaseAgent):
     """The reference planner of issue 28 (see the module docstring)."""
 
@@ -247,6 +295,12 @@ class LookaheadPlanner(BaseAgent):
         height_step_m: float | None = Field(
             1.0, gt=0, le=50, description="choice 6: the look heights every height_step_m from the confirm height to "
                                           "the search height (both included); null: those two alone (choices 1-4)")
+        found_weight: float = Field(
+            4.0, ge=0, le=100, description="choice 7: a cell's value adds found_weight times the expected gain in its "
+                                           "correct found / not-found call (classification_gain); 0: choices 1-6")
+        found_threshold: float = Field(
+            0.5, gt=0, lt=1, description="the map mean at which a cell is called a person (choice 7): the "
+                                         "scenarios' metrics.found_threshold")
 
     def __init__(self, params: Params | None = None) -> None:
         super().__init__()
@@ -332,10 +386,14 @@ class LookaheadPlanner(BaseAgent):
 
     def _cell_terms(self, mean: np.ndarray) -> np.ndarray:
         """What the per-cell value needs of the map's mean, computed once a decision: the
-        confirmation weight 1 + confirm_weight·clip(μ, 0, 1) (``value: variance``), or the mean
-        itself (``value: squared_error``)."""
+        confirmation weight 1 + confirm_weight·clip(μ, 0, 1) (``value: variance``; with
+        ``found_weight`` > 0 and a detector, an (n, 2) array of that weight and the mean), or the
+        mean itself (``value: squared_error``)."""
         if self.params.value == "variance":
-            return 1.0 + self.params.confirm_weight * np.clip(mean, 0.0, 1.0)
+            weight = 1.0 + self.params.confirm_weight * np.clip(mean, 0.0, 1.0)
+            if self.params.found_weight > 0 and self._rates is not None:   # choice 7 needs the mean too
+                return np.stack([weight, np.asarray(mean, dtype=float)], axis=1)
+            return weight
         return np.asarray(mean, dtype=float)
 
     def _cell_gain(self, k, var: np.ndarray, terms: np.ndarray) -> np.ndarray:
@@ -344,7 +402,12 @@ class LookaheadPlanner(BaseAgent):
         1-2 (``value: variance``) or choice 5 (``value: squared_error``)."""
         r2 = self._r2[k]
         if self.params.value == "variance":
-            return self._quality[k] * terms * var * var / (var + r2)
+            if terms.ndim == 1:                                 # choices 1-6: the confirmation weight
+                return self._quality[k] * terms * var * var / (var + r2)
+            rec, fal, z_hit, z_miss = self._rates               # choice 7: (weight, mean) per cell
+            return (self._quality[k] * terms[:, 0] * var * var / (var + r2)
+                    + self.params.found_weight * classification_gain(
+                        terms[:, 1], var / (var + r2), rec[k], fal[k], z_hit, z_miss, self.params.found_threshold))
         rates = self._rates
         if rates is None:                       # continuous readings: the Gaussian truth's fall, σ²K
             return var * var / (var + r2)

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ipp_gym.agents.lookahead import (LookaheadPlanner, _profile, detection_rates, height_ladder, look_heights,
-                                      look_quality, squared_error_fall)
+from ipp_gym.agents.lookahead import (LookaheadPlanner, _profile, classification_gain, detection_rates,
+                                      height_ladder, look_heights, look_quality, squared_error_fall)
 from ipp_gym.agents.registry import make_agent
 from ipp_gym.agents.rollout import run_episode
 from ipp_gym.envs import SearchEnv
@@ -71,6 +71,8 @@ def _planner(scenario="people_one_side", seed=0, **kw):
 
 def test_a_look_is_valued_as_the_closed_form_over_its_exact_footprint():
     env, agent, ctx = _planner()
+    agent.params = agent.params.model_copy(update={"found_weight": 0.0})     # choices 1-2's value alone
+    agent._setup(ctx)
     var = np.asarray(ctx.belief.uncertainty, dtype=float).copy()
     rng = np.random.default_rng(1)
     var *= rng.uniform(0.2, 1.0, var.size)
@@ -148,6 +150,58 @@ def test_the_squared_error_value_counts_the_detector_s_rates_over_the_footprint(
     assert seen > 1.5 * fresh
 
 
+def test_the_classification_gain_is_the_expectation_over_truth_and_reading():
+    rng = np.random.default_rng(8)
+    mu, k = rng.uniform(-0.1, 1.1, 400), rng.uniform(0, 1, 400)
+    rec, fal, z0, th = rng.uniform(0, 1, 400), rng.uniform(0, 0.3, 400), 12 / 255, 0.5
+    got = classification_gain(mu, k, rec, fal, 1.0, z0, th)
+    p = np.clip(mu, 0, 1)
+    want = np.zeros_like(mu)
+    for t, pt in ((1, p), (0, 1 - p)):                          # every (truth, reading) case, enumerated
+        for z, pz in ((1.0, rec if t else fal), (z0, 1 - rec if t else 1 - fal)):
+            post = mu + k * (z - mu)
+            right_after = (post >= th) == bool(t)               # the call after the look is right
+            right_now = (mu >= th) == bool(t)
+            want += pt * pz * (right_after.astype(float) - right_now.astype(float))
+    assert np.allclose(got, want, atol=1e-12)
+    assert np.allclose(classification_gain(mu, 0.0, rec, fal, 1.0, z0, th), 0.0)      # no gain, no change
+    # a cell below the threshold that a hit lifts and a miss leaves: p·R − (1 − p)·F
+    assert classification_gain(0.4, 0.5, 0.9, 0.01, 1.0, 0.0, 0.5) == pytest.approx(0.4 * 0.9 - 0.6 * 0.01)
+    # a cell above it that a miss drops: −p(1 − R) + (1 − p)(1 − F)
+    assert classification_gain(0.6, 0.5, 0.9, 0.01, 1.0, 0.0, 0.5) == pytest.approx(-0.6 * 0.1 + 0.4 * 0.99)
+
+
+def test_the_found_weight_adds_the_classification_gain_over_the_footprint():
+    env, agent, ctx = _planner()
+    agent.params = agent.params.model_copy(update={"found_weight": 2.0})
+    agent._setup(ctx)
+    rec, fal, z1, z0 = agent._rates
+    rng = np.random.default_rng(3)
+    var = np.asarray(ctx.belief.uncertainty, dtype=float) * rng.uniform(0.2, 1.0, ctx.grid.n)
+    mean = rng.uniform(0, 1, ctx.grid.n)
+    pose = agent._lattice[len(agent._lattice) // 2, :3]
+    k = int(np.abs(agent._heights - pose[2]).argmin())
+    hx, hy = ctx.sensor.camera.half_extent(agent._heights[k])
+    c = ctx.grid.centers
+    inside = ((np.abs(c[:, 0] - pose[0]) <= hx) & (np.abs(c[:, 1] - pose[1]) <= hy)
+              & ~np.asarray(ctx.obstacle_mask, bool))
+    v, m = var[inside], mean[inside]
+    want = float(np.sum(agent._quality[k] * (1 + 4.0 * m) * v * v / (v + agent._r2[k])
+                        + 2.0 * classification_gain(m, v / (v + agent._r2[k]), rec[k], fal[k], z1, z0, 0.5)))
+    assert agent._rect_values(ctx, var, agent._cell_terms(mean), pose[None])[0] == pytest.approx(want, rel=1e-9)
+    # the design note's figures at the confirm height: a possible person (μ 0.4, σ² 0.3) gains
+    # about 0.36 a unit weight, a fresh cell at the prior (μ 0.1, σ² 1.82) about 0.09
+    k0 = int(np.argmax(agent._quality))
+    seen = classification_gain(0.4, 0.3 / (0.3 + agent._r2[k0]), rec[k0], fal[k0], z1, z0, 0.5)
+    fresh = classification_gain(0.1, 1.82 / (1.82 + agent._r2[k0]), rec[k0], fal[k0], z1, z0, 0.5)
+    assert seen == pytest.approx(0.36, abs=0.01) and fresh == pytest.approx(0.09, abs=0.01)
+    # weight 0 is choices 1-6 exactly
+    agent.params = agent.params.model_copy(update={"found_weight": 0.0})
+    agent._setup(ctx)
+    w = agent._cell_terms(mean)
+    assert w.ndim == 1 and np.array_equal(w, 1.0 + 4.0 * np.clip(mean, 0, 1))
+
+
 def test_the_legs_shoot_on_the_env_s_clock():
     env, agent, ctx = _planner()
     start = np.asarray(ctx.position, dtype=float)
@@ -178,6 +232,10 @@ def test_parameters_are_validated():
         make_agent("lookahead", depth=0)
     with pytest.raises(Exception, match="value"):
         make_agent("lookahead", value="entropy")
+    with pytest.raises(Exception, match="found_weight"):
+        make_agent("lookahead", found_weight=-1)
+    with pytest.raises(Exception, match="found_threshold"):
+        make_agent("lookahead", found_threshold=1.5)
     with pytest.raises(Exception, match="height_step_m"):
         make_agent("lookahead", height_step_m=0)
     assert isinstance(make_agent("lookahead", footprints="rectangle"), LookaheadPlanner)

@@ -24,7 +24,8 @@ agents:
   - ipp
   # the reference planner as these rows were published (2026-12-23): its two look heights,
   # choices 1-4 (agents/lookahead.py); its default since has the height ladder (choice 6)
-  - {config: lookahead, name: lookahead, params: {height_step_m: null}}
+  # and the found weight (choice 7)
+  - {config: lookahead, name: lookahead, params: {height_step_m: null, found_weight: 0}}
   - greedy
   - coverage
   - random
