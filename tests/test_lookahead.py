@@ -189,6 +189,15 @@ def test_the_found_weight_adds_the_classification_gain_over_the_footprint():
     want = float(np.sum(agent._quality[k] * (1 + 4.0 * m) * v * v / (v + agent._r2[k])
                         + 2.0 * classification_gain(m, v / (v + agent._r2[k]), rec[k], fal[k], z1, z0, 0.5)))
     assert agent._rect_values(ctx, var, agent._cell_terms(mean), pose[None])[0] == pytest.approx(want, rel=1e-9)
+    # footprints: exact, the same sum over the exact look of the node the pose snaps to
+    key = int(agent._snap(pose[None])[0])
+    node, kn = agent._node(key)
+    cells = ctx.sensor.shot(node, ctx.grid, ctx.world, ctx.obstacle_mask).cells
+    v, m, r2 = var[cells], mean[cells], agent._r2[kn]
+    want_exact = float(np.sum(agent._quality[kn] * (1 + 4.0 * m) * v * v / (v + r2)
+                              + 2.0 * classification_gain(m, v / (v + r2), rec[kn], fal[kn], z1, z0, 0.5)))
+    got = agent._look_values(ctx, var, agent._cell_terms(mean), node[None])[0]
+    assert got == pytest.approx(want_exact, rel=1e-12)
     # the design note's figures at the confirm height: a possible person (μ 0.4, σ² 0.3) gains
     # about 0.36 a unit weight, a fresh cell at the prior (μ 0.1, σ² 1.82) about 0.09
     k0 = int(np.argmax(agent._quality))
