@@ -69,6 +69,22 @@ def _planner(scenario="people_one_side", seed=0, **kw):
     return env, agent, ctx
 
 
+def _random_map_and_look(agent, ctx, seed, node):
+    """A random map (variance below the prior, mean in [0, 1]), the lattice pose at fraction
+    ``node`` of the planner's lattice, its look height index and the cells inside its camera
+    rectangle (the obstacle mask's left out)."""
+    rng = np.random.default_rng(seed)
+    var = np.asarray(ctx.belief.uncertainty, dtype=float) * rng.uniform(0.2, 1.0, ctx.grid.n)
+    mean = rng.uniform(0, 1, ctx.grid.n)
+    pose = agent._lattice[int(len(agent._lattice) * node), :3]
+    k = int(np.abs(agent._heights - pose[2]).argmin())
+    hx, hy = ctx.sensor.camera.half_extent(agent._heights[k])
+    c = ctx.grid.centers
+    inside = ((np.abs(c[:, 0] - pose[0]) <= hx) & (np.abs(c[:, 1] - pose[1]) <= hy)
+              & ~np.asarray(ctx.obstacle_mask, bool))
+    return var, mean, pose, k, inside
+
+
 def test_a_look_is_valued_as_the_closed_form_over_its_exact_footprint():
     env, agent, ctx = _planner()
     agent.params = agent.params.model_copy(update={"found_weight": 0.0})     # choices 1-2's value alone
@@ -131,15 +147,7 @@ def test_the_squared_error_value_counts_the_detector_s_rates_over_the_footprint(
     area = np.prod(2 * agent._half, axis=1)
     assert np.allclose(fal, det.false_boxes_per_image * 0.75 * 2.0 / area)            # one person-sized box a picture
     assert detection_rates(ctx.sensor, np.array([det.h_sat_m]))[0][0] == 0           # blind from h_sat up
-    rng = np.random.default_rng(2)
-    var = np.asarray(ctx.belief.uncertainty, dtype=float) * rng.uniform(0.2, 1.0, ctx.grid.n)
-    mean = rng.uniform(0, 1, ctx.grid.n)
-    pose = agent._lattice[len(agent._lattice) // 3, :3]
-    k = int(np.abs(agent._heights - pose[2]).argmin())
-    hx, hy = ctx.sensor.camera.half_extent(agent._heights[k])
-    c = ctx.grid.centers
-    inside = ((np.abs(c[:, 0] - pose[0]) <= hx) & (np.abs(c[:, 1] - pose[1]) <= hy)
-              & ~np.asarray(ctx.obstacle_mask, bool))
+    var, mean, pose, k, inside = _random_map_and_look(agent, ctx, seed=2, node=1 / 3)
     gain = var[inside] / (var[inside] + agent._r2[k])
     want = float(np.sum(squared_error_fall(mean[inside], gain, rec[k], fal[k], 1.0, z0)))
     assert agent._rect_values(ctx, var, agent._cell_terms(mean), pose[None])[0] == pytest.approx(want, rel=1e-9)
@@ -176,15 +184,7 @@ def test_the_found_weight_adds_the_classification_gain_over_the_footprint():
     agent.params = agent.params.model_copy(update={"found_weight": 2.0})
     agent._setup(ctx)
     rec, fal, z1, z0 = agent._rates
-    rng = np.random.default_rng(3)
-    var = np.asarray(ctx.belief.uncertainty, dtype=float) * rng.uniform(0.2, 1.0, ctx.grid.n)
-    mean = rng.uniform(0, 1, ctx.grid.n)
-    pose = agent._lattice[len(agent._lattice) // 2, :3]
-    k = int(np.abs(agent._heights - pose[2]).argmin())
-    hx, hy = ctx.sensor.camera.half_extent(agent._heights[k])
-    c = ctx.grid.centers
-    inside = ((np.abs(c[:, 0] - pose[0]) <= hx) & (np.abs(c[:, 1] - pose[1]) <= hy)
-              & ~np.asarray(ctx.obstacle_mask, bool))
+    var, mean, pose, k, inside = _random_map_and_look(agent, ctx, seed=3, node=1 / 2)
     v, m = var[inside], mean[inside]
     want = float(np.sum(agent._quality[k] * (1 + 4.0 * m) * v * v / (v + agent._r2[k])
                         + 2.0 * classification_gain(m, v / (v + agent._r2[k]), rec[k], fal[k], z1, z0, 0.5)))
