@@ -16,8 +16,12 @@ Parts:
   result curve, all columns but ``plan_s`` (the planner's wall time, which is not a result).
 
 Digests are of float bit patterns, so they hold on one platform (CPU kind, BLAS build,
-numpy); ``record`` stores the platform beside them and ``check`` says when it differs.
-Exit code 1 when a digest differs, with the names of those that do.
+numpy); ``record`` stores the platform beside them. The file's top level is the platform
+they were first taken on; ``other_platforms`` holds further platforms' digests, each with
+the commit they were recorded at (``record --at COMMIT`` notes it: record them from a
+checkout of an old commit, then ``check`` the head against them). ``check`` compares
+against the entry of this platform and says when there is none. Exit code 1 when a digest
+differs, with the names of those that do.
 """
 
 from __future__ import annotations
@@ -251,32 +255,61 @@ def compute(parts: list[str]) -> dict:
     return out
 
 
+def platform_entry(data: dict, key: dict | None = None) -> dict | None:
+    """The digests in ``data`` (a digests file's content) taken on platform ``key`` (this
+    one by default): the top level or one of ``other_platforms``; None if neither."""
+    key = platform_key() if key is None else key
+    if data.get("platform") == key:
+        return data
+    return next((e for e in data.get("other_platforms", []) if e.get("platform") == key), None)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("mode", choices=["record", "check"])
     ap.add_argument("path", type=Path)
     ap.add_argument("--parts", default=",".join(PARTS), help=f"comma-separated subset of {','.join(PARTS)}")
+    ap.add_argument("--at", default=None, help="record: the commit the digests are taken at (noted beside them)")
     args = ap.parse_args(argv)
     parts = [p for p in args.parts.split(",") if p]
     bad = sorted(set(parts) - set(PARTS))
     if bad:
         ap.error(f"unknown part(s) {bad}; choose from {list(PARTS)}")
+    if args.mode == "check" and not args.path.is_file():
+        ap.error(f"no digests file at {args.path}")
     got = compute(parts)
+    key = platform_key()
     if args.mode == "record":
-        old = json.loads(args.path.read_text()) if args.path.is_file() else {}
-        old.update(got)
-        old["platform"] = platform_key()
+        data = json.loads(args.path.read_text()) if args.path.is_file() else {}
+        entry = platform_entry(data, key)
+        if entry is None:
+            if data:  # another platform's digests are there: add this one's beside them
+                entry = {"platform": key}
+                data.setdefault("other_platforms", []).append(entry)
+            else:
+                entry = data
+                entry["platform"] = key
+        entry.update(got)
+        if args.at:
+            entry["recorded_at"] = args.at
         args.path.parent.mkdir(parents=True, exist_ok=True)
-        args.path.write_text(json.dumps(old, indent=1, sort_keys=True) + "\n")
-        print(f"recorded {sum(len(v) for v in got.values())} digests in {args.path}")
+        args.path.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+        print(f"recorded {sum(len(v) for v in got.values())} digests in {args.path} for {key}")
         return 0
-    want = json.loads(args.path.read_text())
-    if want.get("platform") != platform_key():
-        print(f"note: recorded on {want.get('platform')}, this is {platform_key()}")
+    data = json.loads(args.path.read_text())
+    want = platform_entry(data, key)
+    if want is None:
+        known = [data.get("platform")] + [e.get("platform") for e in data.get("other_platforms", [])]
+        print(f"note: no digests for this platform {key} in {args.path} (it has {known}); "
+              f"comparing with the first")
+        want = data
     diff = []
     for p in parts:
-        for k in sorted(set(want.get(p, {})) | set(got[p])):
-            if want.get(p, {}).get(k) != got[p].get(k):
+        if p not in want:
+            diff.append(f"{p}: not recorded for this platform")
+            continue
+        for k in sorted(set(want[p]) | set(got[p])):
+            if want[p].get(k) != got[p].get(k):
                 diff.append(f"{p}: {k}")
     n = sum(len(v) for v in got.values())
     if diff:

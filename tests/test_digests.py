@@ -27,13 +27,24 @@ def _digests_module():
 
 def test_episode_digests_are_unchanged():
     mod = _digests_module()
-    want = json.loads((ROOT / "tests" / "data" / "digests.json").read_text())
-    if want["platform"] != mod.platform_key():
-        pytest.skip(f"digests were taken on {want['platform']}, this is {mod.platform_key()}")
+    data = json.loads((ROOT / "tests" / "data" / "digests.json").read_text())
+    want = mod.platform_entry(data)
+    if want is None:
+        known = [data["platform"]] + [e["platform"] for e in data.get("other_platforms", [])]
+        pytest.skip(f"digests were taken on {known}, this is {mod.platform_key()}")
     got = mod.compute(["episodes"])["episodes"]
     assert set(got) == set(want["episodes"]) and len(got) == 32   # 8 thesis ids (-v0 pinned, -v1) x single/2-UAV x fixed/random
     differ = sorted(k for k in got if got[k] != want["episodes"][k])
     assert not differ, f"these episodes changed: {differ}"
+
+
+def test_digests_are_found_by_platform():
+    mod = _digests_module()
+    a, b = {"machine": "x86_64", "blas": ["openblas:A"]}, {"machine": "x86_64", "blas": ["openblas:B"]}
+    data = {"platform": a, "episodes": {"e": "1"}, "other_platforms": [{"platform": b, "episodes": {"e": "2"}}]}
+    assert mod.platform_entry(data, a)["episodes"] == {"e": "1"}
+    assert mod.platform_entry(data, b)["episodes"] == {"e": "2"}
+    assert mod.platform_entry(data, {"machine": "arm64", "blas": []}) is None
 
 
 def test_digest_is_sensitive_to_the_last_bit():
