@@ -578,14 +578,11 @@ class ObjectSensor(Sensor):
         cells = shot.cells
         out = []
         rec = float(det.recall(h))
-        for tc in targets:
+        seen, sizes = _cells_seen(cells, targets, grid.n) if cells.size else ((), ())
+        for k, tc in enumerate(targets if cells.size else ()):
+            if not sizes[k] or seen[k] < det.min_visible_fraction * sizes[k]:
+                continue
             tc = np.asarray(tc)
-            if not tc.size or not cells.size:
-                continue
-            pos = np.searchsorted(cells, tc)
-            seen = np.count_nonzero((pos < cells.size) & (cells[np.minimum(pos, cells.size - 1)] == tc))
-            if seen < det.min_visible_fraction * tc.size:
-                continue
             if rng.random() < rec:
                 box = _target_box(grid, tc)
                 if det.localisation_std_m > 0:
@@ -622,6 +619,20 @@ class ObjectSensor(Sensor):
             ok = (pos < shot.cells.size) & (shot.cells[np.minimum(pos, shot.cells.size - 1)] == bc)
             values[pos[ok]] = miss + (1.0 - miss) * share[ok]
         return Measurement(shot.cells, values, shot.height, noise=self.noise, classifier=self.classifier)
+
+
+def _cells_seen(cells: np.ndarray, targets: Sequence[np.ndarray], n: int) -> tuple[list[int], list[int]]:
+    """For each target, how many of its cells are among ``cells`` (a shot's cells, indices
+    into a field of ``n``), and its cell count: one pass over all targets' cells at once."""
+    arrs = [np.asarray(tc).reshape(-1) for tc in targets]
+    sizes = [a.size for a in arrs]
+    if not sum(sizes):
+        return [0] * len(arrs), sizes
+    in_view = np.zeros(n, dtype=bool)
+    in_view[cells] = True
+    ends = np.cumsum(sizes)
+    hits = np.concatenate(([0], np.cumsum(in_view[np.concatenate(arrs)])))
+    return (hits[ends] - hits[ends - sizes]).tolist(), sizes
 
 
 def _random_boxes(grid: Grid, cells: np.ndarray, rng: np.random.Generator, rate: float, size) -> list:

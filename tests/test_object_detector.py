@@ -109,6 +109,19 @@ def test_a_person_mostly_hidden_is_not_seen():
         assert (s.measure(_shot(10.0, seen_three), np.zeros(GRID.n), rng, targets=[TARGET]).values > 0.5).any()
 
 
+def test_cells_seen_counts_each_targets_cells_in_view():
+    from ipp_gym.sensors import _cells_seen
+
+    rng = np.random.default_rng(3)
+    for _ in range(30):
+        view = rng.choice(GRID.n, size=int(rng.integers(1, 400)), replace=False)   # unsorted
+        targets = [rng.choice(GRID.n, size=int(rng.integers(0, 9)), replace=False) for _ in range(int(rng.integers(1, 8)))]
+        seen, sizes = _cells_seen(view, targets, GRID.n)
+        assert sizes == [len(t) for t in targets]
+        assert seen == [int(np.isin(t, view).sum()) for t in targets]
+    assert _cells_seen(np.arange(5), [np.zeros(0, dtype=int)], GRID.n) == ([0], [0])
+
+
 def test_false_boxes_per_picture_do_not_grow_with_the_footprint():
     s = _sensor(false_boxes_per_image=0.5)
     cam = Camera()
