@@ -224,6 +224,16 @@ def detection_rates(sensor: Any, heights: np.ndarray) -> tuple[np.ndarray, np.nd
     return None
 
 
+def _look_outcomes(mean, gain, z_hit: float, z_miss: float) -> tuple[np.ndarray, ...]:
+    """What :func:`squared_error_fall` and :func:`classification_gain` read of one look: the
+    cell's mean μ, its chance of a person p = clip(μ, 0, 1), and its Kalman means after a
+    hit and after a miss, μ + K(z − μ) = (1 − K)μ + Kz."""
+    mu = np.asarray(mean, dtype=float)
+    k = np.asarray(gain, dtype=float)
+    m = (1.0 - k) * mu
+    return mu, np.clip(mu, 0.0, 1.0), m + k * z_hit, m + k * z_miss
+
+
 def squared_error_fall(mean, gain, recall, false_rate, z_hit: float, z_miss: float) -> np.ndarray:
     """Choice 5: the expected fall of a cell's squared error (M − T)² after one look, for a
     0/1 truth T with P(T = 1) = p = clip(μ, 0, 1), the look reading ``z_hit`` with chance
@@ -234,11 +244,7 @@ def squared_error_fall(mean, gain, recall, false_rate, z_hit: float, z_miss: flo
 
     0 for K = 0; for R = 1, F = 0 and z_miss = 0 it is (2K − K²)·μ(1 − μ). Negative where a
     look is likelier to mislead than to correct (a high F, a low R)."""
-    mu = np.asarray(mean, dtype=float)
-    k = np.asarray(gain, dtype=float)
-    p = np.clip(mu, 0.0, 1.0)
-    m = (1.0 - k) * mu
-    hit, miss = m + k * z_hit, m + k * z_miss
+    mu, p, hit, miss = _look_outcomes(mean, gain, z_hit, z_miss)
     before = p * (1.0 - mu) ** 2 + (1.0 - p) * mu * mu
     after = (p * (recall * (hit - 1.0) ** 2 + (1.0 - recall) * (miss - 1.0) ** 2)
              + (1.0 - p) * (false_rate * hit * hit + (1.0 - false_rate) * miss * miss))
@@ -256,12 +262,9 @@ def classification_gain(mean, gain, recall, false_rate, z_hit: float, z_miss: fl
         p·(E[1(μ' ≥ θ) | T = 1] − 1(μ ≥ θ)) − (1 − p)·(E[1(μ' ≥ θ) | T = 0] − 1(μ ≥ θ)).
 
     0 for K = 0 (nothing changes); at most p·R for a cell below θ whose hit would lift it."""
-    mu = np.asarray(mean, dtype=float)
-    k = np.asarray(gain, dtype=float)
-    p = np.clip(mu, 0.0, 1.0)
-    m = (1.0 - k) * mu
-    up_hit = (m + k * z_hit >= threshold).astype(float)
-    up_miss = (m + k * z_miss >= threshold).astype(float)
+    mu, p, hit, miss = _look_outcomes(mean, gain, z_hit, z_miss)
+    up_hit = (hit >= threshold).astype(float)
+    up_miss = (miss >= threshold).astype(float)
     now = (mu >= threshold).astype(float)
     person = recall * up_hit + (1.0 - recall) * up_miss - now
     empty = false_rate * up_hit + (1.0 - false_rate) * up_miss - now
