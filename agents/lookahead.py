@@ -10,7 +10,7 @@ waypoints, so what a plan is worth is where the UAV is *at the shot times*. None
 anchors (ipp-rl's MCTS, CAtNIPP's attention policy) is obstacle-aware in 3D and aware of the
 detector's height trade-off at once. This planner is built on four choices, a sixth that
 widens the third and a seventh that adds to the first two (a fifth, an alternative to the
-first two, is an option):
+first two, and an eighth, a variant of the seventh, are options):
 
 1. **Looks, valued by what the detector can do from there.** A shot from height h covers
    the camera footprint (half sides h·tan(θ/2)) and, per cell, lowers the GP variance from
@@ -80,7 +80,7 @@ first two, is an option):
    by 1.4 % on average, so it is the default; ``height_step_m: null`` flies choices 1-4.
 
 7. **A look is worth the people it finds** (``found_weight``, default 4; written down before
-   it was flown, the default since 2026-12-25, out/dev7/rule_choice7.md). Diagnosis of choice
+   it was flown, the default since 2026-12-25, docs/rules/choice7.md). Diagnosis of choice
    6 on development seeds 1000-1011 of the default world: every person was inside 3-6
    footprints, yet 20 of 84 ended unfound after a detection (their cells' mean had peaked at
    0.3 or more). The map fuses a detection as reading 1 and a miss as ``miss_reading``, so a
@@ -102,6 +102,23 @@ first two, is an option):
    RSE AUC 0.85 % lower on average (worse on scattered, by 3.3 %), so it is the default;
    ``found_weight: 0`` flies choice 6. It applies to ``value: variance`` and a detector
    (continuous readings have no found call).
+
+8. **A found person is a person** (``person_chance: called``; written down before it was
+   flown, docs/rules/choice8.md; not the default). Choice 7 reads the chance of a person
+   as clip(μ, 0, 1), but a found person's cells sit at μ 0.6-0.7 (the mean drifts toward the
+   recall), so it credits a re-look at a found person with correcting a false alarm (+0.30 a
+   cell a unit weight at μ 0.6 from 13 m), while the detector's false detections are rare
+   (F 3e-4 to 8e-4 against R 0.59-0.91 at 10-17 m: one detection is a person with chance
+   0.99). On the default world's development flights choice 7's legs covered a found person
+   310 times against choice 6's 167. Choice 8 takes p = 1 where μ ≥ the found threshold, so
+   a look there gains −(1 − R) where a miss would lose the call. The rule: the default if
+   its mean RSE AUC over the four small entries (seeds 1000-1011) is lower than choice 7's
+   and it finds everyone in no fewer flights. Measured (choice 7 / choice 8, RSE AUC; flights
+   of 12 that find everyone): people_one_side 754.8 / 755.3 (5 / 5), people_scattered 789.2 /
+   788.4 (1 / 2), random_tall_15 1191.8 / 1186.9 (2 / 2), procedural_search 748.0 / 748.0
+   (4 / 2): RSE AUC 0.15 % lower, 11 flights against 12, so the rule is not met and the
+   default stays ``person_chance: mean``. Its legs covered found people 231 times (lost 27,
+   against 30), and it ended with as many people found (73 of 84 on the default world).
 
 Each shot pose is valued over its camera footprint rectangle at the pose itself
 (``footprints: rectangle``, the default): the per-cell gain summed with four lookups in an
@@ -252,7 +269,7 @@ def squared_error_fall(mean, gain, recall, false_rate, z_hit: float, z_miss: flo
 
 
 def classification_gain(mean, gain, recall, false_rate, z_hit: float, z_miss: float,
-                        threshold: float) -> np.ndarray:
+                        threshold: float, called_is_person: bool = False) -> np.ndarray:
     """Choice 7: the expected gain in a cell's correct found / not-found call after one look.
     The cell is called a person where its mean reaches ``threshold`` (the scenarios'
     ``metrics.found_threshold``); its truth is 1 with chance p = clip(μ, 0, 1); the look reads
@@ -261,11 +278,17 @@ def classification_gain(mean, gain, recall, false_rate, z_hit: float, z_miss: fl
 
         p·(E[1(μ' ≥ θ) | T = 1] − 1(μ ≥ θ)) − (1 − p)·(E[1(μ' ≥ θ) | T = 0] − 1(μ ≥ θ)).
 
-    0 for K = 0 (nothing changes); at most p·R for a cell below θ whose hit would lift it."""
+    0 for K = 0 (nothing changes); at most p·R for a cell below θ whose hit would lift it.
+
+    ``called_is_person`` (choice 8): p = 1 where μ ≥ θ, the cells the map calls people (a
+    detection is a person with chance ~0.99 when F ≪ R), so a look there gains
+    −(1 − R)·1(μ_miss < θ): it can only keep the call or lose it."""
     mu, p, hit, miss = _look_outcomes(mean, gain, z_hit, z_miss)
+    now = (mu >= threshold).astype(float)
+    if called_is_person:
+        p = np.maximum(p, now)
     up_hit = (hit >= threshold).astype(float)
     up_miss = (miss >= threshold).astype(float)
-    now = (mu >= threshold).astype(float)
     person = recall * up_hit + (1.0 - recall) * up_miss - now
     empty = false_rate * up_hit + (1.0 - false_rate) * up_miss - now
     return p * person - (1.0 - p) * empty
@@ -301,6 +324,9 @@ class LookaheadPlanner(BaseAgent):
         found_weight: float = Field(
             4.0, ge=0, le=100, description="choice 7: a cell's value adds found_weight times the expected gain in its "
                                            "correct found / not-found call (classification_gain); 0: choices 1-6")
+        person_chance: Literal["mean", "called"] = Field(
+            "mean", description="choice 7's chance of a person in classification_gain: mean, clip(μ, 0, 1); called "
+                                "(choice 8), 1 where the map calls the cell a person (μ ≥ found_threshold)")
         found_threshold: float = Field(
             0.5, gt=0, lt=1, description="the map mean at which a cell is called a person (choice 7): the "
                                          "scenarios' metrics.found_threshold")
@@ -410,7 +436,8 @@ class LookaheadPlanner(BaseAgent):
             rec, fal, z_hit, z_miss = self._rates               # choice 7: (weight, mean) per cell
             return (self._quality[k] * terms[:, 0] * var * var / (var + r2)
                     + self.params.found_weight * classification_gain(
-                        terms[:, 1], var / (var + r2), rec[k], fal[k], z_hit, z_miss, self.params.found_threshold))
+                        terms[:, 1], var / (var + r2), rec[k], fal[k], z_hit, z_miss, self.params.found_threshold,
+                        self.params.person_chance == "called"))
         rates = self._rates
         if rates is None:                       # continuous readings: the Gaussian truth's fall, σ²K
             return var * var / (var + r2)

@@ -158,20 +158,32 @@ def test_the_squared_error_value_counts_the_detector_s_rates_over_the_footprint(
     assert seen > 1.5 * fresh
 
 
-def test_the_classification_gain_is_the_expectation_over_truth_and_reading():
-    rng = np.random.default_rng(8)
-    mu, k = rng.uniform(-0.1, 1.1, 400), rng.uniform(0, 1, 400)
-    rec, fal, z0, th = rng.uniform(0, 1, 400), rng.uniform(0, 0.3, 400), 12 / 255, 0.5
-    got = classification_gain(mu, k, rec, fal, 1.0, z0, th)
-    p = np.clip(mu, 0, 1)
+def _enumerated_gain(mu, k, rec, fal, z0, th, p):
+    """The expected change in the right found / not-found call, every (truth, reading) case
+    enumerated, for a chance of a person p."""
     want = np.zeros_like(mu)
-    for t, pt in ((1, p), (0, 1 - p)):                          # every (truth, reading) case, enumerated
+    for t, pt in ((1, p), (0, 1 - p)):
         for z, pz in ((1.0, rec if t else fal), (z0, 1 - rec if t else 1 - fal)):
             post = mu + k * (z - mu)
             right_after = (post >= th) == bool(t)               # the call after the look is right
             right_now = (mu >= th) == bool(t)
             want += pt * pz * (right_after.astype(float) - right_now.astype(float))
-    assert np.allclose(got, want, atol=1e-12)
+    return want
+
+
+def test_the_classification_gain_is_the_expectation_over_truth_and_reading():
+    rng = np.random.default_rng(8)
+    mu, k = rng.uniform(-0.1, 1.1, 400), rng.uniform(0, 1, 400)
+    rec, fal, z0, th = rng.uniform(0, 1, 400), rng.uniform(0, 0.3, 400), 12 / 255, 0.5
+    got = classification_gain(mu, k, rec, fal, 1.0, z0, th)
+    assert np.allclose(got, _enumerated_gain(mu, k, rec, fal, z0, th, np.clip(mu, 0, 1)), atol=1e-12)
+    # choice 8: a cell the map calls a person is one (p = 1 there), the rest as before
+    called = classification_gain(mu, k, rec, fal, 1.0, z0, th, called_is_person=True)
+    p8 = np.where(mu >= th, 1.0, np.clip(mu, 0, 1))
+    assert np.allclose(called, _enumerated_gain(mu, k, rec, fal, z0, th, p8), atol=1e-12)
+    assert np.array_equal(called[mu < th], got[mu < th]) and (called[mu >= th] <= 0).all()
+    # a called cell a miss drops: −(1 − R), whatever its mean
+    assert classification_gain(0.6, 0.5, 0.9, 0.01, 1.0, 0.0, 0.5, True) == pytest.approx(-0.1)
     assert np.allclose(classification_gain(mu, 0.0, rec, fal, 1.0, z0, th), 0.0)      # no gain, no change
     # a cell below the threshold that a hit lifts and a miss leaves: p·R − (1 − p)·F
     assert classification_gain(0.4, 0.5, 0.9, 0.01, 1.0, 0.0, 0.5) == pytest.approx(0.4 * 0.9 - 0.6 * 0.01)
@@ -204,6 +216,13 @@ def test_the_found_weight_adds_the_classification_gain_over_the_footprint():
     seen = classification_gain(0.4, 0.3 / (0.3 + agent._r2[k0]), rec[k0], fal[k0], z1, z0, 0.5)
     fresh = classification_gain(0.1, 1.82 / (1.82 + agent._r2[k0]), rec[k0], fal[k0], z1, z0, 0.5)
     assert seen == pytest.approx(0.36, abs=0.01) and fresh == pytest.approx(0.09, abs=0.01)
+    # choice 8 (person_chance: called): the same sum with p = 1 on the cells called people
+    agent.params = agent.params.model_copy(update={"person_chance": "called"})
+    agent._setup(ctx)
+    want8 = float(np.sum(agent._quality[kn] * (1 + 4.0 * m) * v * v / (v + r2)
+                         + 2.0 * classification_gain(m, v / (v + r2), rec[kn], fal[kn], z1, z0, 0.5, True)))
+    assert agent._look_values(ctx, var, agent._cell_terms(mean), node[None])[0] == pytest.approx(want8, rel=1e-12)
+    assert (m >= 0.5).any() and want8 < want_exact     # the footprint holds called cells, now worth less
     # weight 0 is choices 1-6 exactly
     agent.params = agent.params.model_copy(update={"found_weight": 0.0})
     agent._setup(ctx)
@@ -243,6 +262,8 @@ def test_parameters_are_validated():
         make_agent("lookahead", value="entropy")
     with pytest.raises(Exception, match="found_weight"):
         make_agent("lookahead", found_weight=-1)
+    with pytest.raises(Exception, match="person_chance"):
+        make_agent("lookahead", person_chance="posterior")
     with pytest.raises(Exception, match="found_threshold"):
         make_agent("lookahead", found_threshold=1.5)
     with pytest.raises(Exception, match="height_step_m"):
