@@ -10,7 +10,8 @@ waypoints, so what a plan is worth is where the UAV is *at the shot times*. None
 anchors (ipp-rl's MCTS, CAtNIPP's attention policy) is obstacle-aware in 3D and aware of the
 detector's height trade-off at once. This planner is built on four choices, a sixth that
 widens the third and a seventh that adds to the first two (a fifth, an alternative to the
-first two, and an eighth, a variant of the seventh, are options):
+first two, and an eighth, a variant of the seventh, are options; a ninth narrows the
+seventh):
 
 1. **Looks, valued by what the detector can do from there.** A shot from height h covers
    the camera footprint (half sides h·tan(θ/2)) and, per cell, lowers the GP variance from
@@ -119,6 +120,24 @@ first two, and an eighth, a variant of the seventh, are options):
    (4 / 2): RSE AUC 0.15 % lower, 11 flights against 12, so the rule is not met and the
    default stays ``person_chance: mean``. Its legs covered found people 231 times (lost 27,
    against 30), and it ended with as many people found (73 of 84 on the default world).
+
+9. **Confirm from the confirm height** (``found_heights``, default ``confirm``; written down
+   before it was flown, the default since 2026-12-25, docs/rules/choice9.md). A person's
+   map mean settles near the mean reading of the looks at it: looked at 30 times from one
+   height, a large_field person (3 cells, windowed GP) settles at 0.68 from 10 m, 0.55 from
+   14 m and 0.47 from 16 m (people_one_side's 0.80 / 0.68 / 0.60), so people looked at
+   from higher up may never reach the found threshold. Choice 7's one-look Kalman step
+   with a hit read as 1 cannot see that and rates a confirmation from 14 m nearly as high
+   as one from 10 m. The found term now counts only for looks from the confirm height (the
+   rung of best look quality); the variance term is unchanged at every height;
+   ``found_heights: all`` flies choice 7. The rule: the default if on the small entries
+   (seeds 1000-1011) it finds everyone in no fewer flights with a mean RSE AUC not more
+   than 1 % higher, and on large_field (seeds 1000-1001) it finds more people. Measured
+   (choice 7 / choice 9; RSE AUC, flights of 12 that find everyone): people_one_side
+   754.8 / 770.9 (5 / 6), people_scattered 789.2 / 807.4 (1 / 2), random_tall_15 1191.8 /
+   1180.3 (2 / 3), procedural_search 748.0 / 732.7 (4 / 5): 16 flights against 12, mean RSE
+   AUC 0.21 % higher; large_field 35 + 24 against 38 + 35 people found. So it is the
+   default.
 
 Each shot pose is valued over its camera footprint rectangle at the pose itself
 (``footprints: rectangle``, the default): the per-cell gain summed with four lookups in an
@@ -327,6 +346,9 @@ class LookaheadPlanner(BaseAgent):
         person_chance: Literal["mean", "called"] = Field(
             "mean", description="choice 7's chance of a person in classification_gain: mean, clip(μ, 0, 1); called "
                                 "(choice 8), 1 where the map calls the cell a person (μ ≥ found_threshold)")
+        found_heights: Literal["all", "confirm"] = Field(
+            "confirm", description="the look heights choice 7's found term counts at: all; confirm (choice 9), the "
+                               "confirm height alone (the rung of best look quality)")
         found_threshold: float = Field(
             0.5, gt=0, lt=1, description="the map mean at which a cell is called a person (choice 7): the "
                                          "scenarios' metrics.found_threshold")
@@ -357,6 +379,9 @@ class LookaheadPlanner(BaseAgent):
         self._quality = look_quality(sensor, self._heights)
         self._r2 = np.asarray(sensor.noise.variance(self._heights), dtype=float).reshape(-1)
         self._rates = detection_rates(sensor, self._heights)
+        # where the found term counts (choice 9: the confirm height, the rung of best look quality)
+        self._found_on = (np.ones(len(self._heights)) if self.params.found_heights == "all"
+                          else (np.arange(len(self._heights)) == int(np.argmax(self._quality))).astype(float))
         tx, ty = sensor.camera._tan_half
         self._half = np.stack([self._heights * tx, self._heights * ty], axis=1)   # (H, 2) footprint half sides
         pts = []
@@ -435,7 +460,7 @@ class LookaheadPlanner(BaseAgent):
                 return self._quality[k] * terms * var * var / (var + r2)
             rec, fal, z_hit, z_miss = self._rates               # choice 7: (weight, mean) per cell
             return (self._quality[k] * terms[:, 0] * var * var / (var + r2)
-                    + self.params.found_weight * classification_gain(
+                    + self.params.found_weight * self._found_on[k] * classification_gain(
                         terms[:, 1], var / (var + r2), rec[k], fal[k], z_hit, z_miss, self.params.found_threshold,
                         self.params.person_chance == "called"))
         rates = self._rates

@@ -193,7 +193,7 @@ def test_the_classification_gain_is_the_expectation_over_truth_and_reading():
 
 def test_the_found_weight_adds_the_classification_gain_over_the_footprint():
     env, agent, ctx = _planner()
-    agent.params = agent.params.model_copy(update={"found_weight": 2.0})
+    agent.params = agent.params.model_copy(update={"found_weight": 2.0, "found_heights": "all"})   # choice 7
     agent._setup(ctx)
     rec, fal, z1, z0 = agent._rates
     var, mean, pose, k, inside = _random_map_and_look(agent, ctx, seed=3, node=1 / 2)
@@ -223,6 +223,16 @@ def test_the_found_weight_adds_the_classification_gain_over_the_footprint():
                          + 2.0 * classification_gain(m, v / (v + r2), rec[kn], fal[kn], z1, z0, 0.5, True)))
     assert agent._look_values(ctx, var, agent._cell_terms(mean), node[None])[0] == pytest.approx(want8, rel=1e-12)
     assert (m >= 0.5).any() and want8 < want_exact     # the footprint holds called cells, now worth less
+    # choice 9 (found_heights: confirm): the found term at the confirm height alone
+    agent.params = agent.params.model_copy(update={"person_chance": "mean", "found_heights": "confirm"})
+    agent._setup(ctx)
+    k0 = int(np.argmax(agent._quality))
+    assert agent._found_on.tolist() == [float(i == k0) for i in range(len(agent._heights))]
+    for kk in range(len(agent._heights)):
+        g = agent._cell_gain(kk, v, agent._cell_terms(m))
+        base = agent._quality[kk] * (1 + 4.0 * m) * v * v / (v + agent._r2[kk])
+        found = 2.0 * classification_gain(m, v / (v + agent._r2[kk]), rec[kk], fal[kk], z1, z0, 0.5)
+        assert np.allclose(g, base + (found if kk == k0 else 0.0), rtol=1e-12, atol=0)
     # weight 0 is choices 1-6 exactly
     agent.params = agent.params.model_copy(update={"found_weight": 0.0})
     agent._setup(ctx)
@@ -264,6 +274,8 @@ def test_parameters_are_validated():
         make_agent("lookahead", found_weight=-1)
     with pytest.raises(Exception, match="person_chance"):
         make_agent("lookahead", person_chance="posterior")
+    with pytest.raises(Exception, match="found_heights"):
+        make_agent("lookahead", found_heights="low")
     with pytest.raises(Exception, match="found_threshold"):
         make_agent("lookahead", found_threshold=1.5)
     with pytest.raises(Exception, match="height_step_m"):

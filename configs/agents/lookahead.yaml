@@ -1,11 +1,11 @@
 # Issue 28: the reference planner (ipp_gym.agents.lookahead; its module docstring states the
 # design and its expected effect). Not from the thesis: a receding-horizon beam search over
 # looks, valued by the detector's look quality, with a confirmation weight. Its parameters
-# are the design's stated choices (choices 6 and 7, the height ladder and the found weight,
-# each fixed by a rule written before its development flights: agents/lookahead.py; choice 8,
-# person_chance: called, did not meet its rule and is not the default).
+# are the design's stated choices (choices 6, 7 and 9: the height ladder, the found weight and
+# its confirm height, each fixed by a rule written before its development flights:
+# agents/lookahead.py, docs/rules; choice 8, person_chance: called, did not meet its rule).
 kind: agent
 name: lookahead
 type: lookahead
 params: {depth: 3, beam: 4, confirm_weight: 4.0, max_leg_periods: 2.0, footprints: rectangle, height_step_m: 1.0,
-         found_weight: 4.0, person_chance: mean}
+         found_weight: 4.0, person_chance: mean, found_heights: confirm}
