@@ -459,7 +459,10 @@ class LookaheadPlanner(BaseAgent):
             if terms.ndim == 1:                                 # choices 1-6: the confirmation weight
                 return self._quality[k] * terms * var * var / (var + r2)
             rec, fal, z_hit, z_miss = self._rates               # choice 7: (weight, mean) per cell
-            return (self._quality[k] * terms[:, 0] * var * var / (var + r2)
+            base = self._quality[k] * terms[:, 0] * var * var / (var + r2)
+            if np.ndim(k) == 0 and not self._found_on[k]:       # choice 9: no found term at this height
+                return base
+            return (base
                     + self.params.found_weight * self._found_on[k] * classification_gain(
                         terms[:, 1], var / (var + r2), rec[k], fal[k], z_hit, z_miss, self.params.found_threshold,
                         self.params.person_chance == "called"))
