@@ -139,6 +139,24 @@ seventh):
    AUC 0.21 % higher; large_field 35 + 24 against 38 + 35 people found. So it is the
    default.
 
+10. **Choice 9 with a found person a person** (``person_chance: called`` with
+   ``found_heights: confirm``; written down before it was flown, docs/rules/choice10.md;
+   not the default). On random_tall's development flights choice 9's legs covered only
+   people already found 304 times of 520 that covered a person, and on seed 1005 it spent
+   130 s of 300 flying between two poses re-looking at two found people from 10 and 14 m
+   while three people detected once from 14-15 m were never looked at again. Choice 8
+   (which takes away the credit for re-looking at found people) had been flown only with
+   choice 7's found term at all heights. The rule: the default if on the small entries
+   (seeds 1000-1011) it finds everyone in more flights than choice 9 with a mean RSE AUC
+   not more than 1 % higher (then large_field seeds 1000-1001). Measured (choice 9 /
+   choice 10; RSE AUC, flights of 12 that find everyone): people_one_side 770.9 / 774.6
+   (6 / 5), people_scattered 807.4 / 812.3 (2 / 2), random_tall_15 1180.3 / 1206.2 (3 / 0),
+   procedural_search 732.7 / 742.6 (5 / 3): 10 flights against 16, RSE AUC higher on all
+   four, so the rule is not met and large_field was not flown. On seed 1005 the loop ended
+   sooner (decision 15 instead of 26), but the planner went on re-looking at the two from
+   17 m (the variance term counts at every height) and then flew over empty cells; the
+   three candidates were never looked at again and it ended with 3 of 7 found again.
+
 Each shot pose is valued over its camera footprint rectangle at the pose itself
 (``footprints: rectangle``, the default): the per-cell gain summed with four lookups in an
 integral image per look height, the obstacle mask's cells counting 0, occlusion by
