@@ -157,6 +157,28 @@ seventh):
    17 m (the variance term counts at every height) and then flew over empty cells; the
    three candidates were never looked at again and it ended with 3 of 7 found again.
 
+11. **Legs around obstacles** (``routes``, default false; written down before it was
+   flown, docs/rules/choice11.md; not the default). Probed at decision 14 of that seed-1005
+   flight, 191 of the 192 look-lattice nodes were within a leg's reach but only 10 were in
+   a straight, contact-free line from the UAV, all within 7.8 m: the candidates (looks
+   worth 2-8 against the best visible leg's 2.4) were hidden behind the tall obstacles, and
+   a beam of rate-ranked straight legs keeps the local re-looks over the zero-gain hops that
+   would lead out. With ``routes: true`` a node within reach that is not in a straight line
+   from the leg's start gets a two-segment leg through the visible end from which it is in
+   a straight line and that makes the path shortest (two rest-to-rest segments, the shots
+   on the sensor's clock along both, the action the first segment; ``World.segments_flyable``
+   tests all the pairs at once). Where every node within reach is in a straight line the
+   legs are unchanged. The rule: the default if on the small entries (seeds 1000-1011) it
+   finds everyone in no fewer flights than choice 9 with a mean RSE AUC at most 1 % higher,
+   and finds more people on random_tall (then large_field seeds 1000-1001). Measured
+   (choice 9 / choice 11; RSE AUC, flights of 12 that find everyone): people_one_side 770.9
+   / 786.5 (6 / 4), people_scattered 807.4 / 806.6 (2 / 5), random_tall_15 1180.3 / 1137.7
+   (3 / 3; people found 63 / 71 of 84), procedural_search 732.7 / 744.0 (5 / 2): mean RSE
+   AUC 0.5 % lower and more people found on random_tall, but 14 flights against 16, so the
+   rule is not met, large_field was not flown and the default stays false. On seed 1005 it
+   found all 7 (at 222 s; choice 9: 3). Planning on large_field's first 12 decisions: 0.18-0.38
+   s a decision with routes, 0.20-0.32 s without.
+
 Each shot pose is valued over its camera footprint rectangle at the pose itself
 (``footprints: rectangle``, the default): the per-cell gain summed with four lookups in an
 integral image per look height, the obstacle mask's cells counting 0, occlusion by
@@ -367,6 +389,10 @@ class LookaheadPlanner(BaseAgent):
         found_heights: Literal["all", "confirm"] = Field(
             "confirm", description="the look heights choice 7's found term counts at: all; confirm (choice 9), the "
                                "confirm height alone (the rung of best look quality)")
+        routes: bool = Field(
+            False, description="choice 11: a lattice node within reach but not in a straight line from a leg's "
+                               "start gets a two-segment leg through the visible end that makes it shortest (the "
+                               "action flies the first segment); false: straight legs alone (choices 1-10)")
         found_threshold: float = Field(
             0.5, gt=0, lt=1, description="the map mean at which a cell is called a person (choice 7): the "
                                          "scenarios' metrics.found_threshold")
@@ -561,7 +587,9 @@ class LookaheadPlanner(BaseAgent):
     # ------------------------------------------------------------------ legs
     def _legs(self, context: Any, start: np.ndarray, phase: float, remaining: float):
         """Candidate legs from ``start``: end points, durations, shot poses (flat, with the
-        index of the leg each belongs to) and the phase after each leg."""
+        index of the leg each belongs to), the phase after each leg and each leg's first
+        segment's end (the leg's end itself for a straight leg; choice 11's routes: the
+        visible end they pass through)."""
         p = self.params
         f = float(context.sensor.frequency_hz)
         period = 1.0 / f
@@ -572,10 +600,13 @@ class LookaheadPlanner(BaseAgent):
         if near.size > p.max_candidates:
             near = near[np.argsort(d[near])[: p.max_candidates]]
         ends = lat[near]
+        hidden = np.zeros((0, 3))
         if len(ends):
-            ends = ends[context.world.points_visible_from(start, ends)]
+            seen = context.world.points_visible_from(start, ends)
+            hidden = ends[~seen]
+            ends = ends[seen]
         if len(ends) == 0:
-            return ends, np.zeros(0), np.zeros((0, 3)), np.zeros(0, int), np.zeros(0)
+            return ends, np.zeros(0), np.zeros((0, 3)), np.zeros(0, int), np.zeros(0), ends
         dist = np.linalg.norm(ends - start, axis=1)
         dur = np.maximum(nfabian_time(dist, context.speed_mps, context.accel_mps2), 0.1)
         dur = np.minimum(dur, max(remaining, 1e-3))
@@ -588,7 +619,52 @@ class LookaheadPlanner(BaseAgent):
         shots = start + s * (ends[leg_of] - start)
         last = np.where(n_shots > 0, first + (n_shots - 1) * period, -phase)
         next_phase = dur - last
-        return ends, dur, shots, leg_of, next_phase
+        hops = ends
+        if p.routes and len(hidden):
+            routed = self._routes(context, start, ends, dist, hidden, reach, phase, remaining, period)
+            if routed is not None:
+                r_ends, r_dur, r_shots, r_leg_of, r_phase, r_hops = routed
+                leg_of = np.concatenate([leg_of, r_leg_of + len(ends)])
+                shots = np.concatenate([shots, r_shots])
+                ends, dur = np.concatenate([ends, r_ends]), np.concatenate([dur, r_dur])
+                next_phase = np.concatenate([next_phase, r_phase])
+                hops = np.concatenate([hops, r_hops])
+        return ends, dur, shots, leg_of, next_phase, hops
+
+    def _routes(self, context: Any, start: np.ndarray, ends: np.ndarray, dist: np.ndarray, hidden: np.ndarray,
+                reach: float, phase: float, remaining: float, period: float):
+        """Choice 11: each node of ``hidden`` (within reach, not in a straight line from
+        ``start``) through the visible end m of ``ends`` (``dist`` from the start) from which
+        it is in a straight line and that makes |start - m| + |m - node| shortest (at most the
+        reach). Two rest-to-rest segments, the shots on the sensor's clock along both. The
+        same tuple as :meth:`_legs`, or None when no hidden node can be reached so."""
+        n_e, n_h = len(ends), len(hidden)
+        via = np.repeat(ends, n_h, axis=0)
+        to = np.tile(hidden, (n_e, 1))
+        ok = context.world.segments_flyable(via, to).reshape(n_e, n_h)
+        total = dist[:, None] + np.linalg.norm(hidden[None, :, :] - ends[:, None, :], axis=2)
+        total = np.where(ok & (total <= reach), total, np.inf)
+        best = total.argmin(axis=0)
+        keep = np.flatnonzero(np.isfinite(total[best, np.arange(n_h)]))
+        if keep.size == 0:
+            return None
+        r_end, r_hop = hidden[keep], ends[best[keep]]
+        d1 = np.maximum(nfabian_time(dist[best[keep]], context.speed_mps, context.accel_mps2), 0.1)
+        d2 = np.maximum(nfabian_time(np.linalg.norm(r_end - r_hop, axis=1), context.speed_mps,
+                                     context.accel_mps2), 0.1)
+        dur = np.minimum(d1 + d2, max(remaining, 1e-3))
+        first = period - phase
+        n_shots = np.where(dur >= first, np.floor((dur - first) / period) + 1, 0).astype(int)
+        leg_of = np.repeat(np.arange(keep.size), n_shots)
+        k_in = np.arange(leg_of.size) - np.repeat(np.cumsum(n_shots) - n_shots, n_shots)
+        t = first + k_in * period
+        on_first = t <= d1[leg_of]
+        s1 = _profile(np.minimum(t / d1[leg_of], 1.0))[:, None]
+        s2 = _profile(np.clip((t - d1[leg_of]) / d2[leg_of], 0.0, 1.0))[:, None]
+        shots = np.where(on_first[:, None], start + s1 * (r_hop[leg_of] - start),
+                         r_hop[leg_of] + s2 * (r_end[leg_of] - r_hop[leg_of]))
+        last = np.where(n_shots > 0, first + (n_shots - 1) * period, -phase)
+        return r_end, dur, shots, leg_of, dur - last, r_hop
 
     # ------------------------------------------------------------------ decide
     def act(self, observation: Any, context: Any) -> np.ndarray:
@@ -622,7 +698,7 @@ class LookaheadPlanner(BaseAgent):
                 if remaining <= 1e-6:
                     finished.append((gain / max(time, period), gain, time, pos, phase, var, first))
                     continue
-                ends, dur, shots, leg_of, nphase = self._legs(context, pos, phase, remaining)
+                ends, dur, shots, leg_of, nphase, hops = self._legs(context, pos, phase, remaining)
                 if len(ends) == 0:
                     finished.append((gain / max(time, period), gain, time, pos, phase, var, first))
                     continue
@@ -635,7 +711,7 @@ class LookaheadPlanner(BaseAgent):
                 for j in best:
                     new_var = self._apply_looks(context, var, shots[leg_of == j])
                     grown.append((float(score[j]), float(tot_gain[j]), float(tot_time[j]), ends[j],
-                                  float(nphase[j]), new_var, ends[j] if first is None else first))
+                                  float(nphase[j]), new_var, hops[j] if first is None else first))
             if not grown:
                 break
             grown.sort(key=lambda x: -x[0])

@@ -298,22 +298,41 @@ class World:
         """
         o = np.asarray(origin, dtype=float).reshape(3)
         g = as_points(points)
+        if len(g) == 0:
+            return np.zeros(0, dtype=bool)
+        return self._fly_straight(np.broadcast_to(o, g.shape), g)
+
+    def segments_flyable(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        """:meth:`points_visible_from` for many origins: whether the UAV can fly straight from
+        each start to its end without contact (one start with many ends: from that start)."""
+        a = as_points(starts)
+        g = as_points(ends)
+        if len(a) == 1 and len(g) > 1:
+            a = np.broadcast_to(a[0], g.shape)
+        if len(a) != len(g):
+            raise ValueError(f"segments_flyable: {len(a)} starts for {len(g)} ends")
+        if len(g) == 0:
+            return np.zeros(0, dtype=bool)
+        return self._fly_straight(a, g)
+
+    def _fly_straight(self, o: np.ndarray, g: np.ndarray) -> np.ndarray:
+        """Sphere tracing of the segments o[i] → g[i] (both (m, 3)) on the collision field
+        minus the UAV's radius: True where the sphere reaches g[i] without contact."""
         m = len(g)
         ok = np.zeros(m, dtype=bool)
-        if m == 0:
-            return ok
         seg = g - o
         length = np.linalg.norm(seg, axis=1)
         direction = seg / np.maximum(length, 1e-12)[:, None]
         r = self.uav_radius_m
         t = np.zeros(m)
         active = self.signed_distance(g) >= r
-        active &= self.signed_distance(o[None, :])[0] >= r
+        starts, first = np.unique(o, axis=0, return_inverse=True)
+        active &= (self.signed_distance(starts) >= r)[first.reshape(-1)]
         for _ in range(4 * _MAX_TRACE_STEPS):
             idx = np.flatnonzero(active)
             if idx.size == 0:
                 break
-            p = o + t[idx, None] * direction[idx]
+            p = o[idx] + t[idx, None] * direction[idx]
             d = self.signed_distance(p) - r
             reached = t[idx] >= length[idx] - 1e-9
             hit = d < -1e-9

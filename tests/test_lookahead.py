@@ -244,7 +244,7 @@ def test_the_legs_shoot_on_the_env_s_clock():
     env, agent, ctx = _planner()
     start = np.asarray(ctx.position, dtype=float)
     phase = 2.5
-    ends, dur, shots, leg_of, nphase = agent._legs(ctx, start, phase, 150.0)
+    ends, dur, shots, leg_of, nphase, hops = agent._legs(ctx, start, phase, 150.0)
     assert len(ends) > 10
     f = ctx.sensor.frequency_hz
     for j in range(0, len(ends), max(len(ends) // 10, 1)):
@@ -281,3 +281,77 @@ def test_parameters_are_validated():
     with pytest.raises(Exception, match="height_step_m"):
         make_agent("lookahead", height_step_m=0)
     assert isinstance(make_agent("lookahead", footprints="rectangle"), LookaheadPlanner)
+
+
+def _boxed_in():
+    """random_tall_15 seed 1005 at the pose where choice 9 looped (README, choice 10): most
+    of the lattice within reach is hidden behind the tall obstacles."""
+    env, agent, ctx = _planner("random_tall_15", seed=1005)
+    start = np.array([10.57707796, -6.07430735, 10.04999997])
+    return env, agent, ctx, start
+
+
+def test_segments_flyable_is_points_visible_from_per_origin():
+    env, agent, ctx, start = _boxed_in()
+    world = ctx.world
+    rng = np.random.default_rng(0)
+    lat = agent._lattice[:, :3]
+    origins = np.vstack([start, lat[rng.choice(len(lat), 4, replace=False)]])
+    pts = lat[rng.choice(len(lat), 40, replace=False)]
+    batched = world.segments_flyable(np.repeat(origins, len(pts), axis=0), np.tile(pts, (len(origins), 1)))
+    per_origin = np.concatenate([world.points_visible_from(o, pts) for o in origins])
+    assert np.array_equal(batched, per_origin)
+    assert batched.any() and not batched.all()        # the test sees both answers
+    assert np.array_equal(world.segments_flyable(start, pts), world.points_visible_from(start, pts))
+    with pytest.raises(ValueError, match="3 starts for 2 ends"):
+        world.segments_flyable(origins[:3], pts[:2])
+
+
+def test_routes_reach_hidden_nodes_through_a_visible_end_and_shoot_on_the_clock():
+    env, agent, ctx, start = _boxed_in()
+    phase, f = 2.5, ctx.sensor.frequency_hz
+    world = ctx.world
+    straight = agent._legs(ctx, start, phase, 300.0)
+    agent.params = agent.params.model_copy(update={"routes": True})
+    routed = agent._legs(ctx, start, phase, 300.0)
+    n = len(straight[0])
+    # the straight legs are unchanged, first and in order; each is its own first segment
+    for a, b in zip(straight[:5], routed[:5]):
+        if a.ndim and len(a) == n:
+            assert np.array_equal(a, b[:n])
+    assert np.array_equal(routed[5][:n], straight[0])
+    shots_straight = np.count_nonzero(straight[3] < n)
+    assert np.array_equal(routed[2][:shots_straight], straight[2])
+    ends, dur, shots, leg_of, nphase, hops = routed
+    extra = np.arange(n, len(ends))
+    assert n == 10 and extra.size == 6                  # 6 of the 181 hidden nodes reached around the obstacles
+    assert not world.points_visible_from(start, ends[extra]).any()
+    assert world.segments_flyable(hops[extra], ends[extra]).all()
+    assert all(any(np.array_equal(h, e) for e in straight[0]) for h in hops[extra])   # through a visible end
+    reach = agent.params.max_leg_periods * ctx.speed_mps / f
+    d1 = np.linalg.norm(hops[extra] - start, axis=1)
+    total = d1 + np.linalg.norm(ends[extra] - hops[extra], axis=1)
+    assert (total <= reach + 1e-9).all()
+    # the shortest such path: no other visible end gives a shorter flyable one
+    for j in extra[:: max(extra.size // 8, 1)]:
+        via = straight[0]
+        ok = world.segments_flyable(via, np.repeat(ends[j][None], len(via), axis=0))
+        alt = np.linalg.norm(via - start, axis=1) + np.linalg.norm(ends[j] - via, axis=1)
+        assert total[j - n] <= alt[ok].min() + 1e-9
+    # shots on the sensor's clock along the two segments
+    for j in extra[:: max(extra.size // 8, 1)]:
+        times, next_phase = measurement_times(float(dur[j]), f, phase)
+        mine = shots[leg_of == j]
+        assert len(mine) == len(times) and nphase[j] == pytest.approx(next_phase)
+        for p in mine:
+            on = [np.linalg.norm(np.cross(b - a, p - a)) / np.linalg.norm(b - a) < 1e-6
+                  and -1e-9 <= np.dot(p - a, b - a) <= np.dot(b - a, b - a) + 1e-9
+                  for a, b in ((start, hops[j]), (hops[j], ends[j]))]
+            assert any(on)
+
+
+def test_with_routes_every_leg_it_flies_is_clear():
+    env = SearchEnv("random_tall_15", n_waypoints=1, overrides={"flight": {"budget_s": 90.0}})
+    out = run_episode(env, make_agent("lookahead", routes=True), seed=1005)
+    assert out["curve"][-1]["collisions"] == 0
+    assert out["curve"][-1]["rse"] < out["curve"][0]["rse"]
