@@ -126,7 +126,11 @@ Keys written with ``--json`` (a flat object) are part of the interface:
   cores free in the same run); ``vec_async_speedup_2w_pinned`` the same with each worker held
   to its own CPU; ``vec_lockstep_ceiling_2w`` what lock-step stepping of 2 envs allows at
   most, from one env's call times (``vec_call_ms_mean``, ``vec_call_cv``): each vector step
-  waits for the slower of two calls;
+  waits for the slower of two calls; ``vec_lockstep_cpu_inflation_2w`` a step call's own CPU
+  time when 2 envs step at once in async workers over one env's alone
+  (``vec_call_cpu_ms_lockstep_2w``, ``vec_call_cpu_ms_alone``: 1 where the two cores do not
+  slow each other), and ``vec_lockstep_ceiling_2w_here`` the ceiling divided by it, what
+  lock-step stepping can reach on this machine with free hand-offs;
   ``learning_map_vs_dense_final_rse_ratio_{ipp,coverage,random}`` — Fig. 6.11's planners on
   ``people_one_side`` with the learning map (``ipp_gym.LEARNING_MAP``) against the dense GP,
   seeds :data:`LEARNING_ACCURACY_SEEDS`: the ratio of the mean final RSE, and the one farthest
@@ -727,6 +731,65 @@ def _lockstep_ratio(times) -> float:
     return float(2 * t.mean() / np.maximum(t, np.roll(t, t.size // 2)).mean())
 
 
+def _clocked(make: Callable):
+    """``make()`` whose ``step`` puts its own CPU time (this thread's, seconds) in
+    ``info["_call_cpu_s"]``: what a call costs the core it runs on, whatever else waits."""
+    import gymnasium as gym
+
+    class CallClock(gym.Wrapper):
+        def step(self, action):
+            c0 = time.thread_time()
+            obs, reward, term, trunc, info = self.env.step(action)
+            return obs, reward, term, trunc, {**info, "_call_cpu_s": time.thread_time() - c0}
+
+    return CallClock(make())
+
+
+def _lockstep_cpu_inflation(make: Callable, seconds: float = 2.0, rounds: int = 2, seed: int = 0) -> dict:
+    """What a step call costs in CPU time when two envs step in lock-step, over what it costs
+    alone: ``make()`` stepped in this process (random actions, resets), then 2 of them in
+    ``gym.vector.AsyncVectorEnv`` workers (``gym.make_vec``'s async), alternated ``rounds``
+    times; each step call's own thread CPU time, so neither waiting nor the hand-offs nor the
+    resets count. 1 where the two cores do not slow each other; above 1 where stepping both at
+    once and sleeping between calls slows each core's work (shared caches and memory
+    bandwidth, a core woken from idle, the host's other load). ``vec_lockstep_ceiling_2w``
+    assumes 1: divided by this it is what lock-step stepping can reach here with free
+    hand-offs."""
+    from functools import partial
+
+    import gymnasium as gym
+
+    alone: list[float] = []
+    both: list[float] = []
+    for r in range(rounds):
+        env = _clocked(make)
+        env.action_space.seed(seed + r)
+        env.reset(seed=seed + r)
+        t_end = time.perf_counter() + seconds
+        episode = 0
+        while time.perf_counter() < t_end:
+            _, _, term, trunc, info = env.step(env.action_space.sample())
+            alone.append(info["_call_cpu_s"])
+            if term or trunc:
+                episode += 1
+                env.reset(seed=seed + r + 1000 * episode)
+        env.close()
+        venv = gym.vector.AsyncVectorEnv([partial(_clocked, make)] * 2)
+        try:
+            venv.action_space.seed(seed + r)
+            venv.reset(seed=seed + r)
+            t_end = time.perf_counter() + seconds
+            while time.perf_counter() < t_end:
+                _, _, _, _, info = venv.step(venv.action_space.sample())
+                if "_call_cpu_s" in info:  # the envs that stepped (not the autoreset's resets)
+                    both.extend(np.asarray(info["_call_cpu_s"])[np.asarray(info["__call_cpu_s"])].tolist())
+        finally:
+            venv.close()
+    a, b = float(np.mean(alone)), float(np.mean(both))
+    return {"vec_call_cpu_ms_alone": 1e3 * a, "vec_call_cpu_ms_lockstep_2w": 1e3 * b,
+            "vec_lockstep_cpu_inflation_2w": b / a}
+
+
 def _pinned_make(env_id: str, cpu: int):
     """A sub-env factory whose worker process is held to one CPU (``os.sched_setaffinity``)."""
     import gymnasium as gym
@@ -777,6 +840,8 @@ def bench_learning() -> dict:
         pinned = _vec_steps_per_s(lambda: _pinned_async(env_id), seconds=6.0)
         out.update(vec_async_steps_per_s_2w_pinned=pinned, vec_async_speedup_2w_pinned=pinned / one)
     out.update(_lockstep_ceiling(lambda: gym.make(env_id)))
+    out.update(_lockstep_cpu_inflation(lambda: gym.make(env_id)))
+    out["vec_lockstep_ceiling_2w_here"] = out["vec_lockstep_ceiling_2w"] / out["vec_lockstep_cpu_inflation_2w"]
     out.update(_learning_map_accuracy())
     return out
 

@@ -1,5 +1,7 @@
 """The speed script's own arithmetic (its wall times are never asserted: the machines are noisy)."""
 
+import time
+
 import numpy as np
 
 from ipp_gym.experiments import speed
@@ -108,3 +110,34 @@ def test_ppo_figure_names_its_vector_env_or_refuses_it():
     pytest.importorskip("stable_baselines3")
     with pytest.raises(ValueError, match="vec_env must be 'subproc' or 'dummy'"):
         rl_train.measure_ppo_defaults_steps_per_s(vec_env="threads")
+
+
+def test_lockstep_cpu_inflation_times_the_step_calls_alone():
+    """A toy whose step burns ~2 ms of CPU and whose reset burns 30 ms, episodes of one step:
+    half of the async workers' calls are resets (NEXT_STEP autoreset), and only the steps are
+    timed, so both means sit near the step's cost, far under the reset's."""
+    import gymnasium as gym
+
+    def burn(s):
+        t = time.thread_time() + s
+        while time.thread_time() < t:
+            pass
+
+    class Burner(gym.Env):
+        observation_space = gym.spaces.Box(-1, 1, (1,), dtype=np.float32)
+        action_space = gym.spaces.Box(-1, 1, (1,), dtype=np.float32)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            burn(0.03)
+            return np.zeros(1, np.float32), {}
+
+        def step(self, action):
+            burn(0.002)
+            return np.zeros(1, np.float32), 0.0, True, False, {}
+
+    out = speed._lockstep_cpu_inflation(Burner, seconds=0.4, rounds=1)
+    for key in ("vec_call_cpu_ms_alone", "vec_call_cpu_ms_lockstep_2w"):
+        assert 1.9 <= out[key] <= 10.0, (key, out[key])
+    assert np.isclose(out["vec_lockstep_cpu_inflation_2w"],
+                      out["vec_call_cpu_ms_lockstep_2w"] / out["vec_call_cpu_ms_alone"])
