@@ -141,8 +141,8 @@ seventh):
 
 10. **Choice 9 with a found person a person** (``person_chance: called`` with
    ``found_heights: confirm``; written down before it was flown, docs/rules/choice10.md;
-   not the default). On random_tall's development flights choice 9's legs covered only
-   people already found 304 times of 520 that covered a person, and on seed 1005 it spent
+   not the default). On random_tall's development flights, of the 520 times a leg's shots
+   covered a person, 317 were of a person already found, and on seed 1005 it spent
    130 s of 300 flying between two poses re-looking at two found people from 10 and 14 m
    while three people detected once from 14-15 m were never looked at again. Choice 8
    (which takes away the credit for re-looking at found people) had been flown only with
