@@ -353,6 +353,18 @@ def classification_gain(mean, gain, recall, false_rate, z_hit: float, z_miss: fl
     return p * person - (1.0 - p) * empty
 
 
+def _shot_clock(dur: np.ndarray, phase: float, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The shots of legs of durations ``dur`` on the sensor's clock (``phase`` since the last
+    shot at the legs' start, one every ``period``): the leg index of each shot, its time from
+    the leg's start, and each leg's phase at its end."""
+    first = period - phase                                  # the next shot, from the leg's start
+    n_shots = np.where(dur >= first, np.floor((dur - first) / period) + 1, 0).astype(int)
+    leg_of = np.repeat(np.arange(len(dur)), n_shots)
+    k_in = np.arange(leg_of.size) - np.repeat(np.cumsum(n_shots) - n_shots, n_shots)
+    last = np.where(n_shots > 0, first + (n_shots - 1) * period, -phase)
+    return leg_of, first + k_in * period, dur - last
+
+
 class LookaheadPlanner(BaseAgent):
     """The reference planner of issue 28 (see the module docstring)."""
 
@@ -610,15 +622,9 @@ class LookaheadPlanner(BaseAgent):
         dist = np.linalg.norm(ends - start, axis=1)
         dur = np.maximum(nfabian_time(dist, context.speed_mps, context.accel_mps2), 0.1)
         dur = np.minimum(dur, max(remaining, 1e-3))
-        first = period - phase                                  # the next shot, from the leg's start
-        n_shots = np.where(dur >= first, np.floor((dur - first) / period) + 1, 0).astype(int)
-        leg_of = np.repeat(np.arange(len(ends)), n_shots)
-        k_in = np.arange(leg_of.size) - np.repeat(np.cumsum(n_shots) - n_shots, n_shots)
-        t = first + k_in * period
+        leg_of, t, next_phase = _shot_clock(dur, phase, period)
         s = _profile(t / dur[leg_of])[:, None]
         shots = start + s * (ends[leg_of] - start)
-        last = np.where(n_shots > 0, first + (n_shots - 1) * period, -phase)
-        next_phase = dur - last
         hops = ends
         if p.routes and len(hidden):
             routed = self._routes(context, start, ends, dist, hidden, reach, phase, remaining, period)
@@ -653,18 +659,13 @@ class LookaheadPlanner(BaseAgent):
         d2 = np.maximum(nfabian_time(np.linalg.norm(r_end - r_hop, axis=1), context.speed_mps,
                                      context.accel_mps2), 0.1)
         dur = np.minimum(d1 + d2, max(remaining, 1e-3))
-        first = period - phase
-        n_shots = np.where(dur >= first, np.floor((dur - first) / period) + 1, 0).astype(int)
-        leg_of = np.repeat(np.arange(keep.size), n_shots)
-        k_in = np.arange(leg_of.size) - np.repeat(np.cumsum(n_shots) - n_shots, n_shots)
-        t = first + k_in * period
+        leg_of, t, next_phase = _shot_clock(dur, phase, period)
         on_first = t <= d1[leg_of]
         s1 = _profile(np.minimum(t / d1[leg_of], 1.0))[:, None]
         s2 = _profile(np.clip((t - d1[leg_of]) / d2[leg_of], 0.0, 1.0))[:, None]
         shots = np.where(on_first[:, None], start + s1 * (r_hop[leg_of] - start),
                          r_hop[leg_of] + s2 * (r_end[leg_of] - r_hop[leg_of]))
-        last = np.where(n_shots > 0, first + (n_shots - 1) * period, -phase)
-        return r_end, dur, shots, leg_of, dur - last, r_hop
+        return r_end, dur, shots, leg_of, next_phase, r_hop
 
     # ------------------------------------------------------------------ decide
     def act(self, observation: Any, context: Any) -> np.ndarray:

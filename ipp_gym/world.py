@@ -300,7 +300,8 @@ class World:
         g = as_points(points)
         if len(g) == 0:
             return np.zeros(0, dtype=bool)
-        return self._fly_straight(np.broadcast_to(o, g.shape), g)
+        start_ok = bool(self.signed_distance(o[None, :])[0] >= self.uav_radius_m)
+        return self._fly_straight(np.broadcast_to(o, g.shape), g, start_ok)
 
     def segments_flyable(self, starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
         """:meth:`points_visible_from` for many origins: whether the UAV can fly straight from
@@ -313,11 +314,12 @@ class World:
             raise ValueError(f"segments_flyable: {len(a)} starts for {len(g)} ends")
         if len(g) == 0:
             return np.zeros(0, dtype=bool)
-        return self._fly_straight(a, g)
+        return self._fly_straight(a, g, self.signed_distance(a) >= self.uav_radius_m)
 
-    def _fly_straight(self, o: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def _fly_straight(self, o: np.ndarray, g: np.ndarray, start_ok) -> np.ndarray:
         """Sphere tracing of the segments o[i] → g[i] (both (m, 3)) on the collision field
-        minus the UAV's radius: True where the sphere reaches g[i] without contact."""
+        minus the UAV's radius: True where the sphere reaches g[i] without contact.
+        ``start_ok``: whether each start (or the one start) is clear of contact."""
         m = len(g)
         ok = np.zeros(m, dtype=bool)
         seg = g - o
@@ -325,9 +327,7 @@ class World:
         direction = seg / np.maximum(length, 1e-12)[:, None]
         r = self.uav_radius_m
         t = np.zeros(m)
-        active = self.signed_distance(g) >= r
-        starts, first = np.unique(o, axis=0, return_inverse=True)
-        active &= (self.signed_distance(starts) >= r)[first.reshape(-1)]
+        active = (self.signed_distance(g) >= r) & start_ok
         for _ in range(4 * _MAX_TRACE_STEPS):
             idx = np.flatnonzero(active)
             if idx.size == 0:
