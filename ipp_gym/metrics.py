@@ -22,7 +22,7 @@ from ipp_gym._numpy import clip
 from ipp_gym.maps import entropy
 from ipp_gym.registry import Registry
 
-__all__ = ["rse", "targets_found", "found_mask", "false_alarms", "precision_recall", "map_metrics", "Metric", "MapView", "METRICS",
+__all__ = ["rse", "squared_error_parts", "targets_found", "found_mask", "false_alarms", "precision_recall", "map_metrics", "Metric", "MapView", "METRICS",
            "register_metric", "map_metric_names", "curve_metric_names", "lower_is_better"]
 
 
@@ -34,6 +34,18 @@ def rse(mean: np.ndarray, truth: np.ndarray) -> float:
     """
     d = np.asarray(mean, dtype=float) - np.asarray(truth, dtype=float)
     return float(np.sqrt(np.dot(d, d)))
+
+
+def squared_error_parts(mean: np.ndarray, truth: np.ndarray, near: np.ndarray) -> dict[str, float]:
+    """The squared error Σ(M − GT)² of (6.1) in three parts that add up to ``rse²``:
+    ``person`` over the cells whose truth is positive, ``near`` over the other cells where
+    ``near`` (n,) bool is set (say, a ring around the people), ``far`` over the rest."""
+    d = np.asarray(mean, dtype=float) - np.asarray(truth, dtype=float)
+    d2 = d * d
+    person = np.asarray(truth) > 0
+    ring = np.asarray(near, dtype=bool) & ~person
+    rest = ~person & ~ring
+    return {"person": float(d2[person].sum()), "near": float(d2[ring].sum()), "far": float(d2[rest].sum())}
 
 
 def targets_found(mean: np.ndarray, target_cells: Sequence[np.ndarray], threshold: float = 0.5) -> int:

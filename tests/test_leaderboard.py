@@ -20,6 +20,7 @@ from ipp_gym.experiments.leaderboard import (
     entry_experiments,
     load_leaderboard,
 )
+from ipp_gym.experiments.harness import plan_trials
 from ipp_gym.experiments.report import load_results, step_integral
 from ipp_gym.scenario import make_sensor
 
@@ -51,6 +52,19 @@ def test_the_shipped_leaderboard_is_the_suite_of_the_issue():
     quick = dict((e.label, exp) for e, exp in entry_experiments(lb, quick=True))
     assert all(exp.trials == 1 for exp in quick.values())
     assert "coverage_best" not in [a.name for a in quick["large_field"].agents]
+
+
+def test_the_small_board_is_the_suite_s_small_entries_without_bo():
+    """configs/experiments/leaderboard_small.yaml (the README's board) copies the suite's rows
+    and entries: the same trials, so the same flights, but for ipp_bo and large_field."""
+    suite = dict((e.label, exp) for e, exp in entry_experiments(load_leaderboard("leaderboard")))
+    small = dict((e.label, exp) for e, exp in entry_experiments(load_leaderboard("leaderboard_small")))
+    assert list(small) == [k for k in suite if k != "large_field"]
+    for label, exp in small.items():
+        theirs = {(t.agent, t.seed, t.fingerprint) for t in plan_trials(suite[label]) if t.agent != "ipp_bo"}
+        ours = {(t.agent, t.seed, t.fingerprint) for t in plan_trials(exp)}
+        assert ours == theirs, label
+        assert len(ours) == 12 * 25
 
 
 def test_coverage_flies_at_the_detector_s_best_sweep_height():
@@ -136,6 +150,20 @@ def test_the_board_s_cells_ranks_and_tests_are_the_trials(tmp_path):
         test = next(t for t in board["tests"] if t["entry"] == entry and t["metric"] == "rse_auc"
                     and t["baseline"] == "coverage_best")
         assert test["p"] == pytest.approx(stats.mannwhitneyu(a_vals, b_vals, alternative="less").pvalue)
+    # scripts/rse_parts.py flies the same trials again as the harness did (--check: the same RSE AUC)
+    script = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts", "rse_parts.py")
+    parts = subprocess.run([sys.executable, script, "tiny.yaml", "default", "lookahead", "coverage_best",
+                            "--check", "res/tiny", "--json", "parts.json"], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=600, env=env)
+    assert parts.returncode == 0, parts.stdout + parts.stderr
+    recs = json.loads((tmp_path / "parts.json").read_text())
+    assert len(recs) == 6 and "| rse_auc |" in parts.stdout
+    for agent in ("lookahead", "coverage_best"):
+        mine = [r for r in recs if r["agent"] == agent]
+        assert np.mean([r["rse_auc"] for r in mine]) == pytest.approx(auc[agent]["default"]["mean"], rel=1e-9)
+        for r in mine:  # the parts bound the AUC: each alone is below it, together above (√ is subadditive)
+            assert r["auc_people_perfect"] < r["rse_auc"] and r["auc_empty_perfect"] < r["rse_auc"]
+            assert r["auc_people_perfect"] + r["auc_empty_perfect"] >= r["rse_auc"]
     ipp_tests = [t for t in board["tests"] if t["baseline"] == "ipp"]
     assert ipp_tests and all(t["verdict"].startswith("not testable") for t in ipp_tests)  # ipp is not on this board
     stamps = {f: f.stat().st_mtime_ns for f in root.glob("*/*/*/seed_*.json")}

@@ -6,7 +6,7 @@ import pytest
 
 from ipp_gym.config import list_scenarios, load_scenario, with_overrides
 from ipp_gym.maps import GaussianProcessMap, OccupancyGridMap
-from ipp_gym.metrics import precision_recall, rse, targets_found
+from ipp_gym.metrics import precision_recall, rse, squared_error_parts, targets_found
 from ipp_gym.maps_local import LocalGPMap
 from ipp_gym.scenario import build
 
@@ -65,6 +65,22 @@ def test_metrics_closed_forms():
     assert rse(mean, truth) == pytest.approx(np.sqrt(0.01 + 0.64 + 0.36 + 0.01))
     assert precision_recall(mean, truth) == (0.5, 0.5)
     assert targets_found(mean, [np.array([0]), np.array([1]), np.array([0, 1])], 0.5) == 2
+    # the three parts: people's cells, the ring (a person cell in it still counts as a person), the rest
+    parts = squared_error_parts(mean, truth, near=np.array([True, False, True, False, False]))
+    assert parts == pytest.approx({"person": 0.01 + 0.64, "near": 0.36, "far": 0.01})
+    assert sum(parts.values()) == pytest.approx(rse(mean, truth) ** 2)
+
+
+def test_rse_parts_near_mask_is_the_ring_around_people():
+    sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1] / "scripts"))
+    from rse_parts import near_mask
+
+    truth = np.zeros(25)
+    truth[12] = 1.0  # the centre of a 5 x 5 grid
+    ring = near_mask(truth, (5, 5), 1).reshape(5, 5)
+    assert ring.sum() == 8 and not ring[2, 2] and ring[1:4, 1:4].sum() == 8
+    assert near_mask(truth, (5, 5), 2).sum() == 24
+    assert not near_mask(np.zeros(25), (5, 5), 3).any()
 
 
 def test_demo_cli_writes_a_png(tmp_path):
