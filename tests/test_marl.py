@@ -138,3 +138,24 @@ def test_supersuit_to_sb3_ppo_takes_a_seed():
 
     assert people(5) == people(5) != people(6)
     venv.close()
+
+
+def test_starts_leave_the_line_only_where_a_random_world_blocks_it():
+    """Seed 180 of the unknown-obstacles team env blocks every place on the start's y line
+    (PettingZoo's render_test, which resets unseeded, once drew it and failed); its second
+    UAV goes on the first ring instead. Worlds whose line has room keep their starts."""
+    env = multi_search_unknown_v0.parallel_env()
+    u = env.unwrapped
+    for seed in (180, 0, 1, 2):
+        env.reset(seed=seed)
+        inst = u._instance
+        p = np.array([u._states[a].position for a in u.possible_agents])
+        assert np.allclose(p[0], inst.start_m)
+        assert np.linalg.norm(p[1] - p[0]) >= u.start_spacing_m - 1e-9
+        assert (inst.world.signed_distance(p) >= inst.world.uav_radius_m + 0.1).all()
+        if seed == 180:
+            line = [inst.start_m + np.array([0.0, k * u.start_spacing_m, 0.0]) for k in (1, -1, 2, -2, 3, -3, 4, -4)]
+            assert (inst.world.signed_distance(np.array(line)) < inst.world.uav_radius_m + 0.1).all()
+            assert p[1][0] != pytest.approx(p[0][0])  # off the line x = x0
+        else:
+            assert p[1] == pytest.approx(p[0] + np.array([0.0, u.start_spacing_m, 0.0]))

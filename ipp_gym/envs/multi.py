@@ -63,22 +63,39 @@ __all__ = ["MultiSearchEnv", "TeamPlanningContext", "starts_for"]
 
 def starts_for(inst: Instance, n: int, spacing: float) -> np.ndarray:
     """Start positions: the scenario's start for UAV 0, the others ``spacing`` apart along y
-    (alternating sides), each clear of obstacles by the UAV radius and inside the field."""
+    (alternating sides), each clear of obstacles by the UAV radius and inside the field.
+    Where obstacles or the field's edge leave too few such places on that line (a random
+    world can), the rest go on rings around the start, ``spacing``, 2 ``spacing``, ... away
+    at every 30 degrees, each at least ``spacing`` from every other start; a world whose
+    line has room is unchanged by this."""
     start = np.asarray(inst.start_m, dtype=float)
+    world = inst.world
     out = [start]
     k = 1
     offsets = []
     while len(offsets) < 4 * n:
         offsets += [k * spacing, -k * spacing]
         k += 1
+
+    def clear(p: np.ndarray) -> bool:
+        return bool(world.signed_distance(p[None])[0] >= world.uav_radius_m + 0.1)
+
     for off in offsets:
         if len(out) == n:
             break
         p = start + np.array([0.0, off, 0.0])
-        if inst.world.signed_distance(p[None])[0] >= inst.world.uav_radius_m + 0.1 and all(
-            np.linalg.norm(p - q) >= 2 * inst.world.uav_radius_m + 0.5 for q in out
-        ):
+        if clear(p) and all(np.linalg.norm(p - q) >= 2 * world.uav_radius_m + 0.5 for q in out):
             out.append(p)
+    angles = np.deg2rad(np.arange(0, 360, 30))
+    for ring in range(1, 4 * n + 1):
+        if len(out) == n:
+            break
+        for a in angles:
+            p = start + ring * spacing * np.array([np.cos(a), np.sin(a), 0.0])
+            if clear(p) and all(np.linalg.norm(p - q) >= spacing for q in out):
+                out.append(p)
+                if len(out) == n:
+                    break
     if len(out) < n:
         raise ValueError(f"cannot place {n} UAV starts {spacing} m apart around {start.tolist()} in scenario "
                          f"{inst.config.name!r}; lower n_uavs or start_spacing_m")
