@@ -1,6 +1,6 @@
 """Where a planner's RSE comes from (issue 28): its map's squared error split into the
-people's cells, the empty cells within a few cells of a person (the ring a find raises
-through the GP's correlation) and the empty cells farther away, over the flight.
+people's cells, the empty cells within a few cells of a person (the ring where that
+person's detections also raise the map) and the empty cells farther away, over the flight.
 
     python scripts/rse_parts.py LEADERBOARD ENTRY_LABEL AGENT [AGENT ...]
         [--seeds 0:25] [--near 3] [--json PATH] [--check RESULTS_FOLDER]
@@ -65,14 +65,13 @@ def fly(trial, near_cells: int) -> dict:
     cells: list[int] = []
 
     def record(info):
-        inst = env.instance
-        if "near" not in state:
-            state["truth"] = np.asarray(inst.truth, dtype=float)
-            state["near"] = near_mask(state["truth"], inst.grid.shape, near_cells)
         rows.append((float(info["elapsed_s"]), squared_error_parts(env._belief.mean, state["truth"], state["near"])))
 
     def reset(*a, **k):
         obs, info = base_reset(*a, **k)
+        inst = env.instance  # the episode's world exists from here on
+        state["truth"] = np.asarray(inst.truth, dtype=float)
+        state["near"] = near_mask(state["truth"], inst.grid.shape, near_cells)
         record(info)
         return obs, info
 

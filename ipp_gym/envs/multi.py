@@ -70,32 +70,19 @@ def starts_for(inst: Instance, n: int, spacing: float) -> np.ndarray:
     line has room is unchanged by this."""
     start = np.asarray(inst.start_m, dtype=float)
     world = inst.world
-    out = [start]
-    k = 1
-    offsets = []
-    while len(offsets) < 4 * n:
-        offsets += [k * spacing, -k * spacing]
-        k += 1
-
-    def clear(p: np.ndarray) -> bool:
-        return bool(world.signed_distance(p[None])[0] >= world.uav_radius_m + 0.1)
-
-    for off in offsets:
-        if len(out) == n:
-            break
-        p = start + np.array([0.0, off, 0.0])
-        if clear(p) and all(np.linalg.norm(p - q) >= 2 * world.uav_radius_m + 0.5 for q in out):
-            out.append(p)
+    line = [k * sign * spacing for k in range(1, 2 * n + 1) for sign in (1, -1)]  # ±spacing, ±2 spacing, ...
     angles = np.deg2rad(np.arange(0, 360, 30))
-    for ring in range(1, 4 * n + 1):
+    # (position, how far it must be from every start placed so far): the line, then the rings
+    candidates = [(start + np.array([0.0, off, 0.0]), 2 * world.uav_radius_m + 0.5) for off in line] + \
+        [(start + ring * spacing * np.array([np.cos(a), np.sin(a), 0.0]), spacing)
+         for ring in range(1, 4 * n + 1) for a in angles]
+    out = [start]
+    for p, apart in candidates:
         if len(out) == n:
             break
-        for a in angles:
-            p = start + ring * spacing * np.array([np.cos(a), np.sin(a), 0.0])
-            if clear(p) and all(np.linalg.norm(p - q) >= spacing for q in out):
-                out.append(p)
-                if len(out) == n:
-                    break
+        if world.signed_distance(p[None])[0] >= world.uav_radius_m + 0.1 and \
+                all(np.linalg.norm(p - q) >= apart for q in out):
+            out.append(p)
     if len(out) < n:
         raise ValueError(f"cannot place {n} UAV starts {spacing} m apart around {start.tolist()} in scenario "
                          f"{inst.config.name!r}; lower n_uavs or start_spacing_m")
